@@ -1,0 +1,1 @@
+//! The FMU binary (filled by the FMU work).

@@ -1,0 +1,243 @@
+//! The immutable model: the layout plus every parameter that stays fixed during a run, validated
+//! once when it is built (the split MuJoCo makes between mjModel and mjData; the mutable part is
+//! [`crate::State`]).
+
+use crate::kinematics::rest_lengths;
+use crate::{Layout, LayoutError, Mat3, Vec3};
+use serde::{Deserialize, Serialize};
+
+/// Error control of the integrator: a step is accepted when every state component's local error is
+/// below `atol + rtol * |y|` (RMS over the state; q is dimensionless, omega in rad/s).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Tolerance {
+    /// Relative tolerance (dimensionless), in (0, 0.1].
+    pub rtol: f64,
+    /// Absolute tolerance (on q: rad; on omega: rad/s), > 0.
+    pub atol: f64,
+}
+
+impl Default for Tolerance {
+    fn default() -> Self {
+        Tolerance {
+            rtol: DEFAULT_RTOL,
+            atol: DEFAULT_ATOL,
+        }
+    }
+}
+
+/// Default relative tolerance (chosen by measurement, see the README's benchmark section).
+pub const DEFAULT_RTOL: f64 = 1e-7;
+/// Default absolute tolerance.
+pub const DEFAULT_ATOL: f64 = 1e-9;
+
+/// Every parameter of the joint (SI units; contract sections 2-4).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Params {
+    /// Geometry: r, O_n (F), I_n (M).
+    pub layout: Layout,
+    /// Axial stiffness of a tendon, EA (N).
+    pub ea: f64,
+    /// Route length from the actuator to the origin, L_route (m).
+    pub l_route: f64,
+    /// Inertia of ball and link about the ball's centre, in M, J_M (kg.m^2), symmetric positive definite.
+    pub inertia: Mat3,
+    /// Diagonal viscous damping in F, B (N.m.s/rad).
+    pub damping: Vec3,
+    /// Link mass m (kg) for the gravity torque `tau_g = (R c) x (m g)`.
+    pub link_mass: f64,
+    /// Centre of mass of the link c, in M (m).
+    pub com: Vec3,
+    /// Gravity g, in F (m/s^2).
+    pub gravity: Vec3,
+    /// `gamma = 1` (true) keeps the gyroscopic term `omega x (J_F omega)` of eq. 7 generalised;
+    /// false is the paper's simplification (gamma = 0).
+    pub gyroscopic: bool,
+    /// Integrator error control.
+    pub tolerance: Tolerance,
+}
+
+/// Density of 6061 aluminium (kg/m^3).
+pub const ALUMINIUM_DENSITY: f64 = 2700.0;
+/// Tendon axial stiffness of the prototype (N): 0.45 mm Dyneema/Nylon braid (Berkley Gorilla Braid,
+/// 50 lb = 222 N break load) with about 3.7 % elongation at break gives EA = 222 N / 0.037 = 6000 N.
+pub const PROTOTYPE_EA: f64 = 6000.0;
+/// Route length from motor to origin (m), an estimate for the bench set-up of Fig. 3.
+pub const PROTOTYPE_L_ROUTE: f64 = 0.25;
+/// The link: an aluminium rod of this diameter (m) ...
+pub const PROTOTYPE_LINK_DIAMETER: f64 = 0.006;
+/// ... and this length (m), standing on the ball along +x of M.
+pub const PROTOTYPE_LINK_LENGTH: f64 = 0.05;
+/// Viscous damping of the ball in its socket (N.m.s/rad, each axis); the paper gives no value, this
+/// is an estimate that leaves the tilt modes lightly damped (damping ratio about 0.2).
+pub const PROTOTYPE_DAMPING: f64 = 2e-3;
+
+impl Params {
+    /// The prototype of section II.F: a 25 mm 6061 aluminium ball, an aluminium rod link
+    /// ([`PROTOTYPE_LINK_DIAMETER`] x [`PROTOTYPE_LINK_LENGTH`]) along +x, the base axis vertical
+    /// (g = -9.81 m/s^2 along x of F), 0.45 mm Dyneema braid tendons, gamma = 1.
+    pub fn prototype() -> Params {
+        let layout = Layout::prototype();
+        let r = layout.radius();
+        let ball_mass = ALUMINIUM_DENSITY * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+        let ball_j = 0.4 * ball_mass * r * r;
+        let a = PROTOTYPE_LINK_DIAMETER / 2.0;
+        let len = PROTOTYPE_LINK_LENGTH;
+        let link_mass = ALUMINIUM_DENSITY * std::f64::consts::PI * a * a * len;
+        let c = r + len / 2.0;
+        let link_jxx = 0.5 * link_mass * a * a;
+        let link_jyy = link_mass * (len * len / 12.0 + a * a / 4.0 + c * c);
+        Params {
+            layout,
+            ea: PROTOTYPE_EA,
+            l_route: PROTOTYPE_L_ROUTE,
+            inertia: Mat3::from_diagonal(&Vec3::new(
+                ball_j + link_jxx,
+                ball_j + link_jyy,
+                ball_j + link_jyy,
+            )),
+            damping: Vec3::repeat(PROTOTYPE_DAMPING),
+            link_mass,
+            com: Vec3::new(c, 0.0, 0.0),
+            gravity: Vec3::new(-9.81, 0.0, 0.0),
+            gyroscopic: true,
+            tolerance: Tolerance::default(),
+        }
+    }
+}
+
+/// Why a model was refused. [`ModelError::parameter`] names the FMU parameter.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ModelError {
+    /// The layout is refused.
+    #[error(transparent)]
+    Layout(#[from] LayoutError),
+    /// A scalar parameter is out of its range.
+    #[error("parameter {name} = {value} is invalid: {reason}")]
+    Parameter {
+        /// Contract name (`EA`, `J_xy`, `B_z`, ...).
+        name: String,
+        /// Its value.
+        value: f64,
+        /// What is wrong.
+        reason: String,
+    },
+}
+
+impl ModelError {
+    /// The contract/FMU name of the parameter at fault.
+    pub fn parameter(&self) -> String {
+        match self {
+            ModelError::Layout(e) => e.parameter(),
+            ModelError::Parameter { name, .. } => name.clone(),
+        }
+    }
+    fn bad(name: &str, value: f64, reason: &str) -> ModelError {
+        ModelError::Parameter {
+            name: name.into(),
+            value,
+            reason: reason.into(),
+        }
+    }
+}
+
+/// The validated, immutable model. Build it with [`Model::new`].
+#[derive(Debug, Clone)]
+pub struct Model {
+    pub(crate) params: Params,
+    pub(crate) rest_lengths: Vec<f64>,
+    pub(crate) inertia_inv: Mat3,
+    pub(crate) weight: Vec3,
+}
+
+fn check(name: &str, v: f64, ok: bool, reason: &str) -> Result<(), ModelError> {
+    if v.is_finite() && ok {
+        Ok(())
+    } else {
+        Err(ModelError::bad(name, v, reason))
+    }
+}
+
+impl Model {
+    /// Validates the parameters and builds the model. Each refusal names the parameter.
+    pub fn new(params: Params) -> Result<Model, ModelError> {
+        let p = &params;
+        check("EA", p.ea, p.ea > 0.0, "tendon axial stiffness must be finite and > 0 N")?;
+        check("L_route", p.l_route, p.l_route >= 0.0, "route length must be finite and >= 0 m")?;
+        for (n, b) in ["B_x", "B_y", "B_z"].iter().zip(p.damping.iter()) {
+            check(n, *b, *b >= 0.0, "damping must be finite and >= 0 N.m.s/rad")?;
+        }
+        check("m_link", p.link_mass, p.link_mass >= 0.0, "link mass must be finite and >= 0 kg")?;
+        for (n, c) in ["c_x", "c_y", "c_z"].iter().zip(p.com.iter()) {
+            check(n, *c, true, "must be finite")?;
+        }
+        for (n, g) in ["g_x", "g_y", "g_z"].iter().zip(p.gravity.iter()) {
+            check(n, *g, true, "must be finite")?;
+        }
+        let tol = p.tolerance;
+        check("rtol", tol.rtol, tol.rtol > 0.0 && tol.rtol <= 0.1, "must be in (0, 0.1]")?;
+        check("atol", tol.atol, tol.atol > 0.0, "must be finite and > 0")?;
+        let j = &p.inertia;
+        let names = [
+            ((0, 0), "J_xx"),
+            ((1, 1), "J_yy"),
+            ((2, 2), "J_zz"),
+            ((0, 1), "J_xy"),
+            ((0, 2), "J_xz"),
+            ((1, 2), "J_yz"),
+        ];
+        for ((r, c), n) in names {
+            check(n, j[(r, c)], true, "must be finite")?;
+            if (j[(r, c)] - j[(c, r)]).abs() > 1e-12 * j.norm() {
+                return Err(ModelError::bad(n, j[(r, c)], "the inertia tensor must be symmetric"));
+            }
+        }
+        for (i, n) in ["J_xx", "J_yy", "J_zz"].iter().enumerate() {
+            check(n, j[(i, i)], j[(i, i)] > 0.0, "a principal moment must be > 0 kg.m2")?;
+        }
+        let Some(chol) = j.cholesky() else {
+            return Err(ModelError::bad(
+                "J_xy",
+                j[(0, 1)],
+                "the inertia tensor J_M must be positive definite",
+            ));
+        };
+        let eig = j.symmetric_eigenvalues();
+        let tr = eig.sum();
+        if eig.iter().any(|e| 2.0 * e > tr * (1.0 + 1e-9)) {
+            return Err(ModelError::bad(
+                "J_xx",
+                j[(0, 0)],
+                "the principal moments violate the triangle inequality (I1 + I2 >= I3): no rigid body has this inertia",
+            ));
+        }
+        let inertia_inv = chol.inverse();
+        Ok(Model {
+            rest_lengths: rest_lengths(&p.layout),
+            weight: p.gravity * p.link_mass,
+            inertia_inv,
+            params,
+        })
+    }
+
+    /// The model of the prototype ([`Params::prototype`]).
+    pub fn prototype() -> Model {
+        Model::new(Params::prototype()).expect("the prototype parameters are valid")
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+    /// The layout.
+    pub fn layout(&self) -> &Layout {
+        &self.params.layout
+    }
+    /// Number of tendons N.
+    pub fn n_tendons(&self) -> usize {
+        self.params.layout.len()
+    }
+    /// Rest lengths `L0_n` (m), eq. 2.
+    pub fn rest_lengths(&self) -> &[f64] {
+        &self.rest_lengths
+    }
+}

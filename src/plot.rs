@@ -1,0 +1,219 @@
+//! Pictures: trajectories and force-closure maps, as PNG (or SVG when the file name ends in `.svg`).
+//!
+//! Text is drawn with a system TrueType font (DejaVu Sans, Debian's `fonts-dejavu-core`, or
+//! Liberation Sans); without one, plotting fails with an error that says so.
+
+use crate::rotation::rotation_from_angles;
+use crate::scenario::Sample;
+use crate::statics::closure_margin;
+use crate::Layout;
+use plotters::prelude::*;
+use std::path::Path;
+use std::sync::OnceLock;
+
+const FONT_PATHS: [&str; 4] = [
+    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
+    "/usr/share/fonts/TTF/DejaVuSans.ttf",
+];
+
+fn ensure_font() -> Result<(), String> {
+    static FONT: OnceLock<Result<(), String>> = OnceLock::new();
+    FONT.get_or_init(|| {
+        let bytes = FONT_PATHS
+            .iter()
+            .find_map(|p| std::fs::read(p).ok())
+            .ok_or_else(|| {
+                format!(
+                    "no TrueType font found for plot text (looked in {}); install Debian's fonts-dejavu-core",
+                    FONT_PATHS.join(", ")
+                )
+            })?;
+        let leaked: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+        plotters::style::register_font("sans-serif", FontStyle::Normal, leaked)
+            .map_err(|_| "the font file could not be parsed".to_string())
+    })
+    .clone()
+}
+
+fn err(e: impl std::fmt::Display) -> String {
+    e.to_string()
+}
+
+/// Plots a run: reference and simulated angles (deg) over time, and the tensions (N).
+pub fn plot_trajectory(path: &Path, samples: &[Sample], title: &str) -> Result<(), String> {
+    ensure_font()?;
+    let size = (1000, 700);
+    if path.extension().is_some_and(|e| e == "svg") {
+        let root = SVGBackend::new(path, size).into_drawing_area();
+        draw_trajectory(root, samples, title)
+    } else {
+        let root = BitMapBackend::new(path, size).into_drawing_area();
+        draw_trajectory(root, samples, title)
+    }
+}
+
+fn draw_trajectory<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    samples: &[Sample],
+    title: &str,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(err)?;
+    let (top, bottom) = root.split_vertically(430);
+    let t_end = samples.last().map_or(1.0, |s| s.t).max(1e-9);
+    let deg = |v: f64| v.to_degrees();
+    let mut amax: f64 = 1.0;
+    for s in samples {
+        for i in 0..3 {
+            amax = amax.max(deg(s.theta[i]).abs()).max(deg(s.theta_ref[i]).abs());
+        }
+    }
+    amax *= 1.1;
+    let mut chart = ChartBuilder::on(&top)
+        .caption(title, ("sans-serif", 22))
+        .margin(10)
+        .x_label_area_size(30)
+        .y_label_area_size(55)
+        .build_cartesian_2d(0.0..t_end, -amax..amax)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("t (s)")
+        .y_desc("angle (deg)")
+        .draw()
+        .map_err(err)?;
+    let names = ["theta1", "theta2", "theta3"];
+    for i in 0..3 {
+        let c: RGBColor = match i {
+            0 => RED,
+            1 => BLUE,
+            _ => RGBColor(0, 140, 0),
+        };
+        chart
+            .draw_series(LineSeries::new(
+                samples.iter().map(|s| (s.t, deg(s.theta_ref[i]))),
+                c.mix(0.4).stroke_width(1),
+            ))
+            .map_err(err)?
+            .label(format!("{} ref", names[i]))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.mix(0.4)));
+        chart
+            .draw_series(LineSeries::new(
+                samples.iter().map(|s| (s.t, deg(s.theta[i]))),
+                c.stroke_width(2),
+            ))
+            .map_err(err)?
+            .label(names[i])
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(err)?;
+    let tmax = samples
+        .iter()
+        .flat_map(|s| s.tensions.iter().copied())
+        .fold(1e-9, f64::max)
+        * 1.1;
+    let mut tc = ChartBuilder::on(&bottom)
+        .margin(10)
+        .x_label_area_size(30)
+        .y_label_area_size(55)
+        .build_cartesian_2d(0.0..t_end, 0.0..tmax)
+        .map_err(err)?;
+    tc.configure_mesh()
+        .x_desc("t (s)")
+        .y_desc("tension (N)")
+        .draw()
+        .map_err(err)?;
+    let n = samples.first().map_or(0, |s| s.tensions.len());
+    for k in 0..n {
+        let c = Palette99::pick(k).to_rgba();
+        tc.draw_series(LineSeries::new(
+            samples.iter().map(|s| (s.t, s.tensions[k])),
+            c.stroke_width(1),
+        ))
+        .map_err(err)?
+        .label(format!("t{}", k + 1))
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
+    }
+    tc.configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(err)?;
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// A map of the force-closure margin over tilt (theta1 across, theta2 up, +/-`extent_deg`) at a
+/// fixed roll theta3 (deg). Grey: no force closure.
+pub fn plot_closure_map(path: &Path, layout: &Layout, roll_deg: f64, extent_deg: f64) -> Result<(), String> {
+    ensure_font()?;
+    let size = (720, 640);
+    if path.extension().is_some_and(|e| e == "svg") {
+        let root = SVGBackend::new(path, size).into_drawing_area();
+        draw_map(root, layout, roll_deg, extent_deg)
+    } else {
+        let root = BitMapBackend::new(path, size).into_drawing_area();
+        draw_map(root, layout, roll_deg, extent_deg)
+    }
+}
+
+fn draw_map<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    layout: &Layout,
+    roll_deg: f64,
+    extent: f64,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(err)?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            format!("force-closure margin, theta3 = {roll_deg:.0} deg"),
+            ("sans-serif", 22),
+        )
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(50)
+        .build_cartesian_2d(-extent..extent, -extent..extent)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("theta1 (deg)")
+        .y_desc("theta2 (deg)")
+        .draw()
+        .map_err(err)?;
+    let cells = 120;
+    let d = 2.0 * extent / cells as f64;
+    let mut rects = Vec::with_capacity(cells * cells);
+    for i in 0..cells {
+        for j in 0..cells {
+            let t1 = -extent + (i as f64 + 0.5) * d;
+            let t2 = -extent + (j as f64 + 0.5) * d;
+            let rot = rotation_from_angles([t1.to_radians(), t2.to_radians(), roll_deg.to_radians()]);
+            let m = closure_margin(layout, &rot);
+            let colour = if m > 0.0 {
+                let v = (m / 0.3).min(1.0);
+                HSLColor(0.33 * v, 0.8, 0.45).to_rgba()
+            } else {
+                RGBColor(210, 210, 210).to_rgba()
+            };
+            rects.push(Rectangle::new(
+                [(t1 - d / 2.0, t2 - d / 2.0), (t1 + d / 2.0, t2 + d / 2.0)],
+                colour.filled(),
+            ));
+        }
+    }
+    chart.draw_series(rects).map_err(err)?;
+    root.present().map_err(err)?;
+    Ok(())
+}

@@ -1,0 +1,466 @@
+//! Statics (paper sections II.C-D): force closure (eq. 8), the minimum-pretension tension
+//! distribution (eqs. 9-10), and static forward kinematics.
+
+use crate::kinematics::{moment_arms, tendon_geometry};
+use crate::mechanics::{stiffness, stretch, tension};
+use crate::rotation::{angles_from_quaternion, canonical, skew};
+use crate::{Layout, Mat3, Model, Vec3};
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion};
+
+/// Why a statics problem has no answer.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum StaticsError {
+    /// No strictly positive tensions balance at this pose (eq. 8), so no pretension can be set.
+    #[error("no force closure at this pose (eq. 8): no tensions t > 0 give A t = 0")]
+    NoForceClosure,
+    /// `t_min` must be finite and >= 0.
+    #[error("t_min = {0} N is invalid: it must be finite and >= 0")]
+    BadMinTension(f64),
+    /// A torque or actuator position that is not finite.
+    #[error("{name} = {value} is not finite")]
+    NotFinite {
+        /// Which input.
+        name: String,
+        /// Its value.
+        value: f64,
+    },
+    /// The number of actuator positions differs from the number of tendons.
+    #[error("expected {expected} actuator positions h, got {got}")]
+    WrongLength {
+        /// N.
+        expected: usize,
+        /// What was given.
+        got: usize,
+    },
+    /// An actuator pulled beyond the whole free length of its tendon.
+    #[error("h{tendon} = {h} m leaves no free tendon length (L_route + L0 - h = {free} m <= 0)")]
+    NoFreeLength {
+        /// Tendon number, from 1.
+        tendon: usize,
+        /// Its h (m).
+        h: f64,
+        /// The free length (m).
+        free: f64,
+    },
+    /// Newton iteration for the equilibrium did not converge.
+    #[error("static forward kinematics did not converge: |residual torque| = {residual:.3e} N.m after {iterations} iterations")]
+    NotConverged {
+        /// Iterations made.
+        iterations: usize,
+        /// Final residual torque (N.m).
+        residual: f64,
+    },
+    /// The equilibrium found is not stable (some tangent stiffness eigenvalue has real part <= 0).
+    #[error("the equilibrium found is unstable (tangent stiffness has an eigenvalue with real part {min_real:.3e} N.m/rad <= 0); with {taut} taut tendons")]
+    Unstable {
+        /// Smallest real part of the tangent stiffness eigenvalues (N.m/rad).
+        min_real: f64,
+        /// Number of taut tendons at the equilibrium.
+        taut: usize,
+    },
+}
+
+/// Unnormalised torque directions `w_n = R I_n x O_n` (m^2, F) of every tendon: `u_n = w_n / |w_n|`.
+#[inline]
+fn directions<'a>(layout: &'a Layout, rot: &'a Rotation3<f64>) -> impl Iterator<Item = Vec3> + 'a {
+    layout
+        .origins()
+        .iter()
+        .zip(layout.insertions())
+        .map(move |(o, i)| (rot * i).cross(o))
+}
+
+/// The null vector of `[w_1 w_2 w_3 w_4]` by cofactors: `n_j = (-1)^j det(W without column j)`, so that
+/// `sum_j n_j w_j = 0`. The 4-tendon tensions of eq. 8 are positive multiples of it (scaled per column).
+#[inline]
+fn null_vector4(w: &[Vec3; 4]) -> [f64; 4] {
+    [
+        w[1].dot(&w[2].cross(&w[3])),
+        -w[0].dot(&w[2].cross(&w[3])),
+        w[0].dot(&w[1].cross(&w[3])),
+        -w[0].dot(&w[1].cross(&w[2])),
+    ]
+}
+
+/// Force closure at orientation `rot` (eq. 8): tensions `t > 0` (all strictly positive) exist with
+/// `A t = 0`, and A has rank 3. Works for any N >= 4.
+///
+/// For N = 4 the null space of A is one-dimensional and the test is the sign of its cofactor vector
+/// (the paper's eq. 8 with `t_e > 0`, without a division). For N > 4 it is the dual test: no direction
+/// `v != 0` has `v . u_n <= 0` for every tendon; such a `v`, if any, lies along `u_i x u_j` for some
+/// pair (an extreme ray of the dual cone).
+pub fn force_closure(layout: &Layout, rot: &Rotation3<f64>) -> bool {
+    if layout.len() == 4 {
+        let mut w = [Vec3::zeros(); 4];
+        for (slot, d) in w.iter_mut().zip(directions(layout, rot)) {
+            *slot = d;
+        }
+        return force_closure4(&w);
+    }
+    let w: Vec<Vec3> = directions(layout, rot).collect();
+    force_closure_general(&w)
+}
+
+/// The N = 4 test on unnormalised directions.
+#[inline]
+pub fn force_closure4(w: &[Vec3; 4]) -> bool {
+    let n = null_vector4(w);
+    (n[0] > 0.0 && n[1] > 0.0 && n[2] > 0.0 && n[3] > 0.0)
+        || (n[0] < 0.0 && n[1] < 0.0 && n[2] < 0.0 && n[3] < 0.0)
+}
+
+/// The dual-cone test for any N (see [`force_closure`]).
+pub fn force_closure_general(w: &[Vec3]) -> bool {
+    let mut any_pair = false;
+    for i in 0..w.len() {
+        for j in (i + 1)..w.len() {
+            let v = w[i].cross(&w[j]);
+            let vn = v.norm();
+            if vn <= 1e-14 * w[i].norm() * w[j].norm() {
+                continue;
+            }
+            any_pair = true;
+            for s in [1.0, -1.0] {
+                let separates = w
+                    .iter()
+                    .all(|wk| s * v.dot(wk) <= 1e-12 * vn * wk.norm());
+                if separates {
+                    return false;
+                }
+            }
+        }
+    }
+    any_pair
+}
+
+/// The force-closure margin at `rot` (dimensionless, < 1): the signed distance from the origin to
+/// the boundary of the convex hull of the unit torque directions `u_n`. Positive exactly when the
+/// pose has force closure. With tensions summing to T, the tendons can then produce (and so resist)
+/// any torque of magnitude up to `margin * r * T` in every direction.
+pub fn closure_margin(layout: &Layout, rot: &Rotation3<f64>) -> f64 {
+    let n = layout.len();
+    let u: Vec<Vec3> = (0..n)
+        .map(|k| tendon_geometry(layout, rot, k).direction)
+        .collect();
+    let mut best = f64::INFINITY;
+    let mut found = false;
+    for i in 0..n {
+        for j in (i + 1)..n {
+            for k in (j + 1)..n {
+                let nrm = (u[j] - u[i]).cross(&(u[k] - u[i]));
+                let len = nrm.norm();
+                if len < 1e-12 {
+                    continue;
+                }
+                let nrm = nrm / len;
+                let d = nrm.dot(&u[i]);
+                let side: Vec<f64> = (0..n)
+                    .filter(|m| *m != i && *m != j && *m != k)
+                    .map(|m| nrm.dot(&u[m]) - d)
+                    .collect();
+                let tol = 1e-12;
+                let (dist, facet) = if side.iter().all(|s| *s <= tol) {
+                    (d, true) // inside is nrm.x <= d: origin is inside by d
+                } else if side.iter().all(|s| *s >= -tol) {
+                    (-d, true)
+                } else {
+                    (0.0, false)
+                };
+                if facet {
+                    found = true;
+                    best = best.min(dist);
+                }
+            }
+        }
+    }
+    if found {
+        best
+    } else {
+        -1.0
+    }
+}
+
+/// The minimum-pretension tension distribution (eqs. 9-10): tensions `t` (N) with `A t + load = 0`
+/// and `min_n t_n = t_min`, where `load` (N.m, F) is the torque that other causes apply to the ball
+/// (zero for the paper's eq. 9).
+///
+/// For N = 4 this is the paper's iterative method: pin an arbitrary tendon `e` at `t_min`, solve the
+/// remaining three from `t_r = P_r^-1 (-load - t_min f_e)` (eq. 9), and re-pin the tendon with the
+/// smallest tension until none is below `t_min` (at most N rounds: each round moves along the
+/// one-dimensional null space in the same direction). For N > 4, where `P_r` is not square, it is
+/// the same idea as a linear programme: the vertex of `{A t = -load, t >= t_min}` with the least total
+/// tension, found by enumerating which three tendons are free.
+pub fn min_pretension(
+    layout: &Layout,
+    rot: &Rotation3<f64>,
+    t_min: f64,
+    load: &Vec3,
+) -> Result<Vec<f64>, StaticsError> {
+    if !(t_min.is_finite() && t_min >= 0.0) {
+        return Err(StaticsError::BadMinTension(t_min));
+    }
+    for (name, v) in ["load_x", "load_y", "load_z"].iter().zip(load.iter()) {
+        if !v.is_finite() {
+            return Err(StaticsError::NotFinite {
+                name: name.to_string(),
+                value: *v,
+            });
+        }
+    }
+    if !force_closure(layout, rot) {
+        return Err(StaticsError::NoForceClosure);
+    }
+    let a = moment_arms(layout, rot);
+    let n = layout.len();
+    if n == 4 {
+        let mut e = 0usize;
+        for _ in 0..=n {
+            let t = solve_pinned(&a, &[e], t_min, load).ok_or(StaticsError::NoForceClosure)?;
+            let (imin, tmin_found) = t
+                .iter()
+                .enumerate()
+                .fold((0, f64::INFINITY), |acc, (i, v)| if *v < acc.1 { (i, *v) } else { acc });
+            if tmin_found >= t_min - 1e-12 * (1.0 + t_min) || imin == e {
+                return Ok(t);
+            }
+            e = imin;
+        }
+        return Err(StaticsError::NoForceClosure);
+    }
+    min_total_tension(&a, t_min, load).ok_or(StaticsError::NoForceClosure)
+}
+
+/// Tensions with the tendons in `pinned` at `t_min` and the other three solved from `A t = -load`
+/// (eq. 9 generalised). `None` when the free three are linearly dependent.
+fn solve_pinned(
+    a: &nalgebra::Matrix3xX<f64>,
+    pinned: &[usize],
+    t_min: f64,
+    load: &Vec3,
+) -> Option<Vec<f64>> {
+    let n = a.ncols();
+    let free: Vec<usize> = (0..n).filter(|i| !pinned.contains(i)).collect();
+    debug_assert_eq!(free.len(), 3);
+    let pr = Matrix3::from_columns(&[a.column(free[0]), a.column(free[1]), a.column(free[2])]);
+    let mut rhs = -load;
+    for &p in pinned {
+        rhs -= a.column(p) * t_min;
+    }
+    let tr = pr.lu().solve(&rhs)?;
+    let mut t = vec![t_min; n];
+    for (k, &f) in free.iter().enumerate() {
+        t[f] = tr[k];
+    }
+    Some(t)
+}
+
+/// The LP vertex with least total tension (N > 4).
+fn min_total_tension(a: &nalgebra::Matrix3xX<f64>, t_min: f64, load: &Vec3) -> Option<Vec<f64>> {
+    let n = a.ncols();
+    let mut best: Option<(f64, Vec<f64>)> = None;
+    for i in 0..n {
+        for j in (i + 1)..n {
+            for k in (j + 1)..n {
+                let pinned: Vec<usize> = (0..n).filter(|m| ![i, j, k].contains(m)).collect();
+                let Some(t) = solve_pinned(a, &pinned, t_min, load) else {
+                    continue;
+                };
+                if t.iter().all(|v| *v >= t_min - 1e-9 * (1.0 + t_min)) {
+                    let total: f64 = t.iter().sum();
+                    if best.as_ref().is_none_or(|(b, _)| total < *b) {
+                        best = Some((total, t));
+                    }
+                }
+            }
+        }
+    }
+    best.map(|(_, t)| t.into_iter().map(|v| v.max(t_min)).collect())
+}
+
+/// Options of [`static_forward_kinematics`].
+#[derive(Debug, Clone, Copy)]
+pub struct FkOptions {
+    /// Converged when the residual torque is below this (N.m).
+    pub torque_tolerance: f64,
+    /// Iteration limit.
+    pub max_iterations: usize,
+    /// Starting orientation (identity when `None`).
+    pub initial: Option<UnitQuaternion<f64>>,
+}
+
+impl Default for FkOptions {
+    fn default() -> Self {
+        FkOptions {
+            torque_tolerance: 1e-12,
+            max_iterations: 200,
+            initial: None,
+        }
+    }
+}
+
+/// A static equilibrium.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Equilibrium {
+    /// Orientation (M to F), `w >= 0`.
+    pub q: UnitQuaternion<f64>,
+    /// Its angles `[theta1, theta2, theta3]` (rad).
+    pub theta: [f64; 3],
+    /// Tendon tensions (N).
+    pub tensions: Vec<f64>,
+    /// Which tendons are slack (`s_n <= 0`, zero tension).
+    pub slack: Vec<bool>,
+    /// Final residual torque `|A t + tau_ext + tau_g|` (N.m).
+    pub residual: f64,
+    /// Iterations used.
+    pub iterations: usize,
+}
+
+/// The residual torque `A t + tau_ext + tau_g` (N.m, F) at `rot` and its derivative with respect to a
+/// rotation increment `delta` in F (`R <- exp([delta]x) R`), N.m/rad.
+fn residual_and_jacobian(model: &Model, rot: &Rotation3<f64>, h: &[f64], tau_ext: &Vec3) -> (Vec3, Mat3, Vec<f64>) {
+    let p = model.params();
+    let layout = model.layout();
+    let r = layout.radius();
+    let l0 = model.rest_lengths();
+    let mut f = *tau_ext;
+    let mut jac = Mat3::zeros();
+    let mut ts = Vec::with_capacity(layout.len());
+    for n in 0..layout.len() {
+        let g = tendon_geometry(layout, rot, n);
+        let k = stiffness(p.ea, p.l_route, l0[n], h[n]);
+        let s = stretch(h[n], l0[n], g.arc_length);
+        let t = tension(k, s);
+        ts.push(t);
+        if s > 0.0 {
+            let u = g.direction;
+            f += u * (r * t);
+            let wn = g.sin_phi * r * r;
+            let o = layout.origins()[n];
+            let du = (Mat3::identity() - u * u.transpose()) * skew(&o) * skew(&g.insertion_f) / wn;
+            jac += -(u * u.transpose()) * (k * r * r) + du * (r * t);
+        }
+    }
+    let mg = p.gravity * p.link_mass;
+    let rc = rot * p.com;
+    f += rc.cross(&mg);
+    jac += skew(&mg) * skew(&rc);
+    (f, jac, ts)
+}
+
+/// Static forward kinematics: the equilibrium orientation and tensions for actuator positions `h`
+/// (m) and an external torque `tau_ext` (N.m, F), with the model's gravity load.
+///
+/// The paper notes that no closed form exists (section II.A). This solves `A(R) t(R) + tau_ext +
+/// tau_g(R) = 0` on SO(3) by Levenberg-Marquardt-damped Newton steps with the analytic tangent
+/// stiffness, then checks that the equilibrium is stable. It never returns a wrong pose: without
+/// convergence, or at an unstable equilibrium, it returns an error.
+pub fn static_forward_kinematics(
+    model: &Model,
+    h: &[f64],
+    tau_ext: &Vec3,
+    opts: &FkOptions,
+) -> Result<Equilibrium, StaticsError> {
+    let layout = model.layout();
+    if h.len() != layout.len() {
+        return Err(StaticsError::WrongLength {
+            expected: layout.len(),
+            got: h.len(),
+        });
+    }
+    for (i, v) in h.iter().enumerate() {
+        if !v.is_finite() {
+            return Err(StaticsError::NotFinite {
+                name: format!("h{}", i + 1),
+                value: *v,
+            });
+        }
+        let free = crate::mechanics::free_length(model.params().l_route, model.rest_lengths()[i], *v);
+        if free <= 0.0 {
+            return Err(StaticsError::NoFreeLength {
+                tendon: i + 1,
+                h: *v,
+                free,
+            });
+        }
+    }
+    for (name, v) in ["tau_ext_x", "tau_ext_y", "tau_ext_z"].iter().zip(tau_ext.iter()) {
+        if !v.is_finite() {
+            return Err(StaticsError::NotFinite {
+                name: name.to_string(),
+                value: *v,
+            });
+        }
+    }
+    let mut q = opts.initial.unwrap_or_else(UnitQuaternion::identity);
+    let mut rot = q.to_rotation_matrix();
+    let (mut f, mut jac, mut ts) = residual_and_jacobian(model, &rot, h, tau_ext);
+    let mut mu = 1e-6 * (jac.norm() + 1e-12);
+    let mut iterations = 0;
+    while f.norm() > opts.torque_tolerance {
+        if iterations >= opts.max_iterations {
+            return Err(StaticsError::NotConverged {
+                iterations,
+                residual: f.norm(),
+            });
+        }
+        iterations += 1;
+        // Levenberg-Marquardt: (J^T J + mu I) delta = -J^T f
+        let jtj = jac.transpose() * jac;
+        let rhs = -(jac.transpose() * f);
+        let mut accepted = false;
+        for _ in 0..40 {
+            let m = jtj + Mat3::identity() * mu;
+            let Some(mut delta) = m.cholesky().map(|c| c.solve(&rhs)) else {
+                mu *= 10.0;
+                continue;
+            };
+            let dn = delta.norm();
+            if dn > 0.5 {
+                delta *= 0.5 / dn;
+            }
+            let q_new = UnitQuaternion::from_scaled_axis(delta) * q;
+            let rot_new = q_new.to_rotation_matrix();
+            let (f_new, jac_new, ts_new) = residual_and_jacobian(model, &rot_new, h, tau_ext);
+            if f_new.norm() < f.norm() {
+                q = q_new;
+                rot = rot_new;
+                f = f_new;
+                jac = jac_new;
+                ts = ts_new;
+                mu = (mu / 10.0).max(1e-300);
+                accepted = true;
+                break;
+            }
+            mu *= 10.0;
+        }
+        if !accepted {
+            return Err(StaticsError::NotConverged {
+                iterations,
+                residual: f.norm(),
+            });
+        }
+    }
+    let _ = rot;
+    // Stability: the tangent stiffness K = -df/ddelta must have eigenvalues with positive real parts.
+    let k = -jac;
+    let min_real = k
+        .complex_eigenvalues()
+        .iter()
+        .map(|c| c.re)
+        .fold(f64::INFINITY, f64::min);
+    let slack: Vec<bool> = ts.iter().map(|t| *t <= 0.0).collect();
+    let taut = slack.iter().filter(|s| !**s).count();
+    let scale = k.norm();
+    if !(min_real > 1e-9 * scale) {
+        return Err(StaticsError::Unstable { min_real, taut });
+    }
+    let q = canonical(q);
+    Ok(Equilibrium {
+        theta: angles_from_quaternion(&q),
+        q,
+        tensions: ts,
+        slack,
+        residual: f.norm(),
+        iterations,
+    })
+}
