@@ -10,7 +10,10 @@
 //! Run: `cargo run --release --example choose_default_layout`
 
 use tendon_joint::kinematics::singularity_margin;
-use tendon_joint::layout::{PROTOTYPE_INSERTION_POLAR_DEG, PROTOTYPE_ORIGIN_POLAR_DEG, PROTOTYPE_RADIUS, PROTOTYPE_TWIST_DEG};
+use tendon_joint::layout::{
+    PROTOTYPE_INSERTION_POLAR_DEG, PROTOTYPE_ORIGIN_POLAR_DEG, PROTOTYPE_RADIUS,
+    PROTOTYPE_TWIST_DEG,
+};
 use tendon_joint::rotation::rotation_from_angles;
 use tendon_joint::statics::closure_margin;
 use tendon_joint::Layout;
@@ -44,7 +47,11 @@ const TWIST: (i32, i32) = (5, 85);
 
 /// Best (closure, singularity, origin polar, insertion polar, twist) on a grid of `step` deg within
 /// `centre +/- half` (clipped to the bounds above).
-fn search(step: i32, centre: Option<(i32, i32, i32)>, half: i32) -> Option<(f64, f64, i32, i32, i32)> {
+fn search(
+    step: i32,
+    centre: Option<(i32, i32, i32)>,
+    half: i32,
+) -> Option<(f64, f64, i32, i32, i32)> {
     let range = |bounds: (i32, i32), c: Option<i32>| match c {
         Some(c) => ((c - half).max(bounds.0), (c + half).min(bounds.1)),
         None => bounds,

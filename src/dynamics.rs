@@ -5,12 +5,25 @@
 //! dq/dt = 0.5 (0, omega) * q
 //! ```
 //!
-//! The state is the unit quaternion q (M to F) and omega (rad/s, in F); the simulation never
-//! integrates Euler angles. The integrator is an embedded Runge-Kutta 5(4) pair (Dormand-Prince)
-//! with a PI step-size controller: the error control keeps it inside its stability region for the
-//! stiff tendon modes and shortens the steps where a tendon goes slack or taut (the tension's
-//! derivative jumps there). `q` is projected back to unit norm at the end of each call of [`Model::step`]. The choice
-//! was made by measurement (README, "Integrator").
+//! (contract section 3; eq. 7 of the paper with the gyroscopic term, damping, gravity and an external
+//! torque). The state is the unit quaternion q (M to F) and omega (rad/s, in F); the simulation never
+//! integrates Euler angles.
+//!
+//! # Integrators
+//!
+//! The tendon modes are stiff (|lambda| ~ 2000-3000 1/s for the prototype) while the commanded motion
+//! is slow. [`Method::Rodas4`] is the L-stable, stiffly accurate Rosenbrock method
+//! of order 4(3) of Hairer & Wanner (rodas.f), with the Jacobian of the right-hand side formed once
+//! per step (q columns by finite differences, omega columns analytically). Its step is limited by
+//! accuracy, not stability, and the error control shortens it where a tendon goes slack or taut (the
+//! tension's derivative jumps there). [`Method::Dopri5`], the explicit Dormand-Prince 5(4) pair with a
+//! PI controller, stays selectable ([`crate::Tolerance::method`]); it is stability-limited to steps
+//! of about 1 ms on the prototype, but its steps are cheaper. The default, [`Method::Auto`], picks the
+//! measured winner: RODAS4 for smooth inputs ([`Model::advance`]) at `rtol >= 1e-3`, DOPRI5 for
+//! held inputs ([`Model::step`]) and tighter tolerances. `q` is projected back to unit norm at the end of each call of
+//! [`Model::step`] / [`Model::advance`]. Both are deterministic: the result depends only on the state
+//! (including [`State::step_hint`]), the inputs and dt. The choice was made by measurement
+//! (`cargo run --release --example integrator_study`).
 
 use crate::kinematics::tendon_geometry;
 use crate::mechanics::{free_length, stiffness, stretch, tension};
@@ -133,7 +146,29 @@ struct Drive {
 }
 
 type Drives = SmallVec<[Drive; 8]>;
+
+/// The integration method ([`crate::Tolerance::method`]).
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
+)]
+pub enum Method {
+    /// The measured winner for each case (`cargo run --release --example integrator_study`):
+    /// [`Method::Rodas4`] for [`Model::advance`] (smooth inputs) at `rtol >= 1e-3`, where its
+    /// steps are no longer limited by the stiff modes; [`Method::Dopri5`] otherwise (held inputs
+    /// restart a tendon transient at every call, and tight tolerances limit both methods by
+    /// accuracy, where DOPRI5's cheaper steps win).
+    #[default]
+    Auto,
+    /// Rosenbrock RODAS4 (order 4(3), L-stable, stiffly accurate): steps over the stiff tendon modes.
+    Rodas4,
+    /// Explicit Dormand-Prince 5(4) with PI step control: stability-limited on stiff tendons.
+    Dopri5,
+}
 type Y = [f64; 7];
+
+/// [`Method::Auto`] uses RODAS4 in [`Model::advance`] from this relative tolerance up (measured
+/// crossover on the README benchmark: DOPRI5 is faster at 1e-4, RODAS4 at 1e-3).
+pub const AUTO_RODAS_RTOL: f64 = 1e-3;
 
 /// Maximum accepted + rejected internal steps in one call of [`Model::step`].
 pub const MAX_INTERNAL_STEPS: u32 = 10_000_000;
@@ -163,7 +198,10 @@ impl Model {
                 got: inputs.h.len(),
             });
         }
-        for (name, v) in ["tau_ext_x", "tau_ext_y", "tau_ext_z"].iter().zip(inputs.tau_ext.iter()) {
+        for (name, v) in ["tau_ext_x", "tau_ext_y", "tau_ext_z"]
+            .iter()
+            .zip(inputs.tau_ext.iter())
+        {
             if !v.is_finite() {
                 return Err(StepError::NotFinite {
                     name: name.to_string(),
@@ -220,8 +258,7 @@ impl Model {
     #[inline(always)]
     fn rhs(&self, y: &Y, drives: &Drives, tau_ext: &Vec3) -> Y {
         let p = &self.params;
-        let qr = Quaternion::new(y[0], y[1], y[2], y[3]);
-        let rm = UnitQuaternion::new_normalize(qr).to_rotation_matrix().into_inner();
+        let rm = rotation_matrix(y);
         let omega = Vec3::new(y[4], y[5], y[6]);
         let mut tau = self.tendon_torque(&rm, drives) + tau_ext - p.damping.component_mul(&omega);
         if p.link_mass != 0.0 {
@@ -233,8 +270,17 @@ impl Model {
         }
         let domega = rm * (self.inertia_inv * (rm.transpose() * tau));
         // dq/dt = 0.5 (0, omega) * q  (omega in F: left multiplication)
-        let dq = Quaternion::from_parts(0.0, omega) * qr * 0.5;
-        [dq.w, dq.i, dq.j, dq.k, domega.x, domega.y, domega.z]
+        let (w, qx, qy, qz) = (y[0], y[1], y[2], y[3]);
+        let (ox, oy, oz) = (0.5 * omega.x, 0.5 * omega.y, 0.5 * omega.z);
+        [
+            -(ox * qx + oy * qy + oz * qz),
+            w * ox + (oy * qz - oz * qy),
+            w * oy + (oz * qx - ox * qz),
+            w * oz + (ox * qy - oy * qx),
+            domega.x,
+            domega.y,
+            domega.z,
+        ]
     }
 
     /// Model exchange: `dy/dt` for `y = [q_w, q_x, q_y, q_z, omega_x, omega_y, omega_z]` at the given
@@ -305,40 +351,383 @@ impl Model {
     /// tolerance. Accurate for any dt (tested from 1e-5 s to 0.1 s): the internal steps adapt, and
     /// how a run is cut into calls changes the result only within the tolerance. On error the state is
     /// left unchanged.
-    pub fn step(&self, state: &mut State, dt: f64, inputs: &Inputs) -> Result<StepReport, StepError> {
+    pub fn step(
+        &self,
+        state: &mut State,
+        dt: f64,
+        inputs: &Inputs,
+    ) -> Result<StepReport, StepError> {
         if !(dt.is_finite() && dt > 0.0) {
             return Err(StepError::BadStep(dt));
         }
-        let drives = self.drives(inputs)?;
+        let mut drives = self.drives(inputs)?;
+        self.run_integrator(state, dt, &Held, &mut drives, inputs.tau_ext)
+    }
+
+    /// Advances `state` by `dt` (s) with actuator positions and external torque that vary within
+    /// the step, as given by `signal` (evaluated at every stage of the integrator; times are absolute,
+    /// from `state.time`). Use it for smooth commands: the error control then takes long steps where
+    /// a held input would excite the tendon modes at every hold. On error the state is unchanged.
+    pub fn advance<S: InputSignal>(
+        &self,
+        state: &mut State,
+        dt: f64,
+        signal: &S,
+    ) -> Result<StepReport, StepError> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(StepError::BadStep(dt));
+        }
+        let n = self.n_tendons();
+        let mut inputs = Inputs::zeros(n);
+        for t in [state.time, state.time + 0.5 * dt, state.time + dt] {
+            signal.h(t, &mut inputs.h);
+            inputs.tau_ext = signal.tau_ext(t);
+            self.check_inputs(&inputs)?;
+        }
+        let mut drives = self.drives(&inputs)?;
+        self.run_integrator(state, dt, &Signal(signal), &mut drives, inputs.tau_ext)
+    }
+
+    fn run_integrator<E: Excite>(
+        &self,
+        state: &mut State,
+        dt: f64,
+        e: &E,
+        drives: &mut Drives,
+        mut tau: Vec3,
+    ) -> Result<StepReport, StepError> {
         let y0 = pack(state);
         check_state(&y0)?;
         let (y, hint, report) =
-            self.integrate(y0, state.time, dt, state.step_hint, &drives, &inputs.tau_ext)?;
+            self.integrate(y0, state.time, dt, state.step_hint, e, drives, &mut tau)?;
         // project back onto unit quaternions (dq/dt = 0.5 (0, omega) q preserves |q| exactly, so this
         // removes only the integrator's round-off and truncation drift)
-        let q = UnitQuaternion::new_normalize(Quaternion::new(y[0], y[1], y[2], y[3]));
-        state.q = q;
+        state.q = UnitQuaternion::new_normalize(Quaternion::new(y[0], y[1], y[2], y[3]));
         state.omega = Vec3::new(y[4], y[5], y[6]);
         state.time += dt;
         state.step_hint = hint;
         Ok(report)
     }
 
+    /// Dispatches to the integrator chosen by [`crate::Tolerance::method`].
     #[allow(clippy::too_many_arguments)]
-    fn integrate(
+    fn integrate<E: Excite>(
+        &self,
+        y: Y,
+        t0: f64,
+        dt: f64,
+        hint: f64,
+        e: &E,
+        drives: &mut Drives,
+        tau: &mut Vec3,
+    ) -> Result<(Y, f64, StepReport), StepError> {
+        let tol = self.params.tolerance;
+        let rodas = match tol.method {
+            Method::Auto => E::VARYING && tol.rtol >= AUTO_RODAS_RTOL,
+            Method::Rodas4 => true,
+            Method::Dopri5 => false,
+        };
+        if rodas {
+            self.integrate_rodas(y, t0, dt, hint, e, drives, tau)
+        } else {
+            self.integrate_dopri(y, t0, dt, hint, e, drives, tau)
+        }
+    }
+
+    /// The Jacobian `df/dy` of [`Model::rhs`] at `y` (with `f0 = f(y)`). `d(domega)/dq` by forward
+    /// differences along the three rotations `q -> q + (delta/2) (0, e_j) * q` (3 evaluations; they
+    /// carry the tendon stiffness, whose derivative jumps where a tendon goes slack), mapped to q by
+    /// `dphi = 2 vec(dq * conj(q)) / |q|^2` (the rotation ignores |q|); everything else analytically
+    /// (dq/dq = 0.5 L(omega), dq/domega, damping and the gyroscopic term).
+    fn jacobian(&self, y: &Y, f0: &Y, drives: &Drives, tau_ext: &Vec3) -> [[f64; 7]; 7] {
+        let mut jac = [[0.0; 7]; 7];
+        let (w, qv) = (y[0], Vec3::new(y[1], y[2], y[3]));
+        let mut g = Mat3::zeros(); // d(domega)/dphi, phi a small rotation in F
+        for j in 0..3 {
+            let mut e = Vec3::zeros();
+            e[j] = 0.5 * SQRT_EPS;
+            // (0, e) * q = (-e . qv, w e + e x qv)
+            let v = e * w + e.cross(&qv);
+            let yp = [
+                w - e.dot(&qv),
+                qv.x + v.x,
+                qv.y + v.y,
+                qv.z + v.z,
+                y[4],
+                y[5],
+                y[6],
+            ];
+            let fp = self.rhs(&yp, drives, tau_ext);
+            for i in 0..3 {
+                g[(i, j)] = (fp[4 + i] - f0[4 + i]) / SQRT_EPS;
+            }
+        }
+        // dphi/dq (3x4): columns -qv (for q_w) and w e_i + qv x e_i (for q_i), times 2/|q|^2
+        let s2 = 2.0 / (w * w + qv.norm_squared());
+        let mut pm = nalgebra::Matrix3x4::<f64>::zeros();
+        pm.set_column(0, &(-qv * s2));
+        for i in 0..3 {
+            let mut e = Vec3::zeros();
+            e[i] = 1.0;
+            pm.set_column(1 + i, &((e * w + qv.cross(&e)) * s2));
+        }
+        let dwq = g * pm;
+        let (ox, oy, oz) = (0.5 * y[4], 0.5 * y[5], 0.5 * y[6]);
+        let lq = [
+            [0.0, -ox, -oy, -oz],
+            [ox, 0.0, -oz, oy],
+            [oy, oz, 0.0, -ox],
+            [oz, -oy, ox, 0.0],
+        ];
+        for i in 0..4 {
+            jac[i][..4].copy_from_slice(&lq[i]);
+        }
+        for i in 0..3 {
+            for j in 0..4 {
+                jac[4 + i][j] = dwq[(i, j)];
+            }
+        }
+        // dq/domega: d/domega_j of 0.5 (0, omega) * q = 0.5 (-qv_j, q_w e_j + e_j x qv)
+        let p = &self.params;
+        let rm = rotation_matrix(y);
+        let jf = rm * p.inertia * rm.transpose();
+        let jf_inv = rm * self.inertia_inv * rm.transpose();
+        let omega = Vec3::new(y[4], y[5], y[6]);
+        // d tau / d omega = -B - ([omega]x J_F - [J_F omega]x)
+        let mut dtau = -Mat3::from_diagonal(&p.damping);
+        if p.gyroscopic {
+            dtau -= omega.cross_matrix() * jf - (jf * omega).cross_matrix();
+        }
+        let dw = jf_inv * dtau;
+        for j in 0..3 {
+            let mut ej = Vec3::zeros();
+            ej[j] = 1.0;
+            let v = ej * y[0] + ej.cross(&qv);
+            jac[0][4 + j] = -0.5 * qv[j];
+            jac[1][4 + j] = 0.5 * v.x;
+            jac[2][4 + j] = 0.5 * v.y;
+            jac[3][4 + j] = 0.5 * v.z;
+            for i in 0..3 {
+                jac[4 + i][4 + j] = dw[(i, j)];
+            }
+        }
+        jac
+    }
+
+    /// The error-controlled RODAS4 loop (Hairer & Wanner II, section IV.7; the `rodas.f` method 1
+    /// coefficients): 6 stages, order 4 with an embedded order-3 solution, L-stable and stiffly
+    /// accurate, so the stiff tendon modes (|lambda| ~ 2000 1/s) are damped for any step instead of
+    /// limiting it. One Jacobian per accepted step point (reused after a rejection there).
+    #[allow(clippy::too_many_arguments)]
+    fn integrate_rodas<E: Excite>(
         &self,
         mut y: Y,
         t0: f64,
         dt: f64,
         hint: f64,
-        drives: &Drives,
-        tau_ext: &Vec3,
+        e: &E,
+        drives: &mut Drives,
+        tau: &mut Vec3,
     ) -> Result<(Y, f64, StepReport), StepError> {
         let tol = self.params.tolerance;
         let mut rep = StepReport::default();
         let mut h = if hint > 0.0 { hint } else { dt.min(1e-4) };
         let mut t = 0.0;
-        let mut k1 = self.rhs(&y, drives, tau_ext);
+        let mut proposal = h;
+        let mut point: Option<([[f64; 7]; 7], Y, Y)> = None;
+        let mut rejected_here = false;
+        while t < dt {
+            let remaining = dt - t;
+            let last = h >= remaining * (1.0 - 1e-12);
+            let hs = if last { remaining } else { h };
+            let (jac, f0, ft) = match point {
+                Some(p) => p,
+                None => {
+                    let tt = t0 + t;
+                    if E::VARYING {
+                        e.set(self, tt, drives, tau);
+                    }
+                    let f0 = self.rhs(&y, drives, tau);
+                    let jac = self.jacobian(&y, &f0, drives, tau);
+                    rep.evaluations += 4;
+                    let mut ft = [0.0; 7];
+                    if E::VARYING {
+                        // df/dt by a forward difference in time (the signal moves the drives)
+                        let d = ((tt + 1e-6) - tt).max(f64::MIN_POSITIVE);
+                        e.set(self, tt + d, drives, tau);
+                        let fp = self.rhs(&y, drives, tau);
+                        rep.evaluations += 1;
+                        for i in 0..7 {
+                            ft[i] = (fp[i] - f0[i]) / d;
+                        }
+                    }
+                    let p = (jac, f0, ft);
+                    point = Some(p);
+                    p
+                }
+            };
+            let step = self.rodas_step(e, t0 + t, &y, &f0, &jac, &ft, hs, drives, tau, &tol);
+            rep.evaluations += 5;
+            match step {
+                Some((y_new, err)) if err <= 1.0 => {
+                    let fac = (0.9 * err.max(1e-10).powf(-0.25)).clamp(0.2, 6.0);
+                    let fac = if rejected_here { fac.min(1.0) } else { fac };
+                    proposal = hs * fac;
+                    t = if last { dt } else { t + hs };
+                    y = y_new;
+                    point = None;
+                    rejected_here = false;
+                    rep.accepted += 1;
+                    if last && hs < h {
+                        proposal = proposal.max(h);
+                    }
+                    h = proposal;
+                }
+                other => {
+                    rep.rejected += 1;
+                    rejected_here = true;
+                    let fac = match other {
+                        Some((_, err)) if err.is_finite() => {
+                            (0.9 * err.powf(-0.25)).clamp(0.1, 0.5)
+                        }
+                        _ => 0.1,
+                    };
+                    h = hs * fac;
+                }
+            }
+            if rep.accepted + rep.rejected > MAX_INTERNAL_STEPS
+                || h < 1e-14 * (1.0 + (t0 + t).abs())
+            {
+                return Err(StepError::StepTooSmall {
+                    time: t0 + t,
+                    step: h,
+                });
+            }
+        }
+        Ok((y, proposal, rep))
+    }
+
+    /// One RODAS4 step of size `h` from `y` at absolute time `t`: the new state and the scaled RMS
+    /// norm of the embedded error; `None` when `I/(h gamma) - J` is singular.
+    #[allow(clippy::too_many_arguments, clippy::excessive_precision)]
+    fn rodas_step<E: Excite>(
+        &self,
+        e: &E,
+        t: f64,
+        y: &Y,
+        f0: &Y,
+        jac: &[[f64; 7]; 7],
+        ft: &Y,
+        h: f64,
+        drives: &mut Drives,
+        tau_ext: &mut Vec3,
+        tol: &crate::Tolerance,
+    ) -> Option<(Y, f64)> {
+        const GAMMA: f64 = 0.25;
+        const C: [f64; 3] = [0.386, 0.21, 0.63];
+        const D: [f64; 4] = [0.25, -0.1043, 0.1035, -0.3620000000000023e-01];
+        const A21: f64 = 1.544;
+        const A31: f64 = 0.9466785280815826;
+        const A32: f64 = 0.2557011698983284;
+        const A41: f64 = 0.3314825187068521e+01;
+        const A42: f64 = 0.2896124015972201e+01;
+        const A43: f64 = 0.9986419139977817;
+        const A51: f64 = 0.1221224509226641e+01;
+        const A52: f64 = 0.6019134481288629e+01;
+        const A53: f64 = 0.1253708332932087e+02;
+        const A54: f64 = -0.6878860361058950;
+        const C21: f64 = -0.5668800000000000e+01;
+        const C31: f64 = -0.2430093356833875e+01;
+        const C32: f64 = -0.2063599157091915;
+        const C41: f64 = -0.1073529058151375;
+        const C42: f64 = -0.9594562251023355e+01;
+        const C43: f64 = -0.2047028614809616e+02;
+        const C51: f64 = 0.7496443313967647e+01;
+        const C52: f64 = -0.1024680431464352e+02;
+        const C53: f64 = -0.3399990352819905e+02;
+        const C54: f64 = 0.1170890893206160e+02;
+        const C61: f64 = 0.8083246795921522e+01;
+        const C62: f64 = -0.7981132988064893e+01;
+        const C63: f64 = -0.3152159432874371e+02;
+        const C64: f64 = 0.1631930543123136e+02;
+        const C65: f64 = -0.6058818238834054e+01;
+        let mut m = [[0.0; 7]; 7];
+        let fac = 1.0 / (h * GAMMA);
+        for i in 0..7 {
+            for j in 0..7 {
+                m[i][j] = -jac[i][j];
+            }
+            m[i][i] += fac;
+        }
+        let lu = Lu7::new(m)?;
+        let at = |c: f64, drives: &mut Drives, tau: &mut Vec3| {
+            if E::VARYING {
+                e.set(self, t + c * h, drives, tau);
+            }
+        };
+        let hi = 1.0 / h;
+        let u1 = lu.solve(comb7(|i| f0[i] + h * D[0] * ft[i]));
+        let y2 = comb7(|i| y[i] + A21 * u1[i]);
+        at(C[0], drives, tau_ext);
+        let f = self.rhs(&y2, drives, tau_ext);
+        let u2 = lu.solve(comb7(|i| f[i] + hi * C21 * u1[i] + h * D[1] * ft[i]));
+        let y3 = comb7(|i| y[i] + A31 * u1[i] + A32 * u2[i]);
+        at(C[1], drives, tau_ext);
+        let f = self.rhs(&y3, drives, tau_ext);
+        let u3 = lu.solve(comb7(|i| {
+            f[i] + hi * (C31 * u1[i] + C32 * u2[i]) + h * D[2] * ft[i]
+        }));
+        let y4 = comb7(|i| y[i] + A41 * u1[i] + A42 * u2[i] + A43 * u3[i]);
+        at(C[2], drives, tau_ext);
+        let f = self.rhs(&y4, drives, tau_ext);
+        let u4 = lu.solve(comb7(|i| {
+            f[i] + hi * (C41 * u1[i] + C42 * u2[i] + C43 * u3[i]) + h * D[3] * ft[i]
+        }));
+        let y5 = comb7(|i| y[i] + A51 * u1[i] + A52 * u2[i] + A53 * u3[i] + A54 * u4[i]);
+        at(1.0, drives, tau_ext);
+        let f = self.rhs(&y5, drives, tau_ext);
+        let u5 = lu.solve(comb7(|i| {
+            f[i] + hi * (C51 * u1[i] + C52 * u2[i] + C53 * u3[i] + C54 * u4[i])
+        }));
+        let y6 = comb7(|i| y5[i] + u5[i]);
+        let f = self.rhs(&y6, drives, tau_ext);
+        let u6 = lu.solve(comb7(|i| {
+            f[i] + hi * (C61 * u1[i] + C62 * u2[i] + C63 * u3[i] + C64 * u4[i] + C65 * u5[i])
+        }));
+        let yn = comb7(|i| y6[i] + u6[i]);
+        let mut acc = 0.0;
+        for i in 0..7 {
+            let sc = tol.atol + tol.rtol * y[i].abs().max(yn[i].abs());
+            acc += (u6[i] / sc) * (u6[i] / sc);
+        }
+        let err = (acc / 7.0).sqrt();
+        if yn.iter().all(|v| v.is_finite()) {
+            Some((yn, if err.is_finite() { err } else { f64::INFINITY }))
+        } else {
+            Some((yn, f64::INFINITY))
+        }
+    }
+
+    /// The error-controlled Dormand-Prince 5(4) loop ([`Method::Dopri5`]).
+    #[allow(clippy::too_many_arguments)]
+    fn integrate_dopri<E: Excite>(
+        &self,
+        mut y: Y,
+        t0: f64,
+        dt: f64,
+        hint: f64,
+        e: &E,
+        drives: &mut Drives,
+        tau: &mut Vec3,
+    ) -> Result<(Y, f64, StepReport), StepError> {
+        let tol = self.params.tolerance;
+        let mut rep = StepReport::default();
+        let mut h = if hint > 0.0 { hint } else { dt.min(1e-4) };
+        let mut t = 0.0;
+        if E::VARYING {
+            e.set(self, t0, drives, tau);
+        }
+        let mut k1 = self.rhs(&y, drives, tau);
         rep.evaluations += 1;
         let mut err_prev: f64 = 1e-4;
         let mut proposal = h;
@@ -346,7 +735,7 @@ impl Model {
             let remaining = dt - t;
             let last = h >= remaining * (1.0 - 1e-12);
             let hs = if last { remaining } else { h };
-            let (y_new, k7, err) = self.dopri_step(&y, &k1, hs, drives, tau_ext, &tol);
+            let (y_new, k7, err) = self.dopri_step(e, t0 + t, &y, &k1, hs, drives, tau, &tol);
             rep.evaluations += 6;
             if !err.is_finite() {
                 return Err(StepError::StepTooSmall {
@@ -356,7 +745,8 @@ impl Model {
             }
             if err <= 1.0 {
                 // PI controller (Hairer, Norsett & Wanner II.4), beta = 0.04
-                let fac = (0.9 * err.max(1e-10).powf(-0.7 / 5.0) * err_prev.powf(0.4 / 5.0)).clamp(0.2, 5.0);
+                let fac = (0.9 * err.max(1e-10).powf(-0.7 / 5.0) * err_prev.powf(0.4 / 5.0))
+                    .clamp(0.2, 5.0);
                 err_prev = err.max(1e-4);
                 proposal = hs * fac;
                 t = if last { dt } else { t + hs };
@@ -370,10 +760,16 @@ impl Model {
                 h = proposal;
             } else {
                 rep.rejected += 1;
+                if E::VARYING {
+                    // k1 stays valid, but the drives were moved to later stages: restore them
+                    e.set(self, t0 + t, drives, tau);
+                }
                 let fac = (0.9 * err.powf(-0.2)).clamp(0.1, 1.0);
                 h = hs * fac;
             }
-            if rep.accepted + rep.rejected > MAX_INTERNAL_STEPS || h < 1e-14 * (1.0 + (t0 + t).abs()) {
+            if rep.accepted + rep.rejected > MAX_INTERNAL_STEPS
+                || h < 1e-14 * (1.0 + (t0 + t).abs())
+            {
                 return Err(StepError::StepTooSmall {
                     time: t0 + t,
                     step: h,
@@ -386,8 +782,19 @@ impl Model {
     /// One Dormand-Prince 5(4) step: the 5th-order solution, the derivative there (FSAL) and the
     /// scaled RMS error norm.
     #[inline(always)]
-    fn dopri_step(&self, y: &Y, k1: &Y, h: f64, drives: &Drives, tau_ext: &Vec3, tol: &crate::Tolerance) -> (Y, Y, f64) {
-        const C2: f64 = 1.0 / 5.0;
+    #[allow(clippy::too_many_arguments)]
+    fn dopri_step<E: Excite>(
+        &self,
+        e: &E,
+        t: f64,
+        y: &Y,
+        k1: &Y,
+        h: f64,
+        drives: &mut Drives,
+        tau_ext: &mut Vec3,
+        tol: &crate::Tolerance,
+    ) -> (Y, Y, f64) {
+        const C: [f64; 6] = [1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0];
         const A21: f64 = 1.0 / 5.0;
         const A31: f64 = 3.0 / 40.0;
         const A32: f64 = 9.0 / 40.0;
@@ -414,28 +821,132 @@ impl Model {
         const E5: f64 = -17253.0 / 339200.0;
         const E6: f64 = 22.0 / 525.0;
         const E7: f64 = -1.0 / 40.0;
-        let _ = C2;
-        let comb = |f: &dyn Fn(usize) -> f64| -> Y { std::array::from_fn(f) };
-        let y2 = comb(&|i| y[i] + h * A21 * k1[i]);
+        let at = |c: f64, drives: &mut Drives, tau: &mut Vec3| {
+            if E::VARYING {
+                e.set(self, t + c * h, drives, tau);
+            }
+        };
+        let y2 = comb7(|i| y[i] + h * A21 * k1[i]);
+        at(C[0], drives, tau_ext);
         let k2 = self.rhs(&y2, drives, tau_ext);
-        let y3 = comb(&|i| y[i] + h * (A31 * k1[i] + A32 * k2[i]));
+        let y3 = comb7(|i| y[i] + h * (A31 * k1[i] + A32 * k2[i]));
+        at(C[1], drives, tau_ext);
         let k3 = self.rhs(&y3, drives, tau_ext);
-        let y4 = comb(&|i| y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i]));
+        let y4 = comb7(|i| y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i]));
+        at(C[2], drives, tau_ext);
         let k4 = self.rhs(&y4, drives, tau_ext);
-        let y5 = comb(&|i| y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i]));
+        let y5 = comb7(|i| y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i]));
+        at(C[3], drives, tau_ext);
         let k5 = self.rhs(&y5, drives, tau_ext);
-        let y6 = comb(&|i| y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]));
+        let y6 = comb7(|i| {
+            y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i])
+        });
+        at(C[4], drives, tau_ext);
         let k6 = self.rhs(&y6, drives, tau_ext);
-        let yn = comb(&|i| y[i] + h * (B1 * k1[i] + B3 * k3[i] + B4 * k4[i] + B5 * k5[i] + B6 * k6[i]));
+        let yn =
+            comb7(|i| y[i] + h * (B1 * k1[i] + B3 * k3[i] + B4 * k4[i] + B5 * k5[i] + B6 * k6[i]));
+        at(C[5], drives, tau_ext);
         let k7 = self.rhs(&yn, drives, tau_ext);
         let mut acc = 0.0;
         for i in 0..7 {
-            let e = h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
+            let e =
+                h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
             let sc = tol.atol + tol.rtol * y[i].abs().max(yn[i].abs());
             acc += (e / sc) * (e / sc);
         }
         (yn, k7, (acc / 7.0).sqrt())
     }
+}
+
+/// sqrt of the machine epsilon: the relative increment of the finite differences.
+const SQRT_EPS: f64 = 1.4901161193847656e-8;
+
+/// The rotation matrix (M to F) of the quaternion `y[0..4]`, normalised on the fly
+/// (`R = I + s (w [v]x + [v]x^2)`, `s = 2/|q|^2`: no square root).
+#[inline(always)]
+fn rotation_matrix(y: &Y) -> Mat3 {
+    let (w, x, yy, z) = (y[0], y[1], y[2], y[3]);
+    let s = 2.0 / (w * w + x * x + yy * yy + z * z);
+    let (xx, ys, zz) = (s * x * x, s * yy * yy, s * z * z);
+    let (xy, xz, yz) = (s * x * yy, s * x * z, s * yy * z);
+    let (wx, wy, wz) = (s * w * x, s * w * yy, s * w * z);
+    Mat3::new(
+        1.0 - ys - zz,
+        xy - wz,
+        xz + wy,
+        xy + wz,
+        1.0 - xx - zz,
+        yz - wx,
+        xz - wy,
+        yz + wx,
+        1.0 - xx - ys,
+    )
+}
+
+/// LU factors of a 7x7 matrix with partial pivoting (deterministic; no allocation).
+struct Lu7 {
+    lu: [[f64; 7]; 7],
+    perm: [usize; 7],
+}
+
+#[allow(clippy::needless_range_loop)] // index loops read best for the elimination
+impl Lu7 {
+    /// Factors `m`; `None` if a pivot is zero or not finite (the caller shortens the step).
+    fn new(mut m: [[f64; 7]; 7]) -> Option<Lu7> {
+        let mut perm = [0, 1, 2, 3, 4, 5, 6];
+        for k in 0..7 {
+            let mut p = k;
+            for i in k + 1..7 {
+                if m[i][k].abs() > m[p][k].abs() {
+                    p = i;
+                }
+            }
+            let piv = m[p][k];
+            if !(piv.is_finite() && piv != 0.0) {
+                return None;
+            }
+            m.swap(k, p);
+            perm.swap(k, p);
+            let inv = 1.0 / piv;
+            for i in k + 1..7 {
+                let l = m[i][k] * inv;
+                m[i][k] = l;
+                if l != 0.0 {
+                    for j in k + 1..7 {
+                        m[i][j] -= l * m[k][j];
+                    }
+                }
+            }
+        }
+        Some(Lu7 { lu: m, perm })
+    }
+
+    /// Solves `M x = b`.
+    #[inline]
+    fn solve(&self, b: Y) -> Y {
+        let mut x: Y = std::array::from_fn(|i| b[self.perm[i]]);
+        for i in 1..7 {
+            let mut s = x[i];
+            for j in 0..i {
+                s -= self.lu[i][j] * x[j];
+            }
+            x[i] = s;
+        }
+        for i in (0..7).rev() {
+            let mut s = x[i];
+            for j in i + 1..7 {
+                s -= self.lu[i][j] * x[j];
+            }
+            x[i] = s / self.lu[i][i];
+        }
+        x
+    }
+}
+
+/// `[f(0), ..., f(6)]`.
+#[inline(always)]
+fn comb7(f: impl Fn(usize) -> f64) -> Y {
+    std::array::from_fn(f)
 }
 
 fn pack(s: &State) -> Y {
@@ -456,4 +967,417 @@ fn check_state(y: &Y) -> Result<(), StepError> {
         return Err(StepError::ZeroQuaternion);
     }
     Ok(())
+}
+
+/// Actuator positions and external torque as functions of absolute time (for [`Model::advance`]).
+pub trait InputSignal {
+    /// Writes `h_n(t)` (m) into `h` (length N).
+    fn h(&self, t: f64, h: &mut [f64]);
+    /// The external torque at t (N.m, F); zero unless overridden.
+    fn tau_ext(&self, _t: f64) -> Vec3 {
+        Vec3::zeros()
+    }
+}
+
+/// A C1 command through samples `h(t0 + k dt)`: cubic Hermite pieces with central-difference slopes
+/// (one-sided at the ends). Beyond the last sample it holds the last value.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HermiteInput {
+    t0: f64,
+    dt: f64,
+    values: Vec<Vec<f64>>,
+    slopes: Vec<Vec<f64>>,
+}
+
+impl HermiteInput {
+    /// Samples at `t0, t0 + dt, ...` (s); each sample has N actuator positions (m). Needs >= 2 samples.
+    pub fn new(t0: f64, dt: f64, values: Vec<Vec<f64>>) -> HermiteInput {
+        assert!(
+            values.len() >= 2 && dt > 0.0,
+            "HermiteInput needs >= 2 samples and dt > 0"
+        );
+        let m = values.len();
+        let slopes = (0..m)
+            .map(|k| {
+                let (a, b, span) = if k == 0 {
+                    (0, 1, dt)
+                } else if k == m - 1 {
+                    (m - 2, m - 1, dt)
+                } else {
+                    (k - 1, k + 1, 2.0 * dt)
+                };
+                values[a]
+                    .iter()
+                    .zip(&values[b])
+                    .map(|(x, y)| (y - x) / span)
+                    .collect()
+            })
+            .collect();
+        HermiteInput {
+            t0,
+            dt,
+            values,
+            slopes,
+        }
+    }
+}
+
+impl InputSignal for HermiteInput {
+    #[inline]
+    fn h(&self, t: f64, h: &mut [f64]) {
+        let x = ((t - self.t0) / self.dt).max(0.0);
+        let k = (x.floor() as usize).min(self.values.len() - 2);
+        let s = (x - k as f64).min(1.0);
+        let (s2, s3) = (s * s, s * s * s);
+        let (h00, h10, h01, h11) = (
+            2.0 * s3 - 3.0 * s2 + 1.0,
+            s3 - 2.0 * s2 + s,
+            -2.0 * s3 + 3.0 * s2,
+            s3 - s2,
+        );
+        let (v0, v1, m0, m1) = (
+            &self.values[k],
+            &self.values[k + 1],
+            &self.slopes[k],
+            &self.slopes[k + 1],
+        );
+        for n in 0..h.len() {
+            h[n] = h00 * v0[n] + h10 * self.dt * m0[n] + h01 * v1[n] + h11 * self.dt * m1[n];
+        }
+    }
+}
+
+/// How the integrator sees the inputs: held (`VARYING = false`) or re-evaluated at each stage.
+trait Excite {
+    const VARYING: bool;
+    fn set(&self, model: &Model, t: f64, drives: &mut Drives, tau: &mut Vec3);
+}
+
+struct Held;
+
+impl Excite for Held {
+    const VARYING: bool = false;
+    #[inline(always)]
+    fn set(&self, _: &Model, _: f64, _: &mut Drives, _: &mut Vec3) {}
+}
+
+struct Signal<'a, S: InputSignal>(&'a S);
+
+impl<S: InputSignal> Excite for Signal<'_, S> {
+    const VARYING: bool = true;
+    #[inline(always)]
+    fn set(&self, model: &Model, t: f64, drives: &mut Drives, tau: &mut Vec3) {
+        let mut h: SmallVec<[f64; 8]> = SmallVec::from_elem(0.0, drives.len());
+        self.0.h(t, &mut h);
+        let p = &model.params;
+        for (d, hn) in drives.iter_mut().zip(&h) {
+            d.h = *hn;
+            d.k = stiffness(p.ea, p.l_route, d.l0, *hn);
+        }
+        *tau = self.0.tau_ext(t);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::open_loop_command;
+    use crate::{Params, Tolerance};
+
+    fn model(method: Method, rtol: f64, atol: f64) -> Model {
+        Model::new(Params {
+            tolerance: Tolerance { rtol, atol, method },
+            ..Params::prototype()
+        })
+        .unwrap()
+    }
+
+    /// Pretensioned at theta = (0.2, 0, 0) but commanded with tendon 1 let out by 1 mm: the ball
+    /// swings and tendon 1 goes slack (then taut again as the motion rings down).
+    fn slack_case(m: &Model) -> (State, Inputs) {
+        let mut h = open_loop_command(m, [0.2, 0.0, 0.0], 5.0).unwrap();
+        h[0] -= 1e-3;
+        let state = m.initial_state([0.2, 0.0, 0.0], Vec3::new(0.5, -0.3, 0.2));
+        (
+            state,
+            Inputs {
+                h,
+                tau_ext: Vec3::new(1e-4, 0.0, -2e-4),
+            },
+        )
+    }
+
+    fn run(m: &Model, mut s: State, inputs: &Inputs, dt: f64, n: usize) -> (State, usize) {
+        let mut slack_changes = 0;
+        let mut slack = m.stretches(&s.q, inputs)[0] <= 0.0;
+        for _ in 0..n {
+            m.step(&mut s, dt, inputs).unwrap();
+            let now = m.stretches(&s.q, inputs)[0] <= 0.0;
+            slack_changes += usize::from(now != slack);
+            slack = now;
+        }
+        (s, slack_changes)
+    }
+
+    #[test]
+    fn jacobian_matches_central_differences() {
+        let m = model(Method::Rodas4, 1e-6, 1e-8);
+        let (s, inputs) = slack_case(&m);
+        let mut inputs = inputs;
+        inputs.h[0] += 1e-3; // all taut
+        let drives = m.drives(&inputs).unwrap();
+        // a non-unit q: the Jacobian must also hold off the unit sphere
+        let y: Y = std::array::from_fn(|i| pack(&s)[i] * if i < 4 { 1.3 } else { 1.0 });
+        let f0 = m.rhs(&y, &drives, &inputs.tau_ext);
+        let jac = m.jacobian(&y, &f0, &drives, &inputs.tau_ext);
+        for j in 0..7 {
+            let d = 1e-6;
+            let (mut yp, mut ym) = (y, y);
+            yp[j] += d;
+            ym[j] -= d;
+            let fp = m.rhs(&yp, &drives, &inputs.tau_ext);
+            let fm = m.rhs(&ym, &drives, &inputs.tau_ext);
+            for i in 0..7 {
+                let fd = (fp[i] - fm[i]) / (2.0 * d);
+                let scale = if i < 4 { 1.0 } else { 1e4 };
+                assert!(
+                    (jac[i][j] - fd).abs() <= 1e-5 * (fd.abs() + scale),
+                    "J[{i}][{j}] = {} vs {fd}",
+                    jac[i][j]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn rodas_matches_dopri_reference_through_slack_transitions() {
+        let reference = model(Method::Dopri5, 1e-12, 1e-14);
+        let (s0, inputs) = slack_case(&reference);
+        let (r, changes) = run(&reference, s0, &inputs, 1e-3, 200);
+        assert!(
+            changes >= 2,
+            "tendon 1 must go slack and taut again ({changes} changes)"
+        );
+        for (rtol, bound) in [(1e-6, 1e-5), (1e-9, 1e-8)] {
+            let m = model(Method::Rodas4, rtol, rtol * 1e-2);
+            let (s, _) = run(&m, s0, &inputs, 1e-3, 200);
+            let err = s.q.angle_to(&r.q);
+            assert!(err < bound, "rtol {rtol}: angle error {err:e}");
+            assert!(
+                (s.omega - r.omega).norm() < 1e3 * bound,
+                "rtol {rtol}: omega {} vs {}",
+                s.omega,
+                r.omega
+            );
+        }
+        // and DOPRI5 stays selectable and agrees
+        let m = model(Method::Dopri5, 1e-9, 1e-11);
+        let (s, _) = run(&m, s0, &inputs, 1e-3, 200);
+        assert!(s.q.angle_to(&r.q) < 1e-8);
+    }
+
+    #[test]
+    fn rodas_matches_a_fixed_step_rk4_reference() {
+        // classical RK4 with 2 us steps on the same right-hand side (independent of both integrators)
+        let m = model(Method::Rodas4, 1e-9, 1e-11);
+        let (s0, inputs) = slack_case(&m);
+        let drives = m.drives(&inputs).unwrap();
+        let mut y = pack(&s0);
+        let h = 2e-6;
+        for _ in 0..25_000 {
+            let f = |y: &Y| m.rhs(y, &drives, &inputs.tau_ext);
+            let k1 = f(&y);
+            let k2 = f(&comb7(|i| y[i] + 0.5 * h * k1[i]));
+            let k3 = f(&comb7(|i| y[i] + 0.5 * h * k2[i]));
+            let k4 = f(&comb7(|i| y[i] + h * k3[i]));
+            y = comb7(|i| y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+        }
+        let q_ref = UnitQuaternion::new_normalize(Quaternion::new(y[0], y[1], y[2], y[3]));
+        let mut s = s0;
+        m.step(&mut s, 0.05, &inputs).unwrap();
+        let err = s.q.angle_to(&q_ref);
+        assert!(err < 1e-7, "angle error {err:e}");
+    }
+
+    #[test]
+    fn rodas_step_has_local_order_five() {
+        // single steps of h, h/2, h/4 from a taut, moving state, against RK4 with h/2000 steps: the
+        // local error of an order-4 method falls by 2^5 = 32 when h halves (|lambda| h <= 0.2 here,
+        // nearly asymptotic: the measured ratios are 25 and 29)
+        let m = model(Method::Rodas4, 1e-6, 1e-8);
+        let (s0, mut inputs) = slack_case(&m);
+        inputs.h[0] += 1e-3;
+        let mut drives = m.drives(&inputs).unwrap();
+        let mut tau = inputs.tau_ext;
+        let y0 = pack(&s0);
+        let f0 = m.rhs(&y0, &drives, &tau);
+        let jac = m.jacobian(&y0, &f0, &drives, &tau);
+        let tol = m.params.tolerance;
+        let mut errs = Vec::new();
+        for h in [1e-4, 5e-5, 2.5e-5] {
+            let (y, _) = m
+                .rodas_step(
+                    &Held,
+                    0.0,
+                    &y0,
+                    &f0,
+                    &jac,
+                    &[0.0; 7],
+                    h,
+                    &mut drives,
+                    &mut tau,
+                    &tol,
+                )
+                .unwrap();
+            let mut yr = y0;
+            let hr = h / 2000.0;
+            for _ in 0..2000 {
+                let f = |y: &Y| m.rhs(y, &drives, &tau);
+                let k1 = f(&yr);
+                let k2 = f(&comb7(|i| yr[i] + 0.5 * hr * k1[i]));
+                let k3 = f(&comb7(|i| yr[i] + 0.5 * hr * k2[i]));
+                let k4 = f(&comb7(|i| yr[i] + hr * k3[i]));
+                yr = comb7(|i| yr[i] + hr / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+            }
+            errs.push((0..7).map(|i| (y[i] - yr[i]).abs()).fold(0.0, f64::max));
+        }
+        let ratios: Vec<f64> = errs.windows(2).map(|w| w[0] / w[1]).collect();
+        assert!(
+            ratios.iter().all(|r| *r > 22.0 && *r < 45.0),
+            "local errors {errs:?}, ratios {ratios:?}"
+        );
+    }
+
+    #[test]
+    fn one_long_step_equals_many_short_ones() {
+        for method in [Method::Rodas4, Method::Dopri5] {
+            let m = model(method, 1e-8, 1e-10);
+            let (s0, inputs) = slack_case(&m);
+            let (a, _) = run(&m, s0, &inputs, 0.1, 1);
+            let (b, changes) = run(&m, s0, &inputs, 1e-5, 10_000);
+            assert!(changes >= 2);
+            let err = a.q.angle_to(&b.q);
+            assert!(err < 1e-7, "{method:?}: {err:e}");
+            assert!(
+                (a.omega - b.omega).norm() < 1e-4,
+                "{method:?}: {} vs {}",
+                a.omega,
+                b.omega
+            );
+            assert!((a.time - 0.1).abs() < 1e-15 && (b.time - 0.1).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn auto_picks_rodas_for_smooth_loose_runs_and_dopri_otherwise() {
+        let (rtol, atol) = (1e-3, 1e-5);
+        let auto = model(Method::Auto, rtol, atol);
+        let (s0, inputs) = slack_case(&auto);
+        let sig = crate::HermiteInput::new(0.0, 0.01, vec![inputs.h.clone(), inputs.h.clone()]);
+        let go = |m: &Model, smooth: bool| {
+            let mut s = s0;
+            for _ in 0..5 {
+                if smooth {
+                    m.advance(&mut s, 0.01, &sig).unwrap();
+                } else {
+                    m.step(&mut s, 0.01, &inputs).unwrap();
+                }
+            }
+            s
+        };
+        assert_eq!(
+            go(&auto, true),
+            go(&model(Method::Rodas4, rtol, atol), true)
+        );
+        assert_eq!(
+            go(&auto, false),
+            go(&model(Method::Dopri5, rtol, atol), false)
+        );
+        let tight = model(Method::Auto, 1e-6, 1e-8);
+        assert_eq!(
+            go(&tight, true),
+            go(&model(Method::Dopri5, 1e-6, 1e-8), true)
+        );
+    }
+
+    #[test]
+    fn deterministic_given_state_and_inputs() {
+        let m = model(Method::Rodas4, 1e-6, 1e-8);
+        let (s0, inputs) = slack_case(&m);
+        let (a, _) = run(&m, s0, &inputs, 1e-3, 50);
+        let (b, _) = run(&m, s0, &inputs, 1e-3, 50);
+        assert_eq!(a, b);
+        // resuming from a snapshot (with its step hint) continues bit for bit
+        let (mid, _) = run(&m, s0, &inputs, 1e-3, 25);
+        let (c, _) = run(&m, mid, &inputs, 1e-3, 25);
+        assert_eq!(a, c);
+    }
+
+    #[test]
+    fn energy_is_conserved_without_damping() {
+        let mut p = Params::prototype();
+        p.damping = Vec3::zeros();
+        p.gyroscopic = true;
+        p.inertia[(0, 1)] = 2e-7;
+        p.inertia[(1, 0)] = 2e-7;
+        p.tolerance = Tolerance {
+            rtol: 1e-10,
+            atol: 1e-12,
+            method: Method::Rodas4,
+        };
+        let m = Model::new(p).unwrap();
+        let (s0, inputs) = slack_case(&m);
+        let inputs = Inputs {
+            tau_ext: Vec3::zeros(),
+            ..inputs
+        };
+        let e0 = m.energy(&s0, &inputs).unwrap();
+        let (s, changes) = run(&m, s0, &inputs, 1e-3, 300);
+        assert!(changes >= 2);
+        let e = m.energy(&s, &inputs).unwrap();
+        assert!(((e - e0) / e0).abs() < 1e-6, "energy {e0} -> {e}");
+    }
+
+    #[test]
+    fn advance_through_a_step_signal_matches_dopri() {
+        struct Jump(Vec<f64>, Vec<f64>);
+        impl InputSignal for Jump {
+            fn h(&self, t: f64, h: &mut [f64]) {
+                h.copy_from_slice(if t < 0.02 { &self.0 } else { &self.1 });
+            }
+        }
+        let r = model(Method::Dopri5, 1e-12, 1e-14);
+        let m = model(Method::Rodas4, 1e-8, 1e-10);
+        let (s0, inputs) = slack_case(&m);
+        let h0 = open_loop_command(&m, [0.2, 0.0, 0.0], 5.0).unwrap();
+        let sig = Jump(h0, inputs.h.clone());
+        let (mut a, mut b) = (s0, s0);
+        for _ in 0..10 {
+            r.advance(&mut a, 0.01, &sig).unwrap();
+            m.advance(&mut b, 0.01, &sig).unwrap();
+        }
+        assert!(a.q.angle_to(&b.q) < 1e-6, "{:e}", a.q.angle_to(&b.q));
+    }
+
+    #[test]
+    fn bad_states_are_errors_not_nan() {
+        let m = model(Method::Rodas4, 1e-6, 1e-8);
+        let (mut s, inputs) = slack_case(&m);
+        s.omega.x = f64::NAN;
+        let before = s;
+        assert!(matches!(
+            m.step(&mut s, 1e-3, &inputs),
+            Err(StepError::NotFinite { .. })
+        ));
+        assert!(s.omega.x.is_nan() && s.q == before.q);
+        // a violent spin: either an accurate step or an error, never NaN
+        let (mut s, inputs) = slack_case(&m);
+        s.omega = Vec3::new(1e6, -1e6, 1e6);
+        match m.step(&mut s, 0.1, &inputs) {
+            Ok(_) => assert!(
+                s.omega.iter().all(|v| v.is_finite()) && s.q.coords.iter().all(|v| v.is_finite())
+            ),
+            Err(e) => assert!(matches!(e, StepError::StepTooSmall { .. })),
+        }
+    }
 }

@@ -185,7 +185,11 @@ impl Layout {
     /// Refuses: `r <= 0` or not finite; fewer than 4 tendons; a coordinate not finite; a point off the
     /// sphere by more than a relative 1e-9; a tendon singular at home (`sin(phi) < 1e-6`, section II.B);
     /// no force closure at home (eq. 8).
-    pub fn new(radius: f64, origins: Vec<Vec3>, insertions: Vec<Vec3>) -> Result<Self, LayoutError> {
+    pub fn new(
+        radius: f64,
+        origins: Vec<Vec3>,
+        insertions: Vec<Vec3>,
+    ) -> Result<Self, LayoutError> {
         if !(radius.is_finite() && radius > 0.0) {
             return Err(LayoutError::Radius(radius));
         }

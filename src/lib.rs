@@ -31,7 +31,7 @@ pub mod rotation;
 pub mod scenario;
 pub mod statics;
 
-pub use dynamics::{Inputs, Outputs, State, StepError, StepReport};
+pub use dynamics::{HermiteInput, InputSignal, Inputs, Outputs, State, StepError, StepReport};
 pub use layout::{Layout, LayoutError};
 pub use model::{Model, ModelError, Params, Tolerance};
 

@@ -61,7 +61,13 @@ pub fn torque_from_tensions(layout: &Layout, rot: &Rotation3<f64>, tensions: &[f
 
 /// Tensions (N) of tendons with stiffness parameters `ea` (N), `l_route` (m) at actuator positions
 /// `h` (m) and orientation `rot`. Slack tendons give exactly 0.
-pub fn tensions(layout: &Layout, rot: &Rotation3<f64>, ea: f64, l_route: f64, h: &[f64]) -> Vec<f64> {
+pub fn tensions(
+    layout: &Layout,
+    rot: &Rotation3<f64>,
+    ea: f64,
+    l_route: f64,
+    h: &[f64],
+) -> Vec<f64> {
     let l0 = crate::kinematics::rest_lengths(layout);
     (0..layout.len())
         .map(|n| {

@@ -14,6 +14,10 @@ pub struct Tolerance {
     pub rtol: f64,
     /// Absolute tolerance (on q: rad; on omega: rad/s), > 0.
     pub atol: f64,
+    /// The integration method (default [`crate::dynamics::Method::Auto`]; absent in serialised
+    /// parameters = the default).
+    #[serde(default)]
+    pub method: crate::dynamics::Method,
 }
 
 impl Default for Tolerance {
@@ -21,6 +25,7 @@ impl Default for Tolerance {
         Tolerance {
             rtol: DEFAULT_RTOL,
             atol: DEFAULT_ATOL,
+            method: crate::dynamics::Method::default(),
         }
     }
 }
@@ -161,12 +166,32 @@ impl Model {
     /// Validates the parameters and builds the model. Each refusal names the parameter.
     pub fn new(params: Params) -> Result<Model, ModelError> {
         let p = &params;
-        check("EA", p.ea, p.ea > 0.0, "tendon axial stiffness must be finite and > 0 N")?;
-        check("L_route", p.l_route, p.l_route >= 0.0, "route length must be finite and >= 0 m")?;
+        check(
+            "EA",
+            p.ea,
+            p.ea > 0.0,
+            "tendon axial stiffness must be finite and > 0 N",
+        )?;
+        check(
+            "L_route",
+            p.l_route,
+            p.l_route >= 0.0,
+            "route length must be finite and >= 0 m",
+        )?;
         for (n, b) in ["B_x", "B_y", "B_z"].iter().zip(p.damping.iter()) {
-            check(n, *b, *b >= 0.0, "damping must be finite and >= 0 N.m.s/rad")?;
+            check(
+                n,
+                *b,
+                *b >= 0.0,
+                "damping must be finite and >= 0 N.m.s/rad",
+            )?;
         }
-        check("m_link", p.link_mass, p.link_mass >= 0.0, "link mass must be finite and >= 0 kg")?;
+        check(
+            "m_link",
+            p.link_mass,
+            p.link_mass >= 0.0,
+            "link mass must be finite and >= 0 kg",
+        )?;
         for (n, c) in ["c_x", "c_y", "c_z"].iter().zip(p.com.iter()) {
             check(n, *c, true, "must be finite")?;
         }
@@ -174,7 +199,12 @@ impl Model {
             check(n, *g, true, "must be finite")?;
         }
         let tol = p.tolerance;
-        check("rtol", tol.rtol, tol.rtol > 0.0 && tol.rtol <= 0.1, "must be in (0, 0.1]")?;
+        check(
+            "rtol",
+            tol.rtol,
+            tol.rtol > 0.0 && tol.rtol <= 0.1,
+            "must be in (0, 0.1]",
+        )?;
         check("atol", tol.atol, tol.atol > 0.0, "must be finite and > 0")?;
         let j = &p.inertia;
         let names = [
@@ -188,11 +218,20 @@ impl Model {
         for ((r, c), n) in names {
             check(n, j[(r, c)], true, "must be finite")?;
             if (j[(r, c)] - j[(c, r)]).abs() > 1e-12 * j.norm() {
-                return Err(ModelError::bad(n, j[(r, c)], "the inertia tensor must be symmetric"));
+                return Err(ModelError::bad(
+                    n,
+                    j[(r, c)],
+                    "the inertia tensor must be symmetric",
+                ));
             }
         }
         for (i, n) in ["J_xx", "J_yy", "J_zz"].iter().enumerate() {
-            check(n, j[(i, i)], j[(i, i)] > 0.0, "a principal moment must be > 0 kg.m2")?;
+            check(
+                n,
+                j[(i, i)],
+                j[(i, i)] > 0.0,
+                "a principal moment must be > 0 kg.m2",
+            )?;
         }
         let Some(chol) = j.cholesky() else {
             return Err(ModelError::bad(

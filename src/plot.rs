@@ -69,7 +69,9 @@ where
     let mut amax: f64 = 1.0;
     for s in samples {
         for i in 0..3 {
-            amax = amax.max(deg(s.theta[i]).abs()).max(deg(s.theta_ref[i]).abs());
+            amax = amax
+                .max(deg(s.theta[i]).abs())
+                .max(deg(s.theta_ref[i]).abs());
         }
     }
     amax *= 1.1;
@@ -86,20 +88,19 @@ where
         .y_desc("angle (deg)")
         .draw()
         .map_err(err)?;
-    let names = ["theta1", "theta2", "theta3"];
-    for i in 0..3 {
-        let c: RGBColor = match i {
-            0 => RED,
-            1 => BLUE,
-            _ => RGBColor(0, 140, 0),
-        };
+    let curves = [
+        ("theta1", RED),
+        ("theta2", BLUE),
+        ("theta3", RGBColor(0, 140, 0)),
+    ];
+    for (i, (name, c)) in curves.into_iter().enumerate() {
         chart
             .draw_series(LineSeries::new(
                 samples.iter().map(|s| (s.t, deg(s.theta_ref[i]))),
                 c.mix(0.4).stroke_width(1),
             ))
             .map_err(err)?
-            .label(format!("{} ref", names[i]))
+            .label(format!("{name} ref"))
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.mix(0.4)));
         chart
             .draw_series(LineSeries::new(
@@ -107,7 +108,7 @@ where
                 c.stroke_width(2),
             ))
             .map_err(err)?
-            .label(names[i])
+            .label(name)
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
     }
     chart
@@ -154,7 +155,12 @@ where
 
 /// A map of the force-closure margin over tilt (theta1 across, theta2 up, +/-`extent_deg`) at a
 /// fixed roll theta3 (deg). Grey: no force closure.
-pub fn plot_closure_map(path: &Path, layout: &Layout, roll_deg: f64, extent_deg: f64) -> Result<(), String> {
+pub fn plot_closure_map(
+    path: &Path,
+    layout: &Layout,
+    roll_deg: f64,
+    extent_deg: f64,
+) -> Result<(), String> {
     ensure_font()?;
     let size = (720, 640);
     if path.extension().is_some_and(|e| e == "svg") {
@@ -199,7 +205,8 @@ where
         for j in 0..cells {
             let t1 = -extent + (i as f64 + 0.5) * d;
             let t2 = -extent + (j as f64 + 0.5) * d;
-            let rot = rotation_from_angles([t1.to_radians(), t2.to_radians(), roll_deg.to_radians()]);
+            let rot =
+                rotation_from_angles([t1.to_radians(), t2.to_radians(), roll_deg.to_radians()]);
             let m = closure_margin(layout, &rot);
             let colour = if m > 0.0 {
                 let v = (m / 0.3).min(1.0);

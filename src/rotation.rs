@@ -22,7 +22,9 @@ pub fn angles_from_rotation(rot: &Rotation3<f64>) -> [f64; 3] {
 
 /// The unit quaternion of `theta = [theta1, theta2, theta3]` (rad), with `w >= 0`.
 pub fn quaternion_from_angles(theta: [f64; 3]) -> UnitQuaternion<f64> {
-    canonical(UnitQuaternion::from_euler_angles(theta[2], theta[0], theta[1]))
+    canonical(UnitQuaternion::from_euler_angles(
+        theta[2], theta[0], theta[1],
+    ))
 }
 
 /// The angles `[theta1, theta2, theta3]` (rad) of a unit quaternion.

@@ -102,7 +102,11 @@ pub enum ScenarioError {
 /// The open-loop command for reference angles `theta` (rad): `h = h_kin(theta) + h_t` with
 /// `h_kin = L0 - L(R)` (eqs. 1-2) and, when `t_min > 0`, the stretch `h_t = K^-1 t` (eq. 10) of the
 /// minimum-pretension tensions `t` (eq. 9) with the model's length-dependent stiffness.
-pub fn open_loop_command(model: &Model, theta: [f64; 3], t_min: f64) -> Result<Vec<f64>, StaticsError> {
+pub fn open_loop_command(
+    model: &Model,
+    theta: [f64; 3],
+    t_min: f64,
+) -> Result<Vec<f64>, StaticsError> {
     let rot = rotation_from_angles(theta);
     let layout = model.layout();
     let mut h = actuator_positions(layout, &rot);
@@ -140,7 +144,11 @@ pub struct Sample {
 
 /// Runs a scenario from rest at the reference's initial pose, holding the command over each step.
 /// Calls `progress(fraction)` now and then.
-pub fn run(model: &Model, sc: &Scenario, mut progress: impl FnMut(f64)) -> Result<Vec<Sample>, ScenarioError> {
+pub fn run(
+    model: &Model,
+    sc: &Scenario,
+    mut progress: impl FnMut(f64),
+) -> Result<Vec<Sample>, ScenarioError> {
     if !(sc.duration.is_finite() && sc.duration > 0.0 && sc.dt.is_finite() && sc.dt > 0.0) {
         return Err(ScenarioError::Bad(format!(
             "duration ({} s) and dt ({} s) must be finite and > 0",
@@ -251,4 +259,40 @@ pub fn write_csv(w: &mut impl Write, samples: &[Sample]) -> std::io::Result<()> 
         writeln!(w, "{}", cells.join(","))?;
     }
     Ok(())
+}
+
+/// The scenario's command as a smooth (C1) signal: cubic Hermite through the command sampled every
+/// `sc.dt`, which is the exact command to within about `dt^4 |h''''|` (far below 1e-12 m here).
+pub fn smooth_command(model: &Model, sc: &Scenario) -> Result<crate::HermiteInput, ScenarioError> {
+    let steps = (sc.duration / sc.dt).round() as usize;
+    let samples = (0..=steps)
+        .map(|k| {
+            let t = k as f64 * sc.dt;
+            open_loop_command(model, sc.reference.theta(t), sc.t_min)
+                .map_err(|source| ScenarioError::Statics { time: t, source })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(crate::HermiteInput::new(0.0, sc.dt, samples))
+}
+
+/// Integrates a scenario under a smooth command, recording the orientation every `sample` seconds.
+pub fn replay_smooth(
+    model: &Model,
+    sc: &Scenario,
+    command: &crate::HermiteInput,
+    sample: f64,
+) -> Result<Vec<nalgebra::UnitQuaternion<f64>>, ScenarioError> {
+    let mut state = model.initial_state(sc.reference.theta(0.0), Vec3::zeros());
+    let n = (sc.duration / sample).round() as usize;
+    let mut out = Vec::with_capacity(n);
+    for k in 0..n {
+        model
+            .advance(&mut state, sample, command)
+            .map_err(|source| ScenarioError::Step {
+                time: k as f64 * sample,
+                source,
+            })?;
+        out.push(state.q);
+    }
+    Ok(out)
 }

@@ -50,11 +50,10 @@ pub enum StaticsError {
         /// Final residual torque (N.m).
         residual: f64,
     },
-    /// The equilibrium found is not stable (some tangent stiffness eigenvalue has real part <= 0).
-    #[error("the equilibrium found is unstable (tangent stiffness has an eigenvalue with real part {min_real:.3e} N.m/rad <= 0); with {taut} taut tendons")]
+    /// The equilibrium found is not stable: some eigenvalue of the tangent stiffness has a real part
+    /// <= 0 (too few taut tendons, or a load that tips the joint over).
+    #[error("the equilibrium found is not stable (its tangent stiffness fails the Routh-Hurwitz test); {taut} tendons are taut")]
     Unstable {
-        /// Smallest real part of the tangent stiffness eigenvalues (N.m/rad).
-        min_real: f64,
         /// Number of taut tendons at the equilibrium.
         taut: usize,
     },
@@ -121,9 +120,7 @@ pub fn force_closure_general(w: &[Vec3]) -> bool {
             }
             any_pair = true;
             for s in [1.0, -1.0] {
-                let separates = w
-                    .iter()
-                    .all(|wk| s * v.dot(wk) <= 1e-12 * vn * wk.norm());
+                let separates = w.iter().all(|wk| s * v.dot(wk) <= 1e-12 * vn * wk.norm());
                 if separates {
                     return false;
                 }
@@ -216,10 +213,13 @@ pub fn min_pretension(
         let mut e = 0usize;
         for _ in 0..=n {
             let t = solve_pinned(&a, &[e], t_min, load).ok_or(StaticsError::NoForceClosure)?;
-            let (imin, tmin_found) = t
-                .iter()
-                .enumerate()
-                .fold((0, f64::INFINITY), |acc, (i, v)| if *v < acc.1 { (i, *v) } else { acc });
+            let (imin, tmin_found) =
+                t.iter()
+                    .enumerate()
+                    .fold(
+                        (0, f64::INFINITY),
+                        |acc, (i, v)| if *v < acc.1 { (i, *v) } else { acc },
+                    );
             if tmin_found >= t_min - 1e-12 * (1.0 + t_min) || imin == e {
                 return Ok(t);
             }
@@ -317,7 +317,12 @@ pub struct Equilibrium {
 
 /// The residual torque `A t + tau_ext + tau_g` (N.m, F) at `rot` and its derivative with respect to a
 /// rotation increment `delta` in F (`R <- exp([delta]x) R`), N.m/rad.
-fn residual_and_jacobian(model: &Model, rot: &Rotation3<f64>, h: &[f64], tau_ext: &Vec3) -> (Vec3, Mat3, Vec<f64>) {
+fn residual_and_jacobian(
+    model: &Model,
+    rot: &Rotation3<f64>,
+    h: &[f64],
+    tau_ext: &Vec3,
+) -> (Vec3, Mat3, Vec<f64>) {
     let p = model.params();
     let layout = model.layout();
     let r = layout.radius();
@@ -374,7 +379,8 @@ pub fn static_forward_kinematics(
                 value: *v,
             });
         }
-        let free = crate::mechanics::free_length(model.params().l_route, model.rest_lengths()[i], *v);
+        let free =
+            crate::mechanics::free_length(model.params().l_route, model.rest_lengths()[i], *v);
         if free <= 0.0 {
             return Err(StaticsError::NoFreeLength {
                 tendon: i + 1,
@@ -383,7 +389,10 @@ pub fn static_forward_kinematics(
             });
         }
     }
-    for (name, v) in ["tau_ext_x", "tau_ext_y", "tau_ext_z"].iter().zip(tau_ext.iter()) {
+    for (name, v) in ["tau_ext_x", "tau_ext_y", "tau_ext_z"]
+        .iter()
+        .zip(tau_ext.iter())
+    {
         if !v.is_finite() {
             return Err(StaticsError::NotFinite {
                 name: name.to_string(),
@@ -392,8 +401,8 @@ pub fn static_forward_kinematics(
         }
     }
     let mut q = opts.initial.unwrap_or_else(UnitQuaternion::identity);
-    let mut rot = q.to_rotation_matrix();
-    let (mut f, mut jac, mut ts) = residual_and_jacobian(model, &rot, h, tau_ext);
+    let (mut f, mut jac, mut ts) =
+        residual_and_jacobian(model, &q.to_rotation_matrix(), h, tau_ext);
     let mut mu = 1e-6 * (jac.norm() + 1e-12);
     let mut iterations = 0;
     while f.norm() > opts.torque_tolerance {
@@ -405,6 +414,12 @@ pub fn static_forward_kinematics(
         }
         iterations += 1;
         // Levenberg-Marquardt: (J^T J + mu I) delta = -J^T f
+        if !(jac.iter().all(|v| v.is_finite()) && f.iter().all(|v| v.is_finite())) {
+            return Err(StaticsError::NotConverged {
+                iterations,
+                residual: f.norm(),
+            });
+        }
         let jtj = jac.transpose() * jac;
         let rhs = -(jac.transpose() * f);
         let mut accepted = false;
@@ -423,7 +438,6 @@ pub fn static_forward_kinematics(
             let (f_new, jac_new, ts_new) = residual_and_jacobian(model, &rot_new, h, tau_ext);
             if f_new.norm() < f.norm() {
                 q = q_new;
-                rot = rot_new;
                 f = f_new;
                 jac = jac_new;
                 ts = ts_new;
@@ -440,19 +454,14 @@ pub fn static_forward_kinematics(
             });
         }
     }
-    let _ = rot;
-    // Stability: the tangent stiffness K = -df/ddelta must have eigenvalues with positive real parts.
+    // Stability: every eigenvalue of the tangent stiffness K = -df/ddelta has a positive real part.
+    // By Routh-Hurwitz on det(lambda I + K) = lambda^3 + c2 lambda^2 + c1 lambda + c0 (exact for 3x3,
+    // no iteration): c2 = tr K, c1 = sum of principal 2x2 minors, c0 = det K, all > 0 and c2 c1 > c0.
     let k = -jac;
-    let min_real = k
-        .complex_eigenvalues()
-        .iter()
-        .map(|c| c.re)
-        .fold(f64::INFINITY, f64::min);
     let slack: Vec<bool> = ts.iter().map(|t| *t <= 0.0).collect();
     let taut = slack.iter().filter(|s| !**s).count();
-    let scale = k.norm();
-    if !(min_real > 1e-9 * scale) {
-        return Err(StaticsError::Unstable { min_real, taut });
+    if !stable(&k) {
+        return Err(StaticsError::Unstable { taut });
     }
     let q = canonical(q);
     Ok(Equilibrium {
@@ -463,4 +472,24 @@ pub fn static_forward_kinematics(
         residual: f.norm(),
         iterations,
     })
+}
+
+/// Routh-Hurwitz: every eigenvalue of the 3x3 matrix `k` has a real part > 0 (with a relative margin).
+fn stable(k: &Mat3) -> bool {
+    if !k.iter().all(|v| v.is_finite()) {
+        return false;
+    }
+    let scale = k.norm();
+    if scale == 0.0 {
+        return false;
+    }
+    let k = k / scale;
+    let c2 = k.trace();
+    let c1 = k[(0, 0)] * k[(1, 1)] - k[(0, 1)] * k[(1, 0)] + k[(0, 0)] * k[(2, 2)]
+        - k[(0, 2)] * k[(2, 0)]
+        + k[(1, 1)] * k[(2, 2)]
+        - k[(1, 2)] * k[(2, 1)];
+    let c0 = k.determinant();
+    let eps = 1e-12;
+    c2 > eps && c1 > eps && c0 > eps && c2 * c1 - c0 > eps
 }

@@ -229,23 +229,71 @@ pub const DEG_PER_RAD: f64 = 180.0 / std::f64::consts::PI;
 
 /// The units used by the table.
 pub const UNITS: &[Unit] = &[
-    Unit { name: "s", base: &[("s", 1)], display: &[] },
-    Unit { name: "m", base: &[("m", 1)], display: &[("mm", 1000.0)] },
-    Unit { name: "rad", base: &[("rad", 1)], display: &[("deg", DEG_PER_RAD)] },
-    Unit { name: "rad/s", base: &[("s", -1), ("rad", 1)], display: &[("deg/s", DEG_PER_RAD)] },
-    Unit { name: "1", base: &[], display: &[] },
-    Unit { name: "N", base: &[("kg", 1), ("m", 1), ("s", -2)], display: &[] },
-    Unit { name: "N.m", base: &[("kg", 1), ("m", 2), ("s", -2)], display: &[] },
+    Unit {
+        name: "s",
+        base: &[("s", 1)],
+        display: &[],
+    },
+    Unit {
+        name: "m",
+        base: &[("m", 1)],
+        display: &[("mm", 1000.0)],
+    },
+    Unit {
+        name: "rad",
+        base: &[("rad", 1)],
+        display: &[("deg", DEG_PER_RAD)],
+    },
+    Unit {
+        name: "rad/s",
+        base: &[("s", -1), ("rad", 1)],
+        display: &[("deg/s", DEG_PER_RAD)],
+    },
+    Unit {
+        name: "1",
+        base: &[],
+        display: &[],
+    },
+    Unit {
+        name: "N",
+        base: &[("kg", 1), ("m", 1), ("s", -2)],
+        display: &[],
+    },
+    Unit {
+        name: "N.m",
+        base: &[("kg", 1), ("m", 2), ("s", -2)],
+        display: &[],
+    },
     Unit {
         name: "N.m.s/rad",
         base: &[("kg", 1), ("m", 2), ("s", -1), ("rad", -1)],
         display: &[],
     },
-    Unit { name: "kg", base: &[("kg", 1)], display: &[] },
-    Unit { name: "kg.m2", base: &[("kg", 1), ("m", 2)], display: &[] },
-    Unit { name: "m/s2", base: &[("m", 1), ("s", -2)], display: &[] },
-    Unit { name: "1/s", base: &[("s", -1)], display: &[] },
-    Unit { name: "rad/s2", base: &[("s", -2), ("rad", 1)], display: &[] },
+    Unit {
+        name: "kg",
+        base: &[("kg", 1)],
+        display: &[],
+    },
+    Unit {
+        name: "kg.m2",
+        base: &[("kg", 1), ("m", 2)],
+        display: &[],
+    },
+    Unit {
+        name: "m/s2",
+        base: &[("m", 1), ("s", -2)],
+        display: &[],
+    },
+    Unit {
+        name: "1/s",
+        base: &[("s", -1)],
+        display: &[],
+    },
+    Unit {
+        name: "rad/s2",
+        base: &[("s", -2), ("rad", 1)],
+        display: &[],
+    },
 ];
 
 /// Log categories the FMU understands: (name, description).
@@ -255,7 +303,10 @@ pub const LOG_CATEGORIES: &[(&str, &str)] = &[
         "Errors: rejected calls, bad values, refused parameters (on unless switched off)",
     ),
     ("logStatusWarning", "Warnings (on unless switched off)"),
-    ("logEvents", "Mode changes, initialization, state get/set, events"),
+    (
+        "logEvents",
+        "Mode changes, initialization, state get/set, events",
+    ),
     ("logCalls", "Every call of an FMI function (verbose)"),
 ];
 
@@ -391,6 +442,9 @@ impl Builder {
 }
 
 impl Table {
+    // The loops run over axes / tendons / quaternion components: the index names the variable,
+    // offsets its value reference and selects its role, so it is clearer than an iterator.
+    #[allow(clippy::needless_range_loop)]
     fn build() -> Table {
         let p = tendon_joint::Params::prototype();
         let n = N_TENDONS;
@@ -435,7 +489,10 @@ impl Table {
                 Some("N.m"),
                 None,
                 Some(Start::Real(0.0)),
-                format!("External torque on the ball, {} component in the fixed frame F", AX[a]),
+                format!(
+                    "External torque on the ball, {} component in the fixed frame F",
+                    AX[a]
+                ),
             );
         }
 
@@ -515,7 +572,10 @@ impl Table {
                 Some("m"),
                 Some("mm"),
                 None,
-                format!("Arc length of tendon {} on the ball, L_n = r phi_n (eq. 1)", k + 1),
+                format!(
+                    "Arc length of tendon {} on the ball, L_n = r phi_n (eq. 1)",
+                    k + 1
+                ),
             )
             .min = Some(0.0);
         }
@@ -591,7 +651,11 @@ impl Table {
 
         // ---- parameters ----
         let layout = &p.layout;
-        assert_eq!(layout.len(), n, "the prototype layout must have {n} tendons");
+        assert_eq!(
+            layout.len(),
+            n,
+            "the prototype layout must have {n} tendons"
+        );
         b.param(
             "r".into(),
             vr::R,
@@ -611,7 +675,12 @@ impl Table {
                     "m",
                     Some("mm"),
                     layout.origins()[k][a],
-                    format!("Origin O_{} of tendon {} on the socket, {} coordinate in F", k + 1, k + 1, AX[a]),
+                    format!(
+                        "Origin O_{} of tendon {} on the socket, {} coordinate in F",
+                        k + 1,
+                        k + 1,
+                        AX[a]
+                    ),
                 );
             }
         }
@@ -624,7 +693,12 @@ impl Table {
                     "m",
                     Some("mm"),
                     layout.insertions()[k][a],
-                    format!("Insertion I_{} of tendon {} on the ball, {} coordinate in M", k + 1, k + 1, AX[a]),
+                    format!(
+                        "Insertion I_{} of tendon {} on the ball, {} coordinate in M",
+                        k + 1,
+                        k + 1,
+                        AX[a]
+                    ),
                 );
             }
         }
@@ -673,7 +747,10 @@ impl Table {
                 "N.m.s/rad",
                 None,
                 p.damping[a],
-                format!("Viscous damping about the fixed {} axis (diagonal of B, in F)", AX[a]),
+                format!(
+                    "Viscous damping about the fixed {} axis (diagonal of B, in F)",
+                    AX[a]
+                ),
             )
             .min = Some(0.0);
         }
@@ -845,7 +922,10 @@ impl Table {
 
 fn fill_dependencies(vars: &mut [Variable]) {
     let vrs = |f: &dyn Fn(&Role) -> bool, vars: &[Variable]| -> Vec<u32> {
-        vars.iter().filter(|v| f(&v.role)).map(|v| v.value_reference).collect()
+        vars.iter()
+            .filter(|v| f(&v.role))
+            .map(|v| v.value_reference)
+            .collect()
     };
     let xq = vrs(&|r| matches!(r, Role::StateQ(_)), vars);
     let omega = vrs(&|r| matches!(r, Role::Omega(_)), vars);
@@ -875,7 +955,10 @@ fn fill_dependencies(vars: &mut [Variable]) {
     );
     let geometry_of = |k: usize, vars: &[Variable]| -> Vec<u32> {
         vrs(
-            &|r| matches!(r, Role::Radius) || matches!(r, Role::Origin(j, _) | Role::Insertion(j, _) if *j == k),
+            &|r| {
+                matches!(r, Role::Radius)
+                    || matches!(r, Role::Origin(j, _) | Role::Insertion(j, _) if *j == k)
+            },
             vars,
         )
     };
@@ -903,7 +986,12 @@ fn fill_dependencies(vars: &mut [Variable]) {
             ),
             Role::Tension(k) => (
                 Some(cat(&[&xq, &[h_vr(k)]])),
-                Some(cat(&[&theta0, &geometry_of(k, &snapshot), &ea_lroute, &[h_vr(k)]])),
+                Some(cat(&[
+                    &theta0,
+                    &geometry_of(k, &snapshot),
+                    &ea_lroute,
+                    &[h_vr(k)],
+                ])),
             ),
             Role::Omega(a) => (Some(vec![vr::OMEGA + a as u32]), Some(cat(&[&omega0]))),
             Role::StateQ(_) => (None, Some(cat(&[&theta0]))),
@@ -974,11 +1062,46 @@ mod tests {
             }
         }
         for s in [
-            "tau_ext_x", "tau_ext_y", "tau_ext_z", "theta1", "theta2", "theta3", "omega_x",
-            "omega_y", "omega_z", "q_w", "q_x", "q_y", "q_z", "singularity_margin", "r", "EA",
-            "L_route", "J_xx", "J_yy", "J_zz", "J_xy", "J_xz", "J_yz", "B_x", "B_y", "B_z",
-            "m_link", "c_x", "c_y", "c_z", "g_x", "g_y", "g_z", "gyroscopic", "theta1_0",
-            "theta2_0", "theta3_0", "omega_x_0", "omega_y_0", "omega_z_0",
+            "tau_ext_x",
+            "tau_ext_y",
+            "tau_ext_z",
+            "theta1",
+            "theta2",
+            "theta3",
+            "omega_x",
+            "omega_y",
+            "omega_z",
+            "q_w",
+            "q_x",
+            "q_y",
+            "q_z",
+            "singularity_margin",
+            "r",
+            "EA",
+            "L_route",
+            "J_xx",
+            "J_yy",
+            "J_zz",
+            "J_xy",
+            "J_xz",
+            "J_yz",
+            "B_x",
+            "B_y",
+            "B_z",
+            "m_link",
+            "c_x",
+            "c_y",
+            "c_z",
+            "g_x",
+            "g_y",
+            "g_z",
+            "gyroscopic",
+            "theta1_0",
+            "theta2_0",
+            "theta3_0",
+            "omega_x_0",
+            "omega_y_0",
+            "omega_z_0",
         ] {
             names.push(s.into());
         }
@@ -1020,13 +1143,19 @@ mod tests {
     fn start_values_are_the_prototype() {
         let p = tendon_joint::Params::prototype();
         let t = table();
-        assert_eq!(t.by_name("r").unwrap().start, Some(Start::Real(p.layout.radius())));
+        assert_eq!(
+            t.by_name("r").unwrap().start,
+            Some(Start::Real(p.layout.radius()))
+        );
         assert_eq!(t.by_name("EA").unwrap().start, Some(Start::Real(p.ea)));
         assert_eq!(
             t.by_name("I3_y").unwrap().start,
             Some(Start::Real(p.layout.insertions()[2][1]))
         );
-        assert_eq!(t.by_name("J_xy").unwrap().start, Some(Start::Real(p.inertia[(0, 1)])));
+        assert_eq!(
+            t.by_name("J_xy").unwrap().start,
+            Some(Start::Real(p.inertia[(0, 1)]))
+        );
     }
 
     #[test]

@@ -8,11 +8,13 @@ use quick_xml::events::{BytesDecl, BytesEnd, BytesStart, Event};
 use quick_xml::Writer;
 
 /// Description of the model in both XML files.
-pub const MODEL_DESCRIPTION: &str = "Tendon-driven 3-DOF spherical joint (ball in socket turned by 4 elastic tendons): \
+pub const MODEL_DESCRIPTION: &str =
+    "Tendon-driven 3-DOF spherical joint (ball in socket turned by 4 elastic tendons): \
 tendon positions in, angles, angular velocity and tensions out. Co-simulation and model exchange.";
 
 /// `generationTool` attribute.
-pub const GENERATION_TOOL: &str = concat!("tendon-joint modeldescription ", env!("CARGO_PKG_VERSION"));
+pub const GENERATION_TOOL: &str =
+    concat!("tendon-joint modeldescription ", env!("CARGO_PKG_VERSION"));
 
 /// Format an f64 as xs:double: the shortest representation that reads back to the same value.
 pub fn fmt_f64(x: f64) -> String {
@@ -45,7 +47,9 @@ impl Xml {
         self.w.write_event(Event::Empty(e)).expect("Vec write");
     }
     fn end(&mut self, name: &str) {
-        self.w.write_event(Event::End(BytesEnd::new(name))).expect("Vec write");
+        self.w
+            .write_event(Event::End(BytesEnd::new(name)))
+            .expect("Vec write");
     }
     fn finish(self) -> String {
         let mut s = String::from_utf8(self.w.into_inner()).expect("the writer only writes UTF-8");
@@ -65,7 +69,10 @@ fn unit_definitions(x: &mut Xml) {
         let base: Vec<(&str, String)> = u.base.iter().map(|(k, e)| (*k, s(e))).collect();
         x.empty("BaseUnit", &base);
         for (name, factor) in u.display {
-            x.empty("DisplayUnit", &[("name", s(name)), ("factor", fmt_f64(*factor))]);
+            x.empty(
+                "DisplayUnit",
+                &[("name", s(name)), ("factor", fmt_f64(*factor))],
+            );
         }
         x.end("Unit");
     }
@@ -75,7 +82,10 @@ fn unit_definitions(x: &mut Xml) {
 fn log_categories(x: &mut Xml) {
     x.start("LogCategories", &[]);
     for (name, description) in LOG_CATEGORIES {
-        x.empty("Category", &[("name", s(name)), ("description", s(description))]);
+        x.empty(
+            "Category",
+            &[("name", s(name)), ("description", s(description))],
+        );
     }
     x.end("LogCategories");
 }
@@ -137,7 +147,10 @@ fn type_attrs(v: &Variable, derivative: Option<String>) -> Vec<(&'static str, St
 }
 
 fn join(v: &[u32]) -> String {
-    v.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(" ")
+    v.iter()
+        .map(|x| x.to_string())
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// The FMI 2.0 modelDescription.xml.
@@ -217,18 +230,30 @@ fn fmi2_for(t: &Table) -> String {
     x.start("ModelStructure", &[]);
     x.start("Outputs", &[]);
     for v in vars.iter().filter(|v| v.causality == Causality::Output) {
-        let deps = v.dependencies.as_deref().expect("outputs have dependencies");
+        let deps = v
+            .dependencies
+            .as_deref()
+            .expect("outputs have dependencies");
         x.empty(
             "Unknown",
-            &[("index", s(index(v.value_reference))), ("dependencies", indices(deps))],
+            &[
+                ("index", s(index(v.value_reference))),
+                ("dependencies", indices(deps)),
+            ],
         );
     }
     x.end("Outputs");
     x.start("Derivatives", &[]);
     for vr in t.derivative_vrs() {
         let v = t.by_vr(vr).expect("derivative in table");
-        let deps = v.dependencies.as_deref().expect("derivatives have dependencies");
-        x.empty("Unknown", &[("index", s(index(vr))), ("dependencies", indices(deps))]);
+        let deps = v
+            .dependencies
+            .as_deref()
+            .expect("derivatives have dependencies");
+        x.empty(
+            "Unknown",
+            &[("index", s(index(vr))), ("dependencies", indices(deps))],
+        );
     }
     x.end("Derivatives");
     x.start("InitialUnknowns", &[]);
@@ -236,7 +261,10 @@ fn fmi2_for(t: &Table) -> String {
         let deps = v.initial_dependencies.as_deref().expect("filtered");
         x.empty(
             "Unknown",
-            &[("index", s(index(v.value_reference))), ("dependencies", indices(deps))],
+            &[
+                ("index", s(index(v.value_reference))),
+                ("dependencies", indices(deps)),
+            ],
         );
     }
     x.end("InitialUnknowns");
@@ -322,15 +350,24 @@ fn fmi3_for(t: &Table) -> String {
 
     x.start("ModelStructure", &[]);
     for v in vars.iter().filter(|v| v.causality == Causality::Output) {
-        let deps = v.dependencies.as_deref().expect("outputs have dependencies");
+        let deps = v
+            .dependencies
+            .as_deref()
+            .expect("outputs have dependencies");
         x.empty(
             "Output",
-            &[("valueReference", s(v.value_reference)), ("dependencies", sorted(deps))],
+            &[
+                ("valueReference", s(v.value_reference)),
+                ("dependencies", sorted(deps)),
+            ],
         );
     }
     for vr in t.derivative_vrs() {
         let v = t.by_vr(vr).expect("derivative in table");
-        let deps = v.dependencies.as_deref().expect("derivatives have dependencies");
+        let deps = v
+            .dependencies
+            .as_deref()
+            .expect("derivatives have dependencies");
         x.empty(
             "ContinuousStateDerivative",
             &[("valueReference", s(vr)), ("dependencies", sorted(deps))],
@@ -340,12 +377,18 @@ fn fmi3_for(t: &Table) -> String {
         let deps = v.initial_dependencies.as_deref().expect("filtered");
         x.empty(
             "InitialUnknown",
-            &[("valueReference", s(v.value_reference)), ("dependencies", sorted(deps))],
+            &[
+                ("valueReference", s(v.value_reference)),
+                ("dependencies", sorted(deps)),
+            ],
         );
     }
     for vr in t.event_indicator_vrs() {
         let v = t.by_vr(vr).expect("event indicator in table");
-        let deps = v.dependencies.as_deref().expect("event indicators have dependencies");
+        let deps = v
+            .dependencies
+            .as_deref()
+            .expect("event indicators have dependencies");
         x.empty(
             "EventIndicator",
             &[("valueReference", s(vr)), ("dependencies", sorted(deps))],
@@ -394,9 +437,16 @@ mod tests {
                 let a = a.expect("attribute");
                 let k = String::from_utf8(a.key.as_ref().to_vec()).unwrap();
                 let v = a.unescape_value().expect("escaped value").into_owned();
-                assert!(attrs.insert(k.clone(), v).is_none(), "duplicate attribute {k}");
+                assert!(
+                    attrs.insert(k.clone(), v).is_none(),
+                    "duplicate attribute {k}"
+                );
             }
-            out.push(Element { path: stack.clone(), name: name.clone(), attrs });
+            out.push(Element {
+                path: stack.clone(),
+                name: name.clone(),
+                attrs,
+            });
             if is_start {
                 stack.push(name);
             }
@@ -409,20 +459,42 @@ mod tests {
         x.parse().unwrap_or_else(|_| panic!("not a number: {x}"))
     }
 
-    fn check_variable(v: &Variable, attrs: &BTreeMap<String, String>, type_attrs: &BTreeMap<String, String>) {
+    fn check_variable(
+        v: &Variable,
+        attrs: &BTreeMap<String, String>,
+        type_attrs: &BTreeMap<String, String>,
+    ) {
         assert_eq!(attrs["name"], v.name);
         assert_eq!(f(&attrs["valueReference"]) as u32, v.value_reference);
         assert_eq!(attrs["description"], v.description);
         assert_eq!(attrs["causality"], v.causality.as_str());
         assert_eq!(attrs["variability"], v.variability.as_str());
-        assert_eq!(attrs.get("initial").map(String::as_str), v.initial.map(Initial::as_str));
-        assert_eq!(type_attrs.get("unit").map(String::as_str), v.unit, "{}", v.name);
-        assert_eq!(type_attrs.get("displayUnit").map(String::as_str), v.display_unit);
+        assert_eq!(
+            attrs.get("initial").map(String::as_str),
+            v.initial.map(Initial::as_str)
+        );
+        assert_eq!(
+            type_attrs.get("unit").map(String::as_str),
+            v.unit,
+            "{}",
+            v.name
+        );
+        assert_eq!(
+            type_attrs.get("displayUnit").map(String::as_str),
+            v.display_unit
+        );
         assert_eq!(type_attrs.get("min").map(|x| f(x)), v.min, "{}", v.name);
         assert_eq!(type_attrs.get("max").map(|x| f(x)), v.max, "{}", v.name);
-        assert_eq!(type_attrs.get("nominal").map(|x| f(x)), v.nominal, "{}", v.name);
+        assert_eq!(
+            type_attrs.get("nominal").map(|x| f(x)),
+            v.nominal,
+            "{}",
+            v.name
+        );
         match v.start {
-            Some(Start::Real(x)) => assert_eq!(f(&type_attrs["start"]).to_bits(), x.to_bits(), "{}", v.name),
+            Some(Start::Real(x)) => {
+                assert_eq!(f(&type_attrs["start"]).to_bits(), x.to_bits(), "{}", v.name)
+            }
             Some(Start::Boolean(b)) => assert_eq!(type_attrs["start"], b.to_string()),
             None => assert!(!type_attrs.contains_key("start"), "{}", v.name),
         }
@@ -444,7 +516,11 @@ mod tests {
         let units: Vec<&Element> = el.iter().filter(|e| e.name == "Unit").collect();
         assert_eq!(units.len(), UNITS.len());
         for u in UNITS {
-            assert!(units.iter().any(|e| e.attrs["name"] == u.name), "unit {}", u.name);
+            assert!(
+                units.iter().any(|e| e.attrs["name"] == u.name),
+                "unit {}",
+                u.name
+            );
         }
         let display: Vec<String> = el
             .iter()
@@ -473,7 +549,10 @@ mod tests {
             .collect();
         assert_eq!(cats, LOG_CATEGORIES.iter().map(|c| c.0).collect::<Vec<_>>());
         for kind in ["ModelExchange", "CoSimulation"] {
-            let e = el.iter().find(|e| e.name == kind).unwrap_or_else(|| panic!("{kind}"));
+            let e = el
+                .iter()
+                .find(|e| e.name == kind)
+                .unwrap_or_else(|| panic!("{kind}"));
             assert_eq!(e.attrs["modelIdentifier"], MODEL_IDENTIFIER);
         }
     }
@@ -504,10 +583,21 @@ mod tests {
 
         // Variables: each ScalarVariable is followed by its type element.
         let mut seen = 0;
-        for (i, e) in el.iter().enumerate().filter(|(_, e)| e.name == "ScalarVariable") {
+        for (i, e) in el
+            .iter()
+            .enumerate()
+            .filter(|(_, e)| e.name == "ScalarVariable")
+        {
             let v = &t.variables()[seen];
             let ty = &el[i + 1];
-            assert_eq!(ty.name, if v.var_type == VarType::Real { "Real" } else { "Boolean" });
+            assert_eq!(
+                ty.name,
+                if v.var_type == VarType::Real {
+                    "Real"
+                } else {
+                    "Boolean"
+                }
+            );
             check_variable(v, &e.attrs, &ty.attrs);
             if let Some(u) = v.unit {
                 assert!(unit_names.iter().any(|n| n == u));
@@ -525,7 +615,10 @@ mod tests {
 
         // ModelStructure.
         let to_vrs = |s: &str| -> Vec<u32> {
-            parse_list(s).iter().map(|&i| t.variables()[i as usize - 1].value_reference).collect()
+            parse_list(s)
+                .iter()
+                .map(|&i| t.variables()[i as usize - 1].value_reference)
+                .collect()
         };
         let section = |name: &str| -> Vec<&Element> {
             el.iter()
@@ -533,8 +626,11 @@ mod tests {
                 .collect()
         };
         let outputs = section("Outputs");
-        let expected: Vec<&Variable> =
-            t.variables().iter().filter(|v| v.causality == Causality::Output).collect();
+        let expected: Vec<&Variable> = t
+            .variables()
+            .iter()
+            .filter(|v| v.causality == Causality::Output)
+            .collect();
         assert_eq!(outputs.len(), expected.len());
         for (u, v) in outputs.iter().zip(&expected) {
             assert_eq!(to_vrs(&u.attrs["index"]), vec![v.value_reference]);
@@ -550,8 +646,11 @@ mod tests {
             assert_eq!(to_vrs(&u.attrs["index"]), vec![vr]);
         }
         let init = section("InitialUnknowns");
-        let expected: Vec<&Variable> =
-            t.variables().iter().filter(|v| v.initial_dependencies.is_some()).collect();
+        let expected: Vec<&Variable> = t
+            .variables()
+            .iter()
+            .filter(|v| v.initial_dependencies.is_some())
+            .collect();
         assert_eq!(init.len(), expected.len());
         let mut last = 0;
         for (u, v) in init.iter().zip(&expected) {
@@ -605,7 +704,14 @@ mod tests {
             .collect();
         assert_eq!(vars.len(), t.variables().len());
         for (e, v) in vars.iter().zip(t.variables()) {
-            assert_eq!(e.name, if v.var_type == VarType::Real { "Float64" } else { "Boolean" });
+            assert_eq!(
+                e.name,
+                if v.var_type == VarType::Real {
+                    "Float64"
+                } else {
+                    "Boolean"
+                }
+            );
             check_variable(v, &e.attrs, &e.attrs);
             assert_eq!(
                 e.attrs.get("derivative").map(|d| d.parse::<u32>().unwrap()),
@@ -614,11 +720,17 @@ mod tests {
         }
         let of = |name: &str| -> Vec<&Element> { el.iter().filter(|e| e.name == name).collect() };
         let outputs = of("Output");
-        let expected: Vec<&Variable> =
-            t.variables().iter().filter(|v| v.causality == Causality::Output).collect();
+        let expected: Vec<&Variable> = t
+            .variables()
+            .iter()
+            .filter(|v| v.causality == Causality::Output)
+            .collect();
         assert_eq!(outputs.len(), expected.len());
         for (u, v) in outputs.iter().zip(&expected) {
-            assert_eq!(parse_list(&u.attrs["valueReference"]), vec![v.value_reference]);
+            assert_eq!(
+                parse_list(&u.attrs["valueReference"]),
+                vec![v.value_reference]
+            );
             let mut d = v.dependencies.clone().unwrap();
             d.sort_unstable();
             assert_eq!(parse_list(&u.attrs["dependencies"]), d);
@@ -645,7 +757,10 @@ mod tests {
             .collect();
         assert_eq!(init, expected);
         assert_eq!(
-            t.variables().iter().filter(|v| v.causality == Causality::Independent).count(),
+            t.variables()
+                .iter()
+                .filter(|v| v.causality == Causality::Independent)
+                .count(),
             1
         );
     }

@@ -1,1 +1,221 @@
-fn main() {}
+//! `cargo xtask dist`: build the release cdylib, generate modelDescription.xml (FMI 2.0 and 3.0)
+//! and documentation/index.html from the variable table, and zip
+//! `dist/2.0/TendonJoint.fmu` and `dist/3.0/TendonJoint.fmu`.
+//!
+//! It also writes `dist/paper_sine_inputs.csv`: the actuator positions h1..h4 of the library's
+//! open-loop command (inverse kinematics, eqs. 1-2, plus the minimum pretension of eqs. 9-10) for the
+//! paper's sine on theta1, sampled at the default experiment's step; the Python tests feed it to the
+//! FMUs as input signals.
+
+mod docs;
+
+use modeldescription::{xml, MODEL_IDENTIFIER};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitCode};
+use std::time::Instant;
+
+fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("xtask lives in the workspace root")
+        .to_path_buf()
+}
+
+fn target_dir(root: &Path) -> PathBuf {
+    match std::env::var_os("CARGO_TARGET_DIR") {
+        Some(d) => {
+            let d = PathBuf::from(d);
+            if d.is_absolute() {
+                d
+            } else {
+                root.join(d)
+            }
+        }
+        None => root.join("target"),
+    }
+}
+
+fn build_cdylib(root: &Path) -> Result<PathBuf, String> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let status = Command::new(&cargo)
+        .current_dir(root)
+        .args(["build", "--release", "-p", "tendon_joint_fmu", "--lib"])
+        .status()
+        .map_err(|e| format!("cannot run {cargo}: {e}"))?;
+    if !status.success() {
+        return Err(format!(
+            "cargo build --release -p tendon_joint_fmu failed ({status})"
+        ));
+    }
+    let so = target_dir(root)
+        .join("release")
+        .join(format!("lib{MODEL_IDENTIFIER}.so"));
+    if !so.is_file() {
+        return Err(format!("the built library {} is missing", so.display()));
+    }
+    Ok(so)
+}
+
+fn write_fmu(path: &Path, files: &[(&str, &[u8], u32)]) -> Result<(), String> {
+    use zip::write::SimpleFileOptions;
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    }
+    let tmp = path.with_extension("fmu.tmp");
+    let file = std::fs::File::create(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
+    let mut z = zip::ZipWriter::new(file);
+    for (name, bytes, mode) in files {
+        let opts = SimpleFileOptions::default()
+            .compression_method(zip::CompressionMethod::Deflated)
+            .last_modified_time(zip::DateTime::default())
+            .unix_permissions(*mode);
+        z.start_file(*name, opts)
+            .map_err(|e| format!("{name}: {e}"))?;
+        z.write_all(bytes).map_err(|e| format!("{name}: {e}"))?;
+    }
+    z.finish().map_err(|e| format!("{}: {e}", tmp.display()))?;
+    std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(())
+}
+
+fn paper_sine_csv() -> Result<String, String> {
+    use tendon_joint::scenario::{commands, Scenario};
+    let model = tendon_joint::Model::prototype();
+    let sc = Scenario::paper_sine();
+    let cmds = commands(&model, &sc).map_err(|e| format!("paper sine commands: {e}"))?;
+    let mut s = String::from("time,h1,h2,h3,h4\n");
+    for (k, h) in cmds.iter().enumerate() {
+        let t = k as f64 * sc.dt;
+        s.push_str(&format!("{t:?}"));
+        for x in h {
+            s.push_str(&format!(",{x:?}"));
+        }
+        s.push('\n');
+    }
+    Ok(s)
+}
+
+/// The library's own run of the paper sine (the reference the Python tests compare the FMUs with).
+fn paper_sine_library_csv() -> Result<String, String> {
+    use tendon_joint::scenario::{run, Scenario};
+    let model = tendon_joint::Model::prototype();
+    let samples =
+        run(&model, &Scenario::paper_sine(), |_| {}).map_err(|e| format!("paper sine: {e}"))?;
+    let mut s = String::from("time,theta1,theta2,theta3,t1,t2,t3,t4\n");
+    for x in samples {
+        s.push_str(&format!("{:?}", x.t));
+        for v in x.theta.iter().chain(&x.tensions) {
+            s.push_str(&format!(",{v:?}"));
+        }
+        s.push('\n');
+    }
+    Ok(s)
+}
+
+fn dist() -> Result<(), String> {
+    let t0 = Instant::now();
+    let root = workspace_root();
+    let so = build_cdylib(&root)?;
+    let binary = std::fs::read(&so).map_err(|e| format!("{}: {e}", so.display()))?;
+    let html = docs::index_html()?;
+    let lib = format!("{MODEL_IDENTIFIER}.so");
+    let dist = root.join("dist");
+    let fmi2_xml = xml::fmi2();
+    let fmi3_xml = xml::fmi3();
+    let p2 = dist.join("2.0").join(format!("{MODEL_IDENTIFIER}.fmu"));
+    write_fmu(
+        &p2,
+        &[
+            ("modelDescription.xml", fmi2_xml.as_bytes(), 0o644),
+            (&format!("binaries/linux64/{lib}"), &binary, 0o755),
+            ("documentation/index.html", html.as_bytes(), 0o644),
+        ],
+    )?;
+    let p3 = dist.join("3.0").join(format!("{MODEL_IDENTIFIER}.fmu"));
+    write_fmu(
+        &p3,
+        &[
+            ("modelDescription.xml", fmi3_xml.as_bytes(), 0o644),
+            (&format!("binaries/x86_64-linux/{lib}"), &binary, 0o755),
+            ("documentation/index.html", html.as_bytes(), 0o644),
+        ],
+    )?;
+    let csv = dist.join("paper_sine_inputs.csv");
+    std::fs::write(&csv, paper_sine_csv()?).map_err(|e| format!("{}: {e}", csv.display()))?;
+    let lib_csv = dist.join("paper_sine_library.csv");
+    std::fs::write(&lib_csv, paper_sine_library_csv()?)
+        .map_err(|e| format!("{}: {e}", lib_csv.display()))?;
+    println!("wrote {}", p2.display());
+    println!("wrote {}", p3.display());
+    println!("wrote {}", csv.display());
+    println!("xtask dist took {:.1} s", t0.elapsed().as_secs_f64());
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let r = match args.first().map(String::as_str) {
+        Some("dist") => dist(),
+        Some("xml2") => {
+            print!("{}", xml::fmi2());
+            Ok(())
+        }
+        Some("xml3") => {
+            print!("{}", xml::fmi3());
+            Ok(())
+        }
+        _ => Err("usage: cargo xtask dist | xml2 | xml3".into()),
+    };
+    match r {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("xtask: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::Read;
+
+    #[test]
+    fn an_fmu_archive_reads_back_with_its_entries() {
+        let dir = std::env::temp_dir().join(format!("xtask-test-{}", std::process::id()));
+        let path = dir.join("T.fmu");
+        let xml = xml::fmi3();
+        write_fmu(
+            &path,
+            &[
+                ("modelDescription.xml", xml.as_bytes(), 0o644),
+                ("binaries/x86_64-linux/TendonJoint.so", b"\x7fELF", 0o755),
+            ],
+        )
+        .unwrap();
+        let mut z = zip::ZipArchive::new(std::fs::File::open(&path).unwrap()).unwrap();
+        let mut s = String::new();
+        z.by_name("modelDescription.xml")
+            .unwrap()
+            .read_to_string(&mut s)
+            .unwrap();
+        assert_eq!(s, xml);
+        let so = z.by_name("binaries/x86_64-linux/TendonJoint.so").unwrap();
+        assert_eq!(so.unix_mode().map(|m| m & 0o777), Some(0o755));
+        drop(so);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn the_documentation_lists_every_variable() {
+        let html = docs::variables_table();
+        for v in modeldescription::table().variables() {
+            assert!(
+                html.contains(&format!("<code>{}</code>", v.name)),
+                "{}",
+                v.name
+            );
+        }
+    }
+}
