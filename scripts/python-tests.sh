@@ -11,14 +11,7 @@ cd "$(dirname "$0")/.."
 
 # fmi-sys (the FMI header bindings) runs bindgen at build time, which needs libclang;
 # scripts/setup.sh installs what a fresh machine lacks.
-if ! ldconfig -p 2>/dev/null | grep -q 'libclang'; then
-    if [ -f scripts/setup.sh ]; then
-        bash scripts/setup.sh
-    else
-        echo "python-tests: libclang is missing; install it (Debian: apt-get install libclang-dev)" >&2
-        exit 1
-    fi
-fi
+bash scripts/setup.sh
 
 PYTHON=${PYTHON:-python3}
 if [ ! -x .venv/bin/python ]; then

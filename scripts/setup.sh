@@ -5,8 +5,10 @@
 # Python packages live in .venv, made by scripts/python-tests.sh from tests/python/requirements.txt.
 set -euo pipefail
 need=()
-ldconfig -p 2>/dev/null | grep -q 'libclang' || [ -n "$(ls /usr/lib/llvm-*/lib/libclang*.so* 2>/dev/null)" ] || need+=(libclang-dev)
+# libclang.so itself (libclang-cpp, which LLVM's dev packages bring, is not what bindgen loads)
+ldconfig -p 2>/dev/null | grep -qE 'libclang(-[0-9]+)?\.so ' || need+=(libclang-dev)
 [ -f /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf ] || need+=(fonts-dejavu-core)
+python3 -c 'import ensurepip, venv' 2>/dev/null || need+=(python3-venv)
 if [ ${#need[@]} -gt 0 ]; then
   echo "setup: installing ${need[*]}"
   SUDO=""

@@ -31,9 +31,9 @@ impl Default for Tolerance {
 }
 
 /// Default relative tolerance (chosen by measurement, see the README's benchmark section).
-pub const DEFAULT_RTOL: f64 = 1e-7;
+pub const DEFAULT_RTOL: f64 = 1e-4;
 /// Default absolute tolerance.
-pub const DEFAULT_ATOL: f64 = 1e-9;
+pub const DEFAULT_ATOL: f64 = 1e-6;
 
 /// Every parameter of the joint (SI units; contract sections 2-4).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

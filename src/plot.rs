@@ -184,7 +184,7 @@ where
     root.fill(&WHITE).map_err(err)?;
     let mut chart = ChartBuilder::on(&root)
         .caption(
-            format!("force-closure margin, theta3 = {roll_deg:.0} deg"),
+            format!("force-closure margin at theta3 = {roll_deg:.0} deg (green: 0.3+, red: near 0, grey: none)"),
             ("sans-serif", 22),
         )
         .margin(10)
@@ -221,6 +221,93 @@ where
         }
     }
     chart.draw_series(rects).map_err(err)?;
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// Tilt maps of the workspace, one panel per roll band (issue 5; paper section II.C): over the tilt
+/// plane (tilt angle `alpha` towards azimuth `beta`, drawn at `(alpha cos beta, alpha sin beta)` in
+/// deg), the fraction of the band's sampled rolls that are in the workspace. Dark green: every roll
+/// of the band; light: some; grey: none. PNG, or SVG by extension.
+pub fn plot_tilt_maps(
+    path: &Path,
+    maps: &crate::analysis::workspace::TiltMaps,
+    title: &str,
+) -> Result<(), String> {
+    ensure_font()?;
+    if maps.bands.is_empty() {
+        return Err("no roll bands to plot".into());
+    }
+    let panel = 460u32;
+    let size = (panel * maps.bands.len() as u32, panel + 40);
+    if path.extension().is_some_and(|e| e == "svg") {
+        let root = SVGBackend::new(path, size).into_drawing_area();
+        draw_tilt_maps(root, maps, title)
+    } else {
+        let root = BitMapBackend::new(path, size).into_drawing_area();
+        draw_tilt_maps(root, maps, title)
+    }
+}
+
+fn draw_tilt_maps<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    maps: &crate::analysis::workspace::TiltMaps,
+    title: &str,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(err)?;
+    let root = root
+        .titled(title, ("sans-serif", 20))
+        .map_err(err)?;
+    let panels = root.split_evenly((1, maps.bands.len()));
+    let e = maps.extent.to_degrees();
+    let n = maps.cells;
+    let d = 2.0 * e / n as f64;
+    for ((area, band), values) in panels.iter().zip(&maps.bands).zip(&maps.values) {
+        let mut chart = ChartBuilder::on(area)
+            .caption(
+                format!(
+                    "roll {:.0}..{:.0} deg",
+                    band.0.to_degrees(),
+                    band.1.to_degrees()
+                ),
+                ("sans-serif", 16),
+            )
+            .margin(8)
+            .x_label_area_size(35)
+            .y_label_area_size(45)
+            .build_cartesian_2d(-e..e, -e..e)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("tilt towards +y (deg)")
+            .y_desc("tilt towards +z (deg)")
+            .draw()
+            .map_err(err)?;
+        let mut rects = Vec::with_capacity(n * n);
+        for iy in 0..n {
+            for ix in 0..n {
+                let v = values[iy * n + ix];
+                if v.is_nan() {
+                    continue;
+                }
+                let x = -e + (ix as f64 + 0.5) * d;
+                let y = -e + (iy as f64 + 0.5) * d;
+                let colour = if v <= 0.0 {
+                    RGBColor(215, 215, 215).to_rgba()
+                } else {
+                    HSLColor(0.33, 0.7, 0.85 - 0.55 * v).to_rgba()
+                };
+                rects.push(Rectangle::new(
+                    [(x - d / 2.0, y - d / 2.0), (x + d / 2.0, y + d / 2.0)],
+                    colour.filled(),
+                ));
+            }
+        }
+        chart.draw_series(rects).map_err(err)?;
+    }
     root.present().map_err(err)?;
     Ok(())
 }

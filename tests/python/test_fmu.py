@@ -104,7 +104,8 @@ def test_model_exchange_matches_co_simulation(version):
     go slack and taut (event indicators). CVODE (model exchange) against the FMU's own integrator."""
     start = dict(home_pretension(), theta1_0=0.2, theta3_0=-0.05)
     kw = dict(start_values=start, output_interval=STEP, stop_time=2.0, record_events=False)
-    cs = simulate_fmu(str(fmu_path(version)), fmi_type="CoSimulation", **kw)
+    cs = simulate_fmu(str(fmu_path(version)), fmi_type="CoSimulation",
+                      **dict(kw, start_values=dict(start, rtol=1e-7, atol=1e-9)))
     me = simulate_fmu(str(fmu_path(version)), fmi_type="ModelExchange", solver="CVode",
                       relative_tolerance=1e-9, **kw)
     assert len(cs) == len(me)
