@@ -29,23 +29,43 @@ fn layout_ik_closure_fk_print_the_promised_keys() {
     assert_eq!(l["insertions"][0].as_array().unwrap().len(), 3);
 
     let ik = json(&["ik", "--theta", "20", "-5", "3", "--deg", "--json"]);
-    for k in ["theta", "q", "L", "h", "moment_arms", "P", "singularity_margin"] {
+    for k in [
+        "theta",
+        "q",
+        "L",
+        "h",
+        "moment_arms",
+        "P",
+        "singularity_margin",
+    ] {
         assert!(!ik[k].is_null(), "ik lacks {k}");
     }
     assert_eq!(ik["P"].as_array().unwrap().len(), 3);
     assert_eq!(ik["P"][0].as_array().unwrap().len(), 4);
     assert!((ik["theta"][0].as_f64().unwrap() - 20f64.to_radians()).abs() < 1e-15);
 
-    let c = json(&["closure", "--theta", "0.2", "0", "0.1", "--t-min", "2", "--json"]);
+    let c = json(&[
+        "closure", "--theta", "0.2", "0", "0.1", "--t-min", "2", "--json",
+    ]);
     assert_eq!(c["force_closure"], true);
-    let t: Vec<f64> = c["tensions"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    let t: Vec<f64> = c["tensions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
     assert!((t.iter().cloned().fold(f64::INFINITY, f64::min) - 2.0).abs() < 1e-9);
     let far = json(&["closure", "--theta", "0", "0", "80", "--deg", "--json"]);
     assert_eq!(far["force_closure"], false);
     assert!(far["tensions"].is_null());
 
     // fk of the ik of a pose (no pretension, gravity on): converges near the pose
-    let h: Vec<String> = ik["h"].as_array().unwrap().iter().map(|v| v.to_string()).collect();
+    let h: Vec<String> = ik["h"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.to_string())
+        .collect();
     let mut args = vec!["fk", "--json", "--h"];
     args.extend(h.iter().map(|s| s.as_str()));
     let fk = json(&args);
@@ -61,7 +81,10 @@ fn bad_arguments_exit_non_zero_with_a_message() {
     assert!(err.contains("theta"), "{err}");
     let (code, _, err) = run(&["ik", "--theta", "nan", "0", "0"]);
     assert_eq!(code, 2);
-    assert!(err.contains("theta1") && err.contains("not finite"), "{err}");
+    assert!(
+        err.contains("theta1") && err.contains("not finite"),
+        "{err}"
+    );
     let (code, _, err) = run(&["fk", "--h", "0", "0", "0"]);
     assert_eq!(code, 2);
     assert!(err.contains("4 tendons"), "{err}");
@@ -71,7 +94,10 @@ fn bad_arguments_exit_non_zero_with_a_message() {
     let (code, _, err) = run(&["closure", "--theta", "0", "0", "0", "--t-min=-1"]);
     assert_eq!(code, 2);
     assert!(err.contains("t-min"), "{err}");
-    for (_, _, err) in [run(&["ik", "--theta", "x", "0", "0"]), run(&["simulate", "--axis", "7", "--csv", "/dev/null"])] {
+    for (_, _, err) in [
+        run(&["ik", "--theta", "x", "0", "0"]),
+        run(&["simulate", "--axis", "7", "--csv", "/dev/null"]),
+    ] {
         assert!(!err.contains("panicked"), "{err}");
     }
 }
@@ -81,7 +107,14 @@ fn simulate_writes_csv_with_every_column() {
     let dir = std::env::temp_dir().join(format!("tj-cli-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let csv = dir.join("run.csv");
-    let out = json(&["simulate", "--duration", "0.2", "--csv", csv.to_str().unwrap(), "--json"]);
+    let out = json(&[
+        "simulate",
+        "--duration",
+        "0.2",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--json",
+    ]);
     assert_eq!(out["samples"], 201);
     let text = std::fs::read_to_string(&csv).unwrap();
     let head = text.lines().next().unwrap();
