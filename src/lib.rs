@@ -21,6 +21,8 @@
 //!
 //! Units are SI everywhere (m, N, rad, s). Angles are radians in every interface.
 
+pub mod analysis;
+pub mod control;
 pub mod dynamics;
 pub mod kinematics;
 pub mod layout;
@@ -31,7 +33,9 @@ pub mod rotation;
 pub mod scenario;
 pub mod statics;
 
-pub use dynamics::{HermiteInput, InputSignal, Inputs, Outputs, State, StepError, StepReport};
+pub use dynamics::{
+    HermiteInput, InputSignal, Inputs, Method, Outputs, State, StepError, StepReport,
+};
 pub use layout::{Layout, LayoutError};
 pub use model::{Model, ModelError, Params, Tolerance};
 

@@ -258,9 +258,7 @@ where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE).map_err(err)?;
-    let root = root
-        .titled(title, ("sans-serif", 20))
-        .map_err(err)?;
+    let root = root.titled(title, ("sans-serif", 20)).map_err(err)?;
     let panels = root.split_evenly((1, maps.bands.len()));
     let e = maps.extent.to_degrees();
     let n = maps.cells;
