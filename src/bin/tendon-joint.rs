@@ -217,15 +217,8 @@ struct SensitivityArgs {
     /// A tension above this counts as an overload (N).
     #[arg(long, default_value_t = 100.0, value_name = "N")]
     t_max: f64,
-    /// Sine: driven angle (1, 2 or 3).
-    #[arg(long, default_value_t = 1)]
-    axis: usize,
-    /// Sine: amplitude (deg).
-    #[arg(long, default_value_t = 20.0, value_name = "DEG")]
-    amplitude: f64,
-    /// Sine: frequency (Hz).
-    #[arg(long, default_value_t = 0.5, value_name = "HZ")]
-    frequency: f64,
+    #[command(flatten)]
+    sine: SineArgs,
     /// Simulated time (s).
     #[arg(long, default_value_t = 10.0, value_name = "S")]
     duration: f64,
@@ -254,6 +247,34 @@ fn progress_bar(len: u64, what: &str, json: bool) -> indicatif::ProgressBar {
     }
     pb.set_message(what.to_string());
     pb
+}
+
+/// The paper's open-loop sine (Figs. 4-5): which angle, how far, how fast.
+#[derive(Args)]
+struct SineArgs {
+    /// Sine: driven angle (1, 2 or 3).
+    #[arg(long, default_value_t = 1)]
+    axis: usize,
+    /// Sine: amplitude (deg).
+    #[arg(long, default_value_t = 20.0, value_name = "DEG")]
+    amplitude: f64,
+    /// Sine: frequency (Hz).
+    #[arg(long, default_value_t = 0.5, value_name = "HZ")]
+    frequency: f64,
+}
+
+impl SineArgs {
+    /// The reference, checked: axis 1..3, finite amplitude and frequency.
+    fn reference(&self) -> Result<Reference, String> {
+        if !(1..=3).contains(&self.axis) {
+            return Err(format!("--axis = {}: must be 1, 2 or 3", self.axis));
+        }
+        Ok(Reference::Sine {
+            axis: self.axis - 1,
+            amplitude: finite(self.amplitude, "--amplitude")?.to_radians(),
+            frequency: finite(self.frequency, "--frequency")?,
+        })
+    }
 }
 
 fn finite(v: f64, name: &str) -> Result<f64, String> {
@@ -302,15 +323,8 @@ struct SimArgs {
     /// Which scenario.
     #[arg(long, value_enum, default_value = "sine")]
     scenario: ScenarioKind,
-    /// Sine: driven angle (1, 2 or 3).
-    #[arg(long, default_value_t = 1)]
-    axis: usize,
-    /// Sine: amplitude (deg).
-    #[arg(long, default_value_t = 20.0, value_name = "DEG")]
-    amplitude: f64,
-    /// Sine: frequency (Hz).
-    #[arg(long, default_value_t = 0.5, value_name = "HZ")]
-    frequency: f64,
+    #[command(flatten)]
+    sine: SineArgs,
     /// Step: target theta1 theta2 theta3 (rad, or deg with --deg).
     #[arg(long, num_args = 3, allow_negative_numbers = true, value_names = ["T1", "T2", "T3"])]
     theta: Option<Vec<f64>>,
@@ -539,16 +553,7 @@ fn run(cli: Cli) -> Result<(), String> {
         Command::Simulate(args) => {
             let model = model_for(layout)?;
             let reference = match args.scenario {
-                ScenarioKind::Sine => {
-                    if !(1..=3).contains(&args.axis) {
-                        return Err(format!("--axis = {}: must be 1, 2 or 3", args.axis));
-                    }
-                    Reference::Sine {
-                        axis: args.axis - 1,
-                        amplitude: args.amplitude.to_radians(),
-                        frequency: args.frequency,
-                    }
-                }
+                ScenarioKind::Sine => args.sine.reference()?,
                 ScenarioKind::Step => {
                     let t = args
                         .theta
@@ -580,7 +585,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 let title = match args.scenario {
                     ScenarioKind::Sine => format!(
                         "open-loop sine on theta{}: {} deg, {} Hz, t_min = {} N",
-                        args.axis, args.amplitude, args.frequency, args.t_min
+                        args.sine.axis, args.sine.amplitude, args.sine.frequency, args.t_min
                     ),
                     ScenarioKind::Step => "step response".to_string(),
                 };
@@ -1013,20 +1018,12 @@ fn layout_optimize(start: &Layout, args: &OptimizeArgs, json_out: bool) -> Resul
 
 fn sensitivity(layout: Layout, args: &SensitivityArgs, json_out: bool) -> Result<(), String> {
     use tendon_joint::analysis::sensitivity::{analyse, SensitivityOptions};
-    if !(1..=3).contains(&args.axis) {
-        return Err(format!("--axis = {}: must be 1, 2 or 3", args.axis));
-    }
-    let amplitude = finite(args.amplitude, "--amplitude")?;
-    let frequency = finite(args.frequency, "--frequency")?;
+    let reference = args.sine.reference()?;
     let model = model_for(layout)?;
     let opts = SensitivityOptions {
         error: args.error,
         scenario: Scenario {
-            reference: Reference::Sine {
-                axis: args.axis - 1,
-                amplitude: amplitude.to_radians(),
-                frequency,
-            },
+            reference,
             duration: args.duration,
             dt: args.dt,
             t_min: args.t_min,

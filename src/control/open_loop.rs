@@ -176,28 +176,7 @@ pub fn bounded_tensions(
     t_max: f64,
     load: &Vec3,
 ) -> Result<Vec<f64>, ControlError> {
-    if !(t_min.is_finite() && t_min >= 0.0) {
-        return Err(ControlError::bad(
-            "t_min",
-            t_min,
-            "must be finite and >= 0 N",
-        ));
-    }
-    if !(t_max.is_finite() && t_max >= t_min) {
-        return Err(ControlError::bad(
-            "t_max",
-            t_max,
-            "must be finite and >= t_min (N)",
-        ));
-    }
-    check_load(load)?;
-    let n = layout.len();
-    if n > MAX_BOUNDED_TENDONS {
-        return Err(ControlError::TooManyTendons {
-            n,
-            max: MAX_BOUNDED_TENDONS,
-        });
-    }
+    let n = check_bounded(layout, t_min, t_max, load)?;
     let a = moment_arms(layout, rot);
     let aat = &a * a.transpose();
     let scale = aat.norm();
@@ -265,16 +244,13 @@ fn bounded4(
     Ok((0..4).map(|j| tp[j] + lambda * nv[j]).collect())
 }
 
-/// The same problem as [`bounded_tensions`] solved by the exact active-set enumeration for any
-/// 4 <= N <= [`MAX_BOUNDED_TENDONS`] (the method [`bounded_tensions`] uses for N > 4; for N = 4 it
-/// cross-checks the closed form).
-pub fn bounded_tensions_enumerated(
+/// Checks the arguments of the bounded distributions; returns N.
+fn check_bounded(
     layout: &Layout,
-    rot: &Rotation3<f64>,
     t_min: f64,
     t_max: f64,
     load: &Vec3,
-) -> Result<Vec<f64>, ControlError> {
+) -> Result<usize, ControlError> {
     if !(t_min.is_finite() && t_min >= 0.0) {
         return Err(ControlError::bad(
             "t_min",
@@ -297,6 +273,20 @@ pub fn bounded_tensions_enumerated(
             max: MAX_BOUNDED_TENDONS,
         });
     }
+    Ok(n)
+}
+
+/// The same problem as [`bounded_tensions`] solved by the exact active-set enumeration for any
+/// 4 <= N <= [`MAX_BOUNDED_TENDONS`] (the method [`bounded_tensions`] uses for N > 4; for N = 4 it
+/// cross-checks the closed form).
+pub fn bounded_tensions_enumerated(
+    layout: &Layout,
+    rot: &Rotation3<f64>,
+    t_min: f64,
+    t_max: f64,
+    load: &Vec3,
+) -> Result<Vec<f64>, ControlError> {
+    check_bounded(layout, t_min, t_max, load)?;
     let a = moment_arms(layout, rot);
     bounded_enumerate(&a, &-load, t_min, t_max)
 }
