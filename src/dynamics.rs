@@ -24,6 +24,16 @@
 //! [`Model::step`] / [`Model::advance`]. Both are deterministic: the result depends only on the state
 //! (including [`State::step_hint`]), the inputs and dt. The choice was made by measurement
 //! (`cargo run --release --example integrator_study`).
+//!
+//! # Dry friction
+//!
+//! With [`crate::model::Friction`] set (`tau_f` of contract section 3; off by default, where the
+//! code path above runs unchanged, bit for bit), the ball-socket friction the paper could not
+//! simulate (sections II.C and III.A: the plateau at each reversal in Fig. 4) is integrated by
+//! DOPRI5 with event location, whatever the method: `|tau_f| <= mu r N`, N = |net tendon force
+//! on the ball| (`mu_s` stuck, `mu_k` sliding, isotropic in 3-D). Stuck is `omega == 0` exactly,
+//! so [`State`] needs no new field. Sliding starts when the torque of everything else exceeds
+//! `mu_s r N` and stops where the velocity reaches zero (located within the internal step).
 
 use crate::kinematics::tendon_geometry;
 use crate::mechanics::{free_length, stiffness, stretch, tension};
@@ -170,6 +180,17 @@ type Y = [f64; 7];
 /// crossover on the README benchmark: DOPRI5 is faster at 1e-4, RODAS4 at 1e-3).
 pub const AUTO_RODAS_RTOL: f64 = 1e-3;
 
+/// While stuck under a time-varying signal ([`Model::advance`]), the stick condition is checked at
+/// this interval (s) and the breakaway time then bisected.
+pub const STICK_SCAN: f64 = 1e-3;
+
+/// Bisection steps for the breakaway direction with an anisotropic inertia.
+const BREAKAWAY_ITERATIONS: usize = 60;
+
+/// A sliding step that the error control would shorten below this (s) ends the slide when the
+/// stick condition holds there (the velocity is then tiny; see [`Model::step`] with friction).
+pub const STICK_SNAP_STEP: f64 = 1e-7;
+
 /// Maximum accepted + rejected internal steps in one call of [`Model::step`].
 pub const MAX_INTERNAL_STEPS: u32 = 10_000_000;
 
@@ -288,6 +309,18 @@ impl Model {
     pub fn derivatives(&self, y: &[f64; 7], inputs: &Inputs) -> Result<[f64; 7], StepError> {
         check_state(y)?;
         let drives = self.drives(inputs)?;
+        if self.params.friction.is_on() {
+            let omega = Vec3::new(y[4], y[5], y[6]);
+            let dir = if omega == Vec3::zeros() {
+                match self.breakaway(y, &drives, &inputs.tau_ext) {
+                    Some(d) => d,
+                    None => return Ok([0.0; 7]),
+                }
+            } else {
+                omega / omega.norm()
+            };
+            return Ok(self.rhs_friction(y, &drives, &inputs.tau_ext, &dir));
+        }
         Ok(self.rhs(y, &drives, &inputs.tau_ext))
     }
 
@@ -422,6 +455,9 @@ impl Model {
         tau: &mut Vec3,
     ) -> Result<(Y, f64, StepReport), StepError> {
         let tol = self.params.tolerance;
+        if self.params.friction.is_on() {
+            return self.integrate_friction(y, t0, dt, hint, e, drives, tau);
+        }
         let rodas = match tol.method {
             Method::Auto => E::VARYING && tol.rtol >= AUTO_RODAS_RTOL,
             Method::Rodas4 => true,
@@ -708,6 +744,382 @@ impl Model {
         }
     }
 
+    /// The tendon torque `A t` (N.m, F) and the net tendon force on the ball `sum_n t_n d_n` (N, F)
+    /// at rotation matrix `rm`. `d_n` is the unit tangent at `O_n` of the great circle from
+    /// `a = R I_n` through `O_n`, pointing away from a (the direction in which the tendon leaves the
+    /// ball): with `w = a x O_n`, `d_n = (w x O_n) / (|w| r)`, so that `O_n x (t_n d_n) = r t_n u_n`
+    /// (normalised eq. 3).
+    #[inline(always)]
+    fn tendon_torque_force(&self, rm: &Mat3, drives: &Drives) -> (Vec3, Vec3) {
+        let layout = &self.params.layout;
+        let r = layout.radius();
+        let mut tau = Vec3::zeros();
+        let mut force = Vec3::zeros();
+        for ((o, i), d) in layout.origins().iter().zip(layout.insertions()).zip(drives) {
+            let a = rm * i;
+            let w = a.cross(o);
+            let wn = w.norm();
+            let l = r * wn.atan2(a.dot(o));
+            let s = stretch(d.h, d.l0, l);
+            if s > 0.0 && wn > 0.0 {
+                let t = d.k * s;
+                tau += w * (r * t / wn);
+                force += w.cross(o) * (t / (wn * r));
+            }
+        }
+        (tau, force)
+    }
+
+    /// The net force of each tendon on the ball, `F_n = t_n d_n` (N, in F), at orientation q and
+    /// inputs (see [`Friction`](crate::model::Friction)): the tendons press the ball into its
+    /// socket with `N = |sum_n F_n|`. A slack tendon (or one at a singularity) gives zero.
+    pub fn tendon_forces(
+        &self,
+        q: &UnitQuaternion<f64>,
+        inputs: &Inputs,
+    ) -> Result<Vec<Vec3>, StepError> {
+        let drives = self.drives(inputs)?;
+        let rm = q.to_rotation_matrix().into_inner();
+        let layout = &self.params.layout;
+        let r = layout.radius();
+        Ok(layout
+            .origins()
+            .iter()
+            .zip(layout.insertions())
+            .zip(&drives)
+            .map(|((o, i), d)| {
+                let a = rm * i;
+                let w = a.cross(o);
+                let wn = w.norm();
+                let s = stretch(d.h, d.l0, r * wn.atan2(a.dot(o)));
+                if s > 0.0 && wn > 0.0 {
+                    w.cross(o) * (d.k * s / (wn * r))
+                } else {
+                    Vec3::zeros()
+                }
+            })
+            .collect())
+    }
+
+    /// The static friction bound `mu_s r N` (N.m) at orientation q and inputs (0 without friction).
+    pub fn stiction_bound(
+        &self,
+        q: &UnitQuaternion<f64>,
+        inputs: &Inputs,
+    ) -> Result<f64, StepError> {
+        let n: Vec3 = self.tendon_forces(q, inputs)?.iter().sum();
+        Ok(self.params.friction.mu_static * self.params.layout.radius() * n.norm())
+    }
+
+    /// At rest (omega = 0): the breakaway direction (that of `tau_o` for an isotropic inertia,
+    /// in general the direction d of `J_F^-1 (tau_o - mu_k r N d)`) when the torque of everything
+    /// but friction, `tau_o = A t + tau_ext + tau_g` (damping and the gyroscopic term vanish at
+    /// rest), exceeds the static bound `mu_s r N`; `None` while the joint sticks.
+    fn breakaway(&self, y: &Y, drives: &Drives, tau_ext: &Vec3) -> Option<Vec3> {
+        let p = &self.params;
+        let rm = rotation_matrix(y);
+        let (tt, force) = self.tendon_torque_force(&rm, drives);
+        let mut tau = tt + tau_ext;
+        if p.link_mass != 0.0 {
+            tau += (rm * p.com).cross(&self.weight);
+        }
+        let tn = tau.norm();
+        let n = force.norm();
+        let bound = p.friction.mu_static * p.layout.radius() * n;
+        if !(tn > bound && tn.is_finite()) {
+            return None;
+        }
+        // the direction d in which omega grows: J_F^-1 (tau_o - mu_k r N d) = lambda d with
+        // lambda > 0, i.e. d = (lambda J_F + f I)^-1 tau_o with |d| = 1, f = mu_k r N < |tau_o|;
+        // |d(lambda)| falls monotonically from |tau_o|/f > 1, so bisect on lambda
+        // (d = tau_o/|tau_o| for an isotropic J_F)
+        let fk = p.friction.mu_kinetic * p.layout.radius() * n;
+        let jf = rm * p.inertia * rm.transpose();
+        let d_of = |lambda: f64| {
+            (jf * lambda + Mat3::identity() * fk)
+                .try_inverse()
+                .map(|m| m * tau)
+        };
+        let mut hi = tn / jf.trace();
+        let mut grow = 0;
+        while d_of(hi).is_some_and(|d| d.norm() > 1.0) && grow < 200 {
+            hi *= 2.0;
+            grow += 1;
+        }
+        let mut lo = 0.0;
+        for _ in 0..BREAKAWAY_ITERATIONS {
+            let mid = 0.5 * (lo + hi);
+            match d_of(mid) {
+                Some(d) if d.norm() > 1.0 => lo = mid,
+                _ => hi = mid,
+            }
+        }
+        let d = match d_of(0.5 * (lo + hi)) {
+            Some(d) if d.norm() > 0.0 && d.norm().is_finite() => d / d.norm(),
+            _ => tau / tn,
+        };
+        Some(d)
+    }
+
+    /// The right-hand side of eq. 7 (generalised) while sliding, with the kinetic friction torque
+    /// `tau_f = -mu_k r N dir` (contract section 3): `dir = omega / |omega|` while omega points
+    /// along `d0` (the sliding direction at the start of the internal step), else `d0` itself, so
+    /// that the deceleration continues smoothly past the stop, which the integrator then locates.
+    #[inline(always)]
+    fn rhs_friction(&self, y: &Y, drives: &Drives, tau_ext: &Vec3, d0: &Vec3) -> Y {
+        let p = &self.params;
+        let rm = rotation_matrix(y);
+        let omega = Vec3::new(y[4], y[5], y[6]);
+        let (tt, force) = self.tendon_torque_force(&rm, drives);
+        let mut tau = tt + tau_ext - p.damping.component_mul(&omega);
+        if p.link_mass != 0.0 {
+            tau += (rm * p.com).cross(&self.weight);
+        }
+        if p.gyroscopic {
+            let jw = rm * (p.inertia * (rm.transpose() * omega));
+            tau -= omega.cross(&jw);
+        }
+        let on = omega.norm();
+        let dir = if on > 0.0 && omega.dot(d0) > 0.0 {
+            omega / on
+        } else {
+            *d0
+        };
+        tau -= dir * (p.friction.mu_kinetic * p.layout.radius() * force.norm());
+        let domega = rm * (self.inertia_inv * (rm.transpose() * tau));
+        let (w, qx, qy, qz) = (y[0], y[1], y[2], y[3]);
+        let (ox, oy, oz) = (0.5 * omega.x, 0.5 * omega.y, 0.5 * omega.z);
+        [
+            -(ox * qx + oy * qy + oz * qz),
+            w * ox + (oy * qz - oz * qy),
+            w * oy + (oz * qx - ox * qz),
+            w * oz + (ox * qy - oy * qx),
+            domega.x,
+            domega.y,
+            domega.z,
+        ]
+    }
+
+    /// The integrator with ball-socket dry friction ([`Friction`](crate::model::Friction), contract
+    /// section 3 `tau_f`; paper section III.A): DOPRI5 (whatever [`crate::Tolerance::method`] says)
+    /// with event location, a documented choice: the stick/slip switches are events, and between
+    /// them the sliding dynamics are smooth.
+    ///
+    /// The mode is read from the state: `omega == 0` exactly is stuck. While stuck, q and omega stay
+    /// exactly as they are as long as `|tau_o| <= mu_s r N` (`tau_o = A t + tau_ext + tau_g`, the torque of everything but friction at rest); with held
+    /// inputs that holds for the whole call, with a signal the condition is checked every
+    /// [`STICK_SCAN`] and the breakaway time bisected. On breakaway the joint slides along
+    /// `tau_o / |tau_o|`. While sliding, a step whose end velocity no longer points along the
+    /// step's starting direction (`omega . d0 <= 0`) contains the stop: the step length where
+    /// `omega . d0 = 0` is found by the Illinois method, the state there is taken with omega set to
+    /// exactly 0 (which only removes kinetic energy), and the stick test decides what follows.
+    /// Near a stop the 3-D friction direction `omega/|omega|` turns ever faster; when the error
+    /// control asks for a step below [`STICK_SNAP_STEP`] and the stick condition holds, omega is
+    /// set to 0 there too.
+    #[allow(clippy::too_many_arguments)]
+    fn integrate_friction<E: Excite>(
+        &self,
+        mut y: Y,
+        t0: f64,
+        dt: f64,
+        hint: f64,
+        e: &E,
+        drives: &mut Drives,
+        tau: &mut Vec3,
+    ) -> Result<(Y, f64, StepReport), StepError> {
+        let tol = self.params.tolerance;
+        let mut rep = StepReport::default();
+        let mut h = if hint > 0.0 { hint } else { dt.min(1e-4) };
+        let mut proposal = h;
+        let mut t = 0.0;
+        let mut err_prev: f64 = 1e-4;
+        // the derivative at y, the sliding direction it was evaluated with, and whether the
+        // step starts from rest
+        let mut k1: Option<(Y, Vec3, bool)> = None;
+        while t < dt {
+            let (k, d0, from_rest) = match k1 {
+                Some(k) => k,
+                None => {
+                    if E::VARYING {
+                        e.set(self, t0 + t, drives, tau);
+                    }
+                    let omega = Vec3::new(y[4], y[5], y[6]);
+                    let (d0, from_rest) = if omega != Vec3::zeros() {
+                        (omega / omega.norm(), false)
+                    } else {
+                        rep.evaluations += 1;
+                        match self.breakaway(&y, drives, tau) {
+                            Some(d) => (d, true),
+                            None if !E::VARYING => {
+                                // stuck, and nothing changes while the inputs are held
+                                break;
+                            }
+                            None => {
+                                let tb = if dt - t <= STICK_SCAN {
+                                    dt
+                                } else {
+                                    t + STICK_SCAN
+                                };
+                                e.set(self, t0 + tb, drives, tau);
+                                rep.evaluations += 1;
+                                if self.breakaway(&y, drives, tau).is_none() {
+                                    t = tb;
+                                    continue;
+                                }
+                                let (mut a, mut b) = (t, tb);
+                                for _ in 0..64 {
+                                    let m = 0.5 * (a + b);
+                                    if !(m > a && m < b) {
+                                        break;
+                                    }
+                                    e.set(self, t0 + m, drives, tau);
+                                    rep.evaluations += 1;
+                                    if self.breakaway(&y, drives, tau).is_some() {
+                                        b = m;
+                                    } else {
+                                        a = m;
+                                    }
+                                }
+                                t = b;
+                                e.set(self, t0 + t, drives, tau);
+                                rep.evaluations += 1;
+                                match self.breakaway(&y, drives, tau) {
+                                    Some(d) => (d, true),
+                                    None => continue,
+                                }
+                            }
+                        }
+                    };
+                    let k = self.rhs_friction(&y, drives, tau, &d0);
+                    rep.evaluations += 1;
+                    let k = (k, d0, from_rest);
+                    k1 = Some(k);
+                    k
+                }
+            };
+            let remaining = dt - t;
+            if remaining <= 1e-13 * (1.0 + (t0 + dt).abs()) {
+                // an event landed within time round-off of the end
+                break;
+            }
+            let last = h >= remaining * (1.0 - 1e-12);
+            let hs = if last { remaining } else { h };
+            let f = |y: &Y, d: &Drives, tq: &Vec3| self.rhs_friction(y, d, tq, &d0);
+            let (y_new, k7, err) = self.dopri_step(&f, e, t0 + t, &y, &k, hs, drives, tau, &tol);
+            rep.evaluations += 6;
+            if !err.is_finite() {
+                return Err(StepError::StepTooSmall {
+                    time: t0 + t,
+                    step: hs,
+                });
+            }
+            let g1 = d0.dot(&Vec3::new(y_new[4], y_new[5], y_new[6]));
+            if err <= 1.0 && g1 > 0.0 {
+                let fac = (0.9 * err.max(1e-10).powf(-0.7 / 5.0) * err_prev.powf(0.4 / 5.0))
+                    .clamp(0.2, 5.0);
+                err_prev = err.max(1e-4);
+                proposal = hs * fac;
+                t = if last { dt } else { t + hs };
+                y = y_new;
+                let omega = Vec3::new(y[4], y[5], y[6]);
+                // FSAL: k7 used omega/|omega| (it points along d0), the next step's direction
+                k1 = Some((k7, omega / omega.norm(), false));
+                rep.accepted += 1;
+                if last && hs < h {
+                    proposal = proposal.max(h);
+                }
+                h = proposal;
+                if hs < STICK_SNAP_STEP && !last {
+                    // see the rejection branch: a creeping slide where the stick condition holds
+                    // is a stop
+                    rep.evaluations += 1;
+                    if self.breakaway(&y, drives, tau).is_none() {
+                        y[4] = 0.0;
+                        y[5] = 0.0;
+                        y[6] = 0.0;
+                        k1 = None;
+                        h = h.max(STICK_SNAP_STEP);
+                    }
+                }
+            } else if err <= 1.0 && !from_rest {
+                // the velocity reached zero within the step: locate the stop (Illinois on
+                // g(s) = omega(s) . d0, g(0) = |omega_0| > 0 >= g(hs))
+                let (mut a, mut ga) = (0.0, d0.dot(&Vec3::new(y[4], y[5], y[6])));
+                let (mut b, mut gb, mut yb) = (hs, g1, y_new);
+                let mut side = 0;
+                for _ in 0..80 {
+                    if b - a <= 1e-10 * hs || -gb <= 1e-13 * ga {
+                        break;
+                    }
+                    let mut s = (a * gb - b * ga) / (gb - ga);
+                    if !(s > a && s < b) {
+                        s = 0.5 * (a + b);
+                    }
+                    let (ys, _, _) = self.dopri_step(&f, e, t0 + t, &y, &k, s, drives, tau, &tol);
+                    rep.evaluations += 6;
+                    let gs = d0.dot(&Vec3::new(ys[4], ys[5], ys[6]));
+                    if gs > 0.0 {
+                        a = s;
+                        ga = gs;
+                        if side == -1 {
+                            gb *= 0.5;
+                        }
+                        side = -1;
+                    } else {
+                        b = s;
+                        gb = gs;
+                        yb = ys;
+                        if side == 1 {
+                            ga *= 0.5;
+                        }
+                        side = 1;
+                    }
+                }
+                y = yb;
+                y[4] = 0.0;
+                y[5] = 0.0;
+                y[6] = 0.0;
+                t = if last && b == hs { dt } else { t + b };
+                k1 = None;
+                rep.accepted += 1;
+            } else {
+                // error too large, or a start from rest that turned back within the step
+                rep.rejected += 1;
+                if E::VARYING {
+                    e.set(self, t0 + t, drives, tau);
+                }
+                let fac = if err <= 1.0 {
+                    0.5
+                } else {
+                    (0.9 * err.powf(-0.2)).clamp(0.1, 1.0)
+                };
+                h = hs * fac;
+                if h < STICK_SNAP_STEP && !from_rest {
+                    // creeping at a tiny velocity, where the friction direction omega/|omega|
+                    // turns on a time scale |omega| J / (mu_k r N) far below any useful step: if
+                    // the stick condition holds here, this is the stop
+                    rep.evaluations += 1;
+                    if self.breakaway(&y, drives, tau).is_none() {
+                        y[4] = 0.0;
+                        y[5] = 0.0;
+                        y[6] = 0.0;
+                        k1 = None;
+                        h = proposal.max(STICK_SNAP_STEP);
+                    }
+                }
+            }
+            if rep.accepted + rep.rejected > MAX_INTERNAL_STEPS
+                || h < 1e-14 * (1.0 + (t0 + t).abs())
+            {
+                return Err(StepError::StepTooSmall {
+                    time: t0 + t,
+                    step: h,
+                });
+            }
+        }
+        Ok((y, proposal, rep))
+    }
+
     /// The error-controlled Dormand-Prince 5(4) loop ([`Method::Dopri5`]).
     #[allow(clippy::too_many_arguments)]
     fn integrate_dopri<E: Excite>(
@@ -735,7 +1147,8 @@ impl Model {
             let remaining = dt - t;
             let last = h >= remaining * (1.0 - 1e-12);
             let hs = if last { remaining } else { h };
-            let (y_new, k7, err) = self.dopri_step(e, t0 + t, &y, &k1, hs, drives, tau, &tol);
+            let f = |y: &Y, d: &Drives, tq: &Vec3| self.rhs(y, d, tq);
+            let (y_new, k7, err) = self.dopri_step(&f, e, t0 + t, &y, &k1, hs, drives, tau, &tol);
             rep.evaluations += 6;
             if !err.is_finite() {
                 return Err(StepError::StepTooSmall {
@@ -783,8 +1196,9 @@ impl Model {
     /// scaled RMS error norm.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn dopri_step<E: Excite>(
+    fn dopri_step<E: Excite, F: Fn(&Y, &Drives, &Vec3) -> Y>(
         &self,
+        rhs: &F,
         e: &E,
         t: f64,
         y: &Y,
@@ -828,25 +1242,25 @@ impl Model {
         };
         let y2 = comb7(|i| y[i] + h * A21 * k1[i]);
         at(C[0], drives, tau_ext);
-        let k2 = self.rhs(&y2, drives, tau_ext);
+        let k2 = rhs(&y2, drives, tau_ext);
         let y3 = comb7(|i| y[i] + h * (A31 * k1[i] + A32 * k2[i]));
         at(C[1], drives, tau_ext);
-        let k3 = self.rhs(&y3, drives, tau_ext);
+        let k3 = rhs(&y3, drives, tau_ext);
         let y4 = comb7(|i| y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i]));
         at(C[2], drives, tau_ext);
-        let k4 = self.rhs(&y4, drives, tau_ext);
+        let k4 = rhs(&y4, drives, tau_ext);
         let y5 = comb7(|i| y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i]));
         at(C[3], drives, tau_ext);
-        let k5 = self.rhs(&y5, drives, tau_ext);
+        let k5 = rhs(&y5, drives, tau_ext);
         let y6 = comb7(|i| {
             y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i])
         });
         at(C[4], drives, tau_ext);
-        let k6 = self.rhs(&y6, drives, tau_ext);
+        let k6 = rhs(&y6, drives, tau_ext);
         let yn =
             comb7(|i| y[i] + h * (B1 * k1[i] + B3 * k3[i] + B4 * k4[i] + B5 * k5[i] + B6 * k6[i]));
         at(C[5], drives, tau_ext);
-        let k7 = self.rhs(&yn, drives, tau_ext);
+        let k7 = rhs(&yn, drives, tau_ext);
         let mut acc = 0.0;
         for i in 0..7 {
             let e =

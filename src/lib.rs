@@ -37,7 +37,7 @@ pub use dynamics::{
     HermiteInput, InputSignal, Inputs, Method, Outputs, State, StepError, StepReport,
 };
 pub use layout::{Layout, LayoutError};
-pub use model::{Model, ModelError, Params, Tolerance};
+pub use model::{Friction, Model, ModelError, Params, Tolerance};
 
 /// A 3-vector of `f64` (m, rad/s, N.m ... as documented at each use).
 pub type Vec3 = nalgebra::Vector3<f64>;

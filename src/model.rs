@@ -59,6 +59,37 @@ pub struct Params {
     pub gyroscopic: bool,
     /// Integrator error control.
     pub tolerance: Tolerance,
+    /// Ball-socket dry friction `tau_f` (contract section 3); off by default (absent in serialised
+    /// parameters = off), which keeps the contract's frictionless model.
+    #[serde(default)]
+    pub friction: Friction,
+}
+
+/// Coulomb dry friction with stiction between ball and socket (the `tau_f` of contract section 3,
+/// which the paper's section III.A names as the cause of the plateau at each reversal in Fig. 4
+/// and could not simulate).
+///
+/// The bound is `mu r N`, with N = |sum_n t_n d_n| the magnitude of the net tendon force on the ball
+/// (the tendons press the ball into its socket, so pretension raises friction): `mu_static` while
+/// the joint is stuck, `mu_kinetic` while it slides. Both 0 (the default) is no friction.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Friction {
+    /// Static coefficient `mu_s` (dimensionless), finite and >= `mu_kinetic`.
+    pub mu_static: f64,
+    /// Kinetic coefficient `mu_k` (dimensionless), finite and >= 0.
+    pub mu_kinetic: f64,
+}
+
+impl Friction {
+    /// No friction (the contract's default model).
+    pub const OFF: Friction = Friction {
+        mu_static: 0.0,
+        mu_kinetic: 0.0,
+    };
+    /// True when either coefficient is non-zero (the friction code path runs).
+    pub fn is_on(&self) -> bool {
+        self.mu_static != 0.0 || self.mu_kinetic != 0.0
+    }
 }
 
 /// Density of 6061 aluminium (kg/m^3).
@@ -106,6 +137,7 @@ impl Params {
             gravity: Vec3::new(-9.81, 0.0, 0.0),
             gyroscopic: true,
             tolerance: Tolerance::default(),
+            friction: Friction::OFF,
         }
     }
 }
@@ -198,6 +230,19 @@ impl Model {
         for (n, g) in ["g_x", "g_y", "g_z"].iter().zip(p.gravity.iter()) {
             check(n, *g, true, "must be finite")?;
         }
+        let f = p.friction;
+        check(
+            "mu_k",
+            f.mu_kinetic,
+            f.mu_kinetic >= 0.0,
+            "kinetic friction coefficient must be finite and >= 0",
+        )?;
+        check(
+            "mu_s",
+            f.mu_static,
+            f.mu_static >= f.mu_kinetic,
+            "static friction coefficient must be finite and >= mu_k",
+        )?;
         let tol = p.tolerance;
         check(
             "rtol",

@@ -130,13 +130,18 @@ pub unsafe extern "C" fn fmi2Instantiate(
             Ok(g) => g,
             Err(e) => return fail(&e.message),
         };
-        let token = modeldescription::table().token();
-        if guid != token {
-            return fail(&format!(
-                "fmuGUID {guid} does not match this binary's guid {token} (modelDescription.xml from another build?)"
-            ));
-        }
-        let inst = Instance::new(&name, FmiVersion::V2, interface, loggingOn != 0, log_sink);
+        let kind = match crate::model_for_token(&guid, "fmuGUID", interface) {
+            Ok(k) => k,
+            Err(e) => return fail(&e),
+        };
+        let inst = Instance::new_for(
+            kind,
+            &name,
+            FmiVersion::V2,
+            interface,
+            loggingOn != 0,
+            log_sink,
+        );
         Box::into_raw(Box::new(inst)) as fmi2Component
     }));
     r.unwrap_or(std::ptr::null_mut())

@@ -74,13 +74,12 @@ unsafe fn instantiate(
             Ok(t) => t,
             Err(e) => return fail(&e.message),
         };
-        let ours = modeldescription::table().token();
-        if token != ours {
-            return fail(&format!(
-                "instantiationToken {token} does not match this binary's token {ours} (modelDescription.xml from another build?)"
-            ));
-        }
-        let mut inst = Instance::new(&name, FmiVersion::V3, interface, loggingOn, log_sink);
+        let kind = match crate::model_for_token(&token, "instantiationToken", interface) {
+            Ok(k) => k,
+            Err(e) => return fail(&e),
+        };
+        let mut inst =
+            Instance::new_for(kind, &name, FmiVersion::V3, interface, loggingOn, log_sink);
         inst.event_mode_used = event_mode_used;
         Box::into_raw(Box::new(inst)) as fmi3Instance
     }));

@@ -5,9 +5,10 @@
 //! that names the reason (and the variable, for bad values); the wrappers log it through the
 //! importer's logger and turn it into a status.
 
+use crate::controllers::Core;
 use crate::state_format::{self, Snapshot};
 use modeldescription::{
-    table, Causality, Role, Table, VarType, Variable, N_EVENT_INDICATORS, N_STATES,
+    table_of, Causality, ModelKind, Role, Table, VarType, Variable, N_EVENT_INDICATORS, N_STATES,
 };
 use nalgebra::{Quaternion, UnitQuaternion};
 use tendon_joint::{Inputs, Model, Params, State, Vec3};
@@ -160,6 +161,8 @@ pub struct Instance {
     values: Vec<f64>,
     inputs: Inputs,
     model: Option<Model>,
+    /// The controller or sensor model (all models but the plant), built like `model`.
+    core: Option<Core>,
     /// Co-simulation state (also the initial state of model exchange).
     sim: State,
     /// Model-exchange continuous states [q_w, q_x, q_y, q_z, omega_x, omega_y, omega_z].
@@ -188,7 +191,7 @@ fn mode_list(modes: &[Mode]) -> String {
 }
 
 impl Instance {
-    /// A new instance, in mode Instantiated, with the start values of the table.
+    /// A new plant instance, in mode Instantiated, with the start values of the table.
     pub fn new(
         name: &str,
         version: FmiVersion,
@@ -196,7 +199,26 @@ impl Instance {
         logging_on: bool,
         log_sink: Option<LogSink>,
     ) -> Instance {
-        let t = table();
+        Instance::new_for(
+            ModelKind::Plant,
+            name,
+            version,
+            interface,
+            logging_on,
+            log_sink,
+        )
+    }
+
+    /// A new instance of any model, in mode Instantiated, with the start values of its table.
+    pub fn new_for(
+        kind: ModelKind,
+        name: &str,
+        version: FmiVersion,
+        interface: Interface,
+        logging_on: bool,
+        log_sink: Option<LogSink>,
+    ) -> Instance {
+        let t = table_of(kind);
         let values = start_values(t);
         let mut inst = Instance {
             tag: INSTANCE_TAG,
@@ -216,6 +238,7 @@ impl Instance {
             values,
             inputs: Inputs::zeros(modeldescription::N_TENDONS),
             model: None,
+            core: None,
             sim: State {
                 q: UnitQuaternion::identity(),
                 omega: Vec3::zeros(),
@@ -230,6 +253,35 @@ impl Instance {
         };
         inst.sync_inputs();
         inst
+    }
+
+    /// The variable table of this instance's model.
+    pub fn table(&self) -> &'static Table {
+        self.table
+    }
+
+    fn kind(&self) -> ModelKind {
+        self.table.kind()
+    }
+
+    /// Refuses the FMU-state functions for models that declare canGetAndSetFMUstate = false.
+    pub fn require_fmu_state(&self) -> FmuResult {
+        if self.kind().fmu_state() {
+            Ok(())
+        } else {
+            Err(FmuError::error(format!(
+                "{} does not support FMU state (canGetAndSetFMUstate = false)",
+                self.kind().identifier()
+            )))
+        }
+    }
+
+    /// The controller core, built on demand in Initialization mode (so that outputs can be read).
+    fn ensure_core(&mut self) -> FmuResult<&mut Core> {
+        if self.core.is_none() {
+            self.core = Some(Core::build(self.table, &self.values, self.start_time)?);
+        }
+        Ok(self.core.as_mut().expect("just built"))
     }
 
     /// True if the tag matches (used by the wrappers on incoming pointers).
@@ -380,6 +432,16 @@ impl Instance {
     /// library refuses fails here, named) and the initial state.
     pub fn exit_initialization_mode(&mut self) -> FmuResult {
         self.require(&[Mode::Initialization], "exitInitializationMode")?;
+        if self.kind() != ModelKind::Plant {
+            self.core = Some(Core::build(self.table, &self.values, self.start_time)?);
+            self.sim.time = self.start_time;
+            let next = match self.version {
+                FmiVersion::V3 if self.event_mode_used => Mode::Event,
+                _ => Mode::Step,
+            };
+            self.set_mode(next);
+            return Ok(());
+        }
         let model = self.build_model()?;
         model
             .check_inputs(&self.inputs)
@@ -418,6 +480,7 @@ impl Instance {
         self.values = start_values(self.table);
         self.sync_inputs();
         self.model = None;
+        self.core = None;
         self.sim = State {
             q: UnitQuaternion::identity(),
             omega: Vec3::zeros(),
@@ -527,6 +590,9 @@ impl Instance {
     }
 
     fn sync_inputs(&mut self) {
+        if self.kind() != ModelKind::Plant {
+            return;
+        }
         for k in 0..modeldescription::N_TENDONS {
             self.inputs.h[k] = self.value_of(Role::H(k));
         }
@@ -541,7 +607,8 @@ impl Instance {
         let t: &'static Table = self.table;
         let i = t.index_of(vr).ok_or_else(|| {
             FmuError::error(format!(
-                "value reference {vr} is not a variable of TendonJoint"
+                "value reference {vr} is not a variable of {}",
+                t.kind().identifier()
             ))
         })?;
         let v = &t.variables()[i];
@@ -636,6 +703,7 @@ impl Instance {
         if params_changed {
             // Initialization mode: rebuild on demand with the new values.
             self.model = None;
+            self.core = None;
         }
         Ok(())
     }
@@ -730,6 +798,9 @@ impl Instance {
             )));
         }
         self.require_readable()?;
+        if self.kind() != ModelKind::Plant {
+            return self.get_real_core(vrs, out);
+        }
         let mut outputs = None;
         let mut derivatives: Option<[f64; N_STATES]> = None;
         let mut stretches: Option<Vec<f64>> = None;
@@ -789,6 +860,31 @@ impl Instance {
         Ok(())
     }
 
+    /// get_real of the controller and sensor models.
+    fn get_real_core(&mut self, vrs: &[u32], out: &mut [f64]) -> FmuResult {
+        let mut outputs: Option<Vec<f64>> = None;
+        for (k, &vr) in vrs.iter().enumerate() {
+            let (i, v) = self.variable(vr, VarType::Real)?;
+            out[k] = match (v.causality, Core::output_index(v.role)) {
+                (Causality::Independent, _) => self.sim.time,
+                (Causality::Output, Some(j)) => {
+                    if outputs.is_none() {
+                        let (table, time) = (self.table, self.sim.time);
+                        let values = std::mem::take(&mut self.values);
+                        let r = self
+                            .ensure_core()
+                            .and_then(|c| c.outputs(table, &values, time));
+                        self.values = values;
+                        outputs = Some(r?);
+                    }
+                    outputs.as_ref().expect("computed")[j]
+                }
+                _ => self.values[i],
+            };
+        }
+        Ok(())
+    }
+
     /// Get Boolean variables.
     pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [bool]) -> FmuResult {
         if vrs.len() != out.len() {
@@ -811,7 +907,8 @@ impl Instance {
         match vrs.first() {
             None => Ok(()),
             Some(vr) => Err(FmuError::error(format!(
-                "value reference {vr} is not a {type_name} variable: TendonJoint has no {type_name} variables"
+                "value reference {vr} is not a {type_name} variable: {} has no {type_name} variables",
+                self.kind().identifier()
             ))),
         }
     }
@@ -844,6 +941,14 @@ impl Instance {
                     "a step from {current} s by {dt} s would pass the stopTime {stop} s given at setup"
                 )));
             }
+        }
+        if self.kind() != ModelKind::Plant {
+            // take the sample at the step's start if no output read took it
+            let (table, values) = (self.table, &self.values);
+            let core = self.core.as_mut().expect("Step mode has a core");
+            core.sample(table, values, t)?;
+            self.sim.time = t + dt;
+            return Ok(());
         }
         let model = self.model.as_ref().expect("Step mode has a model");
         model.step(&mut self.sim, dt, &self.inputs).map_err(|e| {

@@ -5,12 +5,19 @@
 //! instance carries all its state; there are no globals (the variable table of
 //! [`modeldescription`] is immutable), so instances can run in parallel threads.
 //!
+//! The same library also serves the controller and sensor models of [`modeldescription::ModelKind`]
+//! (`TendonJointController`, `TendonJointServo`, `OpticalTracker`, co-simulation only, without FMU
+//! state): the guid / instantiationToken given at instantiation selects the model's table, and
+//! [`controllers::Core`] adapts its values to `tendon_joint::control`. `cargo xtask dist` packs the
+//! library into each FMU under that FMU's model identifier.
+//!
 //! Every entry point runs inside `catch_unwind`: no panic crosses the FFI boundary. A caught panic
 //! returns Fatal and poisons the instance (only free is then allowed).
 
 // The library is named after the model identifier, as FMI requires.
 #![allow(non_snake_case)]
 
+pub mod controllers;
 pub mod fmi2;
 pub mod fmi3;
 pub mod instance;
@@ -157,6 +164,40 @@ pub(crate) unsafe fn with_instance(
     outer.unwrap_or(Status::Fatal)
 }
 
+/// The model whose guid / instantiationToken is `token` (every model of
+/// [`modeldescription::ModelKind`] is served by this one library), refusing an interface the
+/// model does not offer.
+pub(crate) fn model_for_token(
+    token: &str,
+    what: &str,
+    interface: instance::Interface,
+) -> Result<modeldescription::ModelKind, String> {
+    let Some(t) = modeldescription::table_by_token(token) else {
+        let known: Vec<String> = modeldescription::ModelKind::ALL
+            .iter()
+            .map(|k| {
+                format!(
+                    "{} {}",
+                    k.identifier(),
+                    modeldescription::table_of(*k).token()
+                )
+            })
+            .collect();
+        return Err(format!(
+            "{what} {token} does not match this binary's guid/token of any model ({}) (modelDescription.xml from another build?)",
+            known.join(", ")
+        ));
+    };
+    let kind = t.kind();
+    if interface == instance::Interface::ModelExchange && !kind.model_exchange() {
+        return Err(format!(
+            "{} is a co-simulation FMU only: it has no model-exchange interface",
+            kind.identifier()
+        ));
+    }
+    Ok(kind)
+}
+
 /// Re-exported for tests and tools: the variable table.
 pub use modeldescription::table;
 
@@ -171,6 +212,7 @@ pub(crate) mod fmu_state {
     /// # Safety
     /// `state` must be null or valid for reads and writes.
     pub unsafe fn get(inst: &mut Instance, state: *mut *mut c_void) -> FmuResult {
+        inst.require_fmu_state()?;
         if state.is_null() {
             return Err(FmuError::error("FMUstate is a null pointer"));
         }
@@ -198,6 +240,7 @@ pub(crate) mod fmu_state {
     /// # Safety
     /// `state` must be null or a state handed out by this library.
     pub unsafe fn set(inst: &mut Instance, state: *mut c_void) -> FmuResult {
+        inst.require_fmu_state()?;
         // SAFETY: per the contract above.
         let s = unsafe { SavedState::from_ptr(state) }
             .ok_or_else(|| FmuError::error("FMUstate is null or not an FMU state of this FMU"))?;
@@ -271,6 +314,7 @@ pub(crate) mod fmu_state {
         size: usize,
         state: *mut *mut c_void,
     ) -> FmuResult {
+        inst.require_fmu_state()?;
         if state.is_null() {
             return Err(FmuError::error("FMUstate is a null pointer"));
         }
@@ -279,9 +323,8 @@ pub(crate) mod fmu_state {
         }
         // SAFETY: non-null, size bytes per the standard.
         let b = unsafe { crate::slice(bytes, size, "serializedState") }?;
-        state_format::decode(b, modeldescription::table().token())
+        state_format::decode(b, inst.table().token())
             .map_err(|e| FmuError::error(format!("the serialized FMU state is refused: {e}")))?;
-        let _ = inst;
         // SAFETY: non-null.
         let existing = unsafe { *state };
         // SAFETY: per the standard null or a state we handed out.

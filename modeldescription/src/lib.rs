@@ -1,7 +1,8 @@
 //! The `TendonJoint` FMU's variable table, and the FMI 2.0 / FMI 3.0 `modelDescription.xml`
 //! generators built from it.
 //!
-//! There is exactly one table ([`table`]): the FMU binary (crate `tendon_joint_fmu`) looks up value
+//! There is exactly one table per model: the plant's ([`table`]) and those of the controller and
+//! sensor models ([`controllers`], [`table_of`]). For the plant, the FMU binary (crate `tendon_joint_fmu`) looks up value
 //! references, start values, ranges and the meaning of every variable ([`Role`]) in it, the XML
 //! generators ([`xml::fmi2`], [`xml::fmi3`]) write it out, and the packager (`cargo xtask dist`)
 //! writes the documentation from it. Start values of the parameters come from
@@ -19,7 +20,10 @@
 
 use std::sync::OnceLock;
 
+pub mod controllers;
 pub mod xml;
+
+pub use controllers::{table_by_token, table_of, ModelKind};
 
 /// Number of tendons the FMUs export.
 pub const N_TENDONS: usize = 4;
@@ -173,6 +177,19 @@ pub enum Role {
     Rtol,
     /// Parameter: absolute tolerance of the co-simulation integrator.
     Atol,
+    // ---- controller and sensor models (see [`controllers`])
+    /// Input reference angle theta_ref1 .. theta_ref3 (index 0..2).
+    ThetaRef(usize),
+    /// Input observed tension t_obs_n (eq. 11).
+    TObs(Tendon),
+    /// Output commanded actuator position h_n.
+    Command(Tendon),
+    /// Input (servo) or output (tracker) measured angle theta_meas1 .. theta_meas3.
+    ThetaMeas(usize),
+    /// Input (tracker) true orientation quaternion component, 0 = w .. 3 = z.
+    QIn(usize),
+    /// A controller or sensor parameter, named as the library names it (`t_min`, `Kg`, `Kp`, ...).
+    Setting(&'static str),
 }
 
 /// One model variable.
@@ -313,6 +330,7 @@ pub const LOG_CATEGORIES: &[(&str, &str)] = &[
 /// The variable table with its index by value reference and its content hash.
 #[derive(Debug, Clone)]
 pub struct Table {
+    kind: ModelKind,
     vars: Vec<Variable>,
     by_vr: Vec<Option<usize>>,
     token: String,
@@ -367,13 +385,13 @@ pub const J_ENTRIES: [(usize, usize, &str); 6] = [
     (1, 2, "yz"),
 ];
 
-struct Builder {
-    vars: Vec<Variable>,
+pub(crate) struct Builder {
+    pub(crate) vars: Vec<Variable>,
 }
 
 impl Builder {
     #[allow(clippy::too_many_arguments)]
-    fn push(
+    pub(crate) fn push(
         &mut self,
         name: String,
         value_reference: u32,
@@ -418,7 +436,7 @@ impl Builder {
     }
 
     #[allow(clippy::too_many_arguments)]
-    fn param(
+    pub(crate) fn param(
         &mut self,
         name: String,
         value_reference: u32,
@@ -845,6 +863,11 @@ impl Table {
 
         let mut vars = b.vars;
         fill_dependencies(&mut vars);
+        Table::index(ModelKind::Plant, vars)
+    }
+
+    /// The table of `vars` (dependencies filled in): its index by value reference and its token.
+    pub(crate) fn index(kind: ModelKind, vars: Vec<Variable>) -> Table {
         let mut by_vr = Vec::new();
         for (i, v) in vars.iter().enumerate() {
             let k = v.value_reference as usize;
@@ -854,8 +877,18 @@ impl Table {
             assert!(by_vr[k].is_none(), "duplicate value reference {k}");
             by_vr[k] = Some(i);
         }
-        let token = content_token(&vars);
-        Table { vars, by_vr, token }
+        let token = content_token(kind, &vars);
+        Table {
+            kind,
+            vars,
+            by_vr,
+            token,
+        }
+    }
+
+    /// Which model this is the table of.
+    pub fn kind(&self) -> ModelKind {
+        self.kind
     }
 
     /// All variables, in modelDescription order.
@@ -1023,8 +1056,9 @@ pub fn fnv1a64(basis: u64, bytes: &[u8]) -> u64 {
 /// The standard FNV-1a 64-bit offset basis.
 pub const FNV64_BASIS: u64 = 0xcbf2_9ce4_8422_2325;
 
-fn content_token(vars: &[Variable]) -> String {
-    let mut content = format!("{MODEL_IDENTIFIER};N={N_TENDONS};");
+fn content_token(kind: ModelKind, vars: &[Variable]) -> String {
+    // the plant's content string is unchanged from before the controller models existed
+    let mut content = format!("{};N={N_TENDONS};", kind.identifier());
     for v in vars {
         // Debug of f64 is the shortest round-trip form: deterministic.
         content.push_str(&format!("{v:?};"));
@@ -1161,11 +1195,11 @@ mod tests {
     #[test]
     fn token_is_stable_and_well_formed() {
         let t = table();
-        let again = content_token(t.variables());
+        let again = content_token(ModelKind::Plant, t.variables());
         assert_eq!(t.token(), again);
         assert_eq!(t.token().len(), 38);
         let mut changed = t.variables().to_vec();
         changed[1].start = Some(Start::Real(1.0));
-        assert_ne!(content_token(&changed), t.token());
+        assert_ne!(content_token(ModelKind::Plant, &changed), t.token());
     }
 }

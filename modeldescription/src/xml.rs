@@ -1,8 +1,8 @@
 //! modelDescription.xml for FMI 2.0 and FMI 3.0, generated from the [`Table`](crate::Table) with quick-xml.
 
 use crate::{
-    table, Causality, Start, Table, VarType, Variable, DEFAULT_START_TIME, DEFAULT_STEP_SIZE,
-    DEFAULT_STOP_TIME, LOG_CATEGORIES, MODEL_IDENTIFIER, MODEL_NAME, N_EVENT_INDICATORS, UNITS,
+    table, table_of, Causality, ModelKind, Start, Table, VarType, Variable, DEFAULT_START_TIME,
+    DEFAULT_STEP_SIZE, DEFAULT_STOP_TIME, LOG_CATEGORIES, N_EVENT_INDICATORS, UNITS,
 };
 use quick_xml::events::{BytesDecl, BytesEnd, BytesStart, Event};
 use quick_xml::Writer;
@@ -158,6 +158,20 @@ pub fn fmi2() -> String {
     fmi2_for(table())
 }
 
+/// The FMI 2.0 modelDescription.xml of any model.
+pub fn fmi2_of(kind: ModelKind) -> String {
+    fmi2_for(table_of(kind))
+}
+
+/// The FMI 3.0 modelDescription.xml of any model.
+pub fn fmi3_of(kind: ModelKind) -> String {
+    fmi3_for(table_of(kind))
+}
+
+fn tf(b: bool) -> String {
+    s(if b { "true" } else { "false" })
+}
+
 fn fmi2_for(t: &Table) -> String {
     let vars = t.variables();
     // FMI 2.0 refers to variables by 1-based position.
@@ -167,36 +181,42 @@ fn fmi2_for(t: &Table) -> String {
         i.sort_unstable();
         join(&i)
     };
+    let kind = t.kind();
+    let id = kind.identifier();
+    let me = kind.model_exchange();
+    let st = tf(kind.fmu_state());
     let mut x = Xml::new();
-    x.start(
-        "fmiModelDescription",
-        &[
-            ("fmiVersion", s("2.0")),
-            ("modelName", s(MODEL_NAME)),
-            ("guid", s(t.token())),
-            ("description", s(MODEL_DESCRIPTION)),
-            ("generationTool", s(GENERATION_TOOL)),
-            ("variableNamingConvention", s("structured")),
-            ("numberOfEventIndicators", s(N_EVENT_INDICATORS)),
-        ],
-    );
-    x.empty(
-        "ModelExchange",
-        &[
-            ("modelIdentifier", s(MODEL_IDENTIFIER)),
-            ("needsExecutionTool", s("false")),
-            ("completedIntegratorStepNotNeeded", s("true")),
-            ("canBeInstantiatedOnlyOncePerProcess", s("false")),
-            ("canNotUseMemoryManagementFunctions", s("true")),
-            ("canGetAndSetFMUstate", s("true")),
-            ("canSerializeFMUstate", s("true")),
-            ("providesDirectionalDerivative", s("false")),
-        ],
-    );
+    let mut root = vec![
+        ("fmiVersion", s("2.0")),
+        ("modelName", s(id)),
+        ("guid", s(t.token())),
+        ("description", s(kind.description())),
+        ("generationTool", s(GENERATION_TOOL)),
+        ("variableNamingConvention", s("structured")),
+    ];
+    if me {
+        root.push(("numberOfEventIndicators", s(N_EVENT_INDICATORS)));
+    }
+    x.start("fmiModelDescription", &root);
+    if me {
+        x.empty(
+            "ModelExchange",
+            &[
+                ("modelIdentifier", s(id)),
+                ("needsExecutionTool", s("false")),
+                ("completedIntegratorStepNotNeeded", s("true")),
+                ("canBeInstantiatedOnlyOncePerProcess", s("false")),
+                ("canNotUseMemoryManagementFunctions", s("true")),
+                ("canGetAndSetFMUstate", st.clone()),
+                ("canSerializeFMUstate", st.clone()),
+                ("providesDirectionalDerivative", s("false")),
+            ],
+        );
+    }
     x.empty(
         "CoSimulation",
         &[
-            ("modelIdentifier", s(MODEL_IDENTIFIER)),
+            ("modelIdentifier", s(id)),
             ("needsExecutionTool", s("false")),
             ("canHandleVariableCommunicationStepSize", s("true")),
             ("canInterpolateInputs", s("false")),
@@ -204,8 +224,8 @@ fn fmi2_for(t: &Table) -> String {
             ("canRunAsynchronuously", s("false")),
             ("canBeInstantiatedOnlyOncePerProcess", s("false")),
             ("canNotUseMemoryManagementFunctions", s("true")),
-            ("canGetAndSetFMUstate", s("true")),
-            ("canSerializeFMUstate", s("true")),
+            ("canGetAndSetFMUstate", st.clone()),
+            ("canSerializeFMUstate", st),
             ("providesDirectionalDerivative", s("false")),
         ],
     );
@@ -243,19 +263,21 @@ fn fmi2_for(t: &Table) -> String {
         );
     }
     x.end("Outputs");
-    x.start("Derivatives", &[]);
-    for vr in t.derivative_vrs() {
-        let v = t.by_vr(vr).expect("derivative in table");
-        let deps = v
-            .dependencies
-            .as_deref()
-            .expect("derivatives have dependencies");
-        x.empty(
-            "Unknown",
-            &[("index", s(index(vr))), ("dependencies", indices(deps))],
-        );
+    if me {
+        x.start("Derivatives", &[]);
+        for vr in t.derivative_vrs() {
+            let v = t.by_vr(vr).expect("derivative in table");
+            let deps = v
+                .dependencies
+                .as_deref()
+                .expect("derivatives have dependencies");
+            x.empty(
+                "Unknown",
+                &[("index", s(index(vr))), ("dependencies", indices(deps))],
+            );
+        }
+        x.end("Derivatives");
     }
-    x.end("Derivatives");
     x.start("InitialUnknowns", &[]);
     for v in vars.iter().filter(|v| v.initial_dependencies.is_some()) {
         let deps = v.initial_dependencies.as_deref().expect("filtered");
@@ -285,41 +307,47 @@ fn fmi3_for(t: &Table) -> String {
         v.sort_unstable();
         join(&v)
     };
+    let kind = t.kind();
+    let id = kind.identifier();
+    let me = kind.model_exchange();
+    let st = tf(kind.fmu_state());
     let mut x = Xml::new();
     x.start(
         "fmiModelDescription",
         &[
             ("fmiVersion", s("3.0")),
-            ("modelName", s(MODEL_NAME)),
+            ("modelName", s(id)),
             ("instantiationToken", s(t.token())),
-            ("description", s(MODEL_DESCRIPTION)),
+            ("description", s(kind.description())),
             ("generationTool", s(GENERATION_TOOL)),
             ("variableNamingConvention", s("structured")),
         ],
     );
-    x.empty(
-        "ModelExchange",
-        &[
-            ("modelIdentifier", s(MODEL_IDENTIFIER)),
-            ("needsExecutionTool", s("false")),
-            ("canBeInstantiatedOnlyOncePerProcess", s("false")),
-            ("canGetAndSetFMUState", s("true")),
-            ("canSerializeFMUState", s("true")),
-            ("providesDirectionalDerivatives", s("false")),
-            ("providesAdjointDerivatives", s("false")),
-            ("providesPerElementDependencies", s("false")),
-            ("needsCompletedIntegratorStep", s("false")),
-            ("providesEvaluateDiscreteStates", s("false")),
-        ],
-    );
+    if me {
+        x.empty(
+            "ModelExchange",
+            &[
+                ("modelIdentifier", s(id)),
+                ("needsExecutionTool", s("false")),
+                ("canBeInstantiatedOnlyOncePerProcess", s("false")),
+                ("canGetAndSetFMUState", st.clone()),
+                ("canSerializeFMUState", st.clone()),
+                ("providesDirectionalDerivatives", s("false")),
+                ("providesAdjointDerivatives", s("false")),
+                ("providesPerElementDependencies", s("false")),
+                ("needsCompletedIntegratorStep", s("false")),
+                ("providesEvaluateDiscreteStates", s("false")),
+            ],
+        );
+    }
     x.empty(
         "CoSimulation",
         &[
-            ("modelIdentifier", s(MODEL_IDENTIFIER)),
+            ("modelIdentifier", s(id)),
             ("needsExecutionTool", s("false")),
             ("canBeInstantiatedOnlyOncePerProcess", s("false")),
-            ("canGetAndSetFMUState", s("true")),
-            ("canSerializeFMUState", s("true")),
+            ("canGetAndSetFMUState", st.clone()),
+            ("canSerializeFMUState", st),
             ("providesDirectionalDerivatives", s("false")),
             ("providesAdjointDerivatives", s("false")),
             ("providesPerElementDependencies", s("false")),
@@ -362,7 +390,7 @@ fn fmi3_for(t: &Table) -> String {
             ],
         );
     }
-    for vr in t.derivative_vrs() {
+    for vr in t.derivative_vrs().into_iter().filter(|_| me) {
         let v = t.by_vr(vr).expect("derivative in table");
         let deps = v
             .dependencies
@@ -383,7 +411,7 @@ fn fmi3_for(t: &Table) -> String {
             ],
         );
     }
-    for vr in t.event_indicator_vrs() {
+    for vr in t.event_indicator_vrs().into_iter().filter(|_| me) {
         let v = t.by_vr(vr).expect("event indicator in table");
         let deps = v
             .dependencies
@@ -403,7 +431,7 @@ fn fmi3_for(t: &Table) -> String {
 mod tests {
     //! Parse the generated XML back (quick-xml reader) and check it against the table.
     use super::*;
-    use crate::{Initial, Variability};
+    use crate::{Initial, Variability, MODEL_IDENTIFIER};
     use quick_xml::events::Event;
     use quick_xml::Reader;
     use std::collections::BTreeMap;

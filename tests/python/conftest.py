@@ -26,21 +26,22 @@ DIST = ROOT / "dist"
 VERSIONS = ["2.0", "3.0"]
 
 
-def fmu_path(version: str) -> Path:
-    path = DIST / version / "TendonJoint.fmu"
+def fmu_path(version: str, model: str = "TendonJoint") -> Path:
+    path = DIST / version / f"{model}.fmu"
     if not path.is_file():
         pytest.fail(f"{path} is missing: run `cargo xtask dist` (scripts/python-tests.sh does)")
     return path
 
 
-_UNZIPPED: dict[str, str] = {}
+_UNZIPPED: dict[tuple[str, str], str] = {}
 
 
-def unzipped(version: str) -> str:
+def unzipped(version: str, model: str = "TendonJoint") -> str:
     """The FMU extracted once per test session."""
-    if version not in _UNZIPPED:
-        _UNZIPPED[version] = extract(str(fmu_path(version)), tempfile.mkdtemp(prefix=f"tj{version}-"))
-    return _UNZIPPED[version]
+    key = (version, model)
+    if key not in _UNZIPPED:
+        _UNZIPPED[key] = extract(str(fmu_path(version, model)), tempfile.mkdtemp(prefix=f"tj{version}-"))
+    return _UNZIPPED[key]
 
 
 def pytest_sessionfinish(session, exitstatus):
@@ -85,17 +86,19 @@ _free.argtypes = [ctypes.c_void_p]
 
 
 class Plant:
-    """One instance of TendonJoint through fmpy's FMU classes, FMI 2.0 or 3.0, CS or ME.
-    Log messages go to `self.messages` as (status, category, message)."""
+    """One instance of TendonJoint (or of another model of dist/, by model identifier) through
+    fmpy's FMU classes, FMI 2.0 or 3.0, CS or ME. Log messages go to `self.messages` as
+    (status, category, message)."""
 
-    def __init__(self, version: str, kind: str = "CS", name: str = "plant", logging_on: bool = False):
+    def __init__(self, version: str, kind: str = "CS", name: str = "plant", logging_on: bool = False,
+                 model: str = "TendonJoint"):
         self.version = version
         self.kind = kind
-        self.dir = unzipped(version)
+        self.dir = unzipped(version, model)
         self.md = read_model_description(self.dir)
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.messages: list[tuple[int, str, str]] = []
-        args = dict(guid=self.md.guid, unzipDirectory=self.dir, modelIdentifier="TendonJoint", instanceName=name)
+        args = dict(guid=self.md.guid, unzipDirectory=self.dir, modelIdentifier=model, instanceName=name)
         if version == "2.0":
             cls = FMU2Slave if kind == "CS" else FMU2Model
             self.fmu = cls(**args)

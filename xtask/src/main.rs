@@ -9,7 +9,7 @@
 
 mod docs;
 
-use modeldescription::{xml, MODEL_IDENTIFIER};
+use modeldescription::{xml, ModelKind, MODEL_IDENTIFIER};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
@@ -113,6 +113,44 @@ fn paper_sine_library_csv() -> Result<String, String> {
     Ok(s)
 }
 
+/// The servo loop of the Python co-simulation test (tests/python/test_controllers.py), run by
+/// the library itself (`control::run_visual_servo`): paper sine reference, 2 s at 1 ms, the
+/// library's default servo gains, t_min = 5 N, the paper's tracker with seed 0.
+fn servo_loop_library_csv() -> Result<String, String> {
+    use tendon_joint::control::{
+        run_visual_servo, Distribution, OpenLoop, OpticalTracker, ServoGains, TrackerSpec,
+        VisualServo,
+    };
+    use tendon_joint::scenario::Scenario;
+    let model = tendon_joint::Model::prototype();
+    let sc = Scenario::paper_sine();
+    let ol = OpenLoop::new(5.0, Distribution::MinPretension).map_err(|e| e.to_string())?;
+    let mut servo =
+        VisualServo::new(ServoGains::paper(), ol, model.n_tendons()).map_err(|e| e.to_string())?;
+    let mut tracker = OpticalTracker::new(TrackerSpec::paper(), 0).map_err(|e| e.to_string())?;
+    let reference = |t: f64| sc.reference.theta(t);
+    let samples = run_visual_servo(
+        &model,
+        &model,
+        &reference,
+        &mut servo,
+        &mut tracker,
+        true,
+        1e-3,
+        2.0,
+    )
+    .map_err(|e| format!("servo loop: {e}"))?;
+    let mut s = String::from("time,theta1,theta2,theta3,h1,h2,h3,h4\n");
+    for x in samples {
+        s.push_str(&format!("{:?}", x.t));
+        for v in x.theta.iter().chain(&x.h) {
+            s.push_str(&format!(",{v:?}"));
+        }
+        s.push('\n');
+    }
+    Ok(s)
+}
+
 fn dist() -> Result<(), String> {
     let t0 = Instant::now();
     let root = workspace_root();
@@ -146,6 +184,31 @@ fn dist() -> Result<(), String> {
     let lib_csv = dist.join("paper_sine_library.csv");
     std::fs::write(&lib_csv, paper_sine_library_csv()?)
         .map_err(|e| format!("{}: {e}", lib_csv.display()))?;
+    for kind in ModelKind::ALL.into_iter().skip(1) {
+        let id = kind.identifier();
+        let lib = format!("{id}.so");
+        // one shared library serves every model: the guid / instantiationToken selects it
+        let p2 = dist.join("2.0").join(format!("{id}.fmu"));
+        write_fmu(
+            &p2,
+            &[
+                ("modelDescription.xml", xml::fmi2_of(kind).as_bytes(), 0o644),
+                (&format!("binaries/linux64/{lib}"), &binary, 0o755),
+            ],
+        )?;
+        let p3 = dist.join("3.0").join(format!("{id}.fmu"));
+        write_fmu(
+            &p3,
+            &[
+                ("modelDescription.xml", xml::fmi3_of(kind).as_bytes(), 0o644),
+                (&format!("binaries/x86_64-linux/{lib}"), &binary, 0o755),
+            ],
+        )?;
+        println!("wrote {} and {}", p2.display(), p3.display());
+    }
+    let servo_csv = dist.join("servo_loop_library.csv");
+    std::fs::write(&servo_csv, servo_loop_library_csv()?)
+        .map_err(|e| format!("{}: {e}", servo_csv.display()))?;
     println!("wrote {}", p2.display());
     println!("wrote {}", p3.display());
     println!("wrote {}", csv.display());
@@ -164,6 +227,22 @@ fn main() -> ExitCode {
         Some("xml3") => {
             print!("{}", xml::fmi3());
             Ok(())
+        }
+        Some(v @ ("xml2-of" | "xml3-of")) => {
+            match ModelKind::ALL
+                .into_iter()
+                .find(|k| Some(k.identifier()) == args.get(1).map(String::as_str))
+            {
+                Some(k) if v == "xml2-of" => {
+                    print!("{}", xml::fmi2_of(k));
+                    Ok(())
+                }
+                Some(k) => {
+                    print!("{}", xml::fmi3_of(k));
+                    Ok(())
+                }
+                None => Err("usage: cargo xtask xml2-of|xml3-of <model identifier>".into()),
+            }
         }
         _ => Err("usage: cargo xtask dist | xml2 | xml3".into()),
     };

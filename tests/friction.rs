@@ -1,0 +1,385 @@
+//! Ball-socket dry friction with stiction (`tau_f` of contract section 3; paper sections II.C and
+//! III.A, the plateau at each reversal in Fig. 4).
+
+use nalgebra::UnitQuaternion;
+use tendon_joint::dynamics::Method;
+use tendon_joint::kinematics::moment_arms;
+use tendon_joint::model::Friction;
+use tendon_joint::scenario::{
+    commands, open_loop_command, replay, replay_smooth, run, smooth_command, Scenario,
+};
+use tendon_joint::{Inputs, Model, Params, State, Tolerance, Vec3};
+
+fn fmodel(mu_s: f64, mu_k: f64, rtol: f64) -> Model {
+    Model::new(Params {
+        friction: Friction {
+            mu_static: mu_s,
+            mu_kinetic: mu_k,
+        },
+        tolerance: Tolerance {
+            rtol,
+            atol: rtol * 1e-2,
+            method: Method::Auto,
+        },
+        ..Params::prototype()
+    })
+    .unwrap()
+}
+
+fn pretensioned(m: &Model, theta: [f64; 3]) -> Inputs {
+    Inputs {
+        h: open_loop_command(m, theta, 5.0).unwrap(),
+        tau_ext: Vec3::zeros(),
+    }
+}
+
+#[test]
+fn net_tendon_force_gives_the_tendon_torque() {
+    let m = Model::prototype();
+    let theta = [0.3, -0.2, 0.1];
+    let inputs = pretensioned(&m, theta);
+    let s = m.initial_state(theta, Vec3::zeros());
+    let forces = m.tendon_forces(&s.q, &inputs).unwrap();
+    let t = m.outputs(&s, &inputs).tensions;
+    let a = moment_arms(m.layout(), &s.q.to_rotation_matrix());
+    for (n, f) in forces.iter().enumerate() {
+        assert!(t[n] > 1.0, "tendon {n} taut");
+        assert!((f.norm() - t[n]).abs() < 1e-9 * t[n], "|F_n| = t_n");
+        let torque = m.layout().origins()[n].cross(f);
+        let expect = a.column(n) * t[n];
+        assert!(
+            (torque - expect).norm() < 1e-9 * expect.norm(),
+            "{torque} vs {expect}"
+        );
+        // tangent to the ball at O_n
+        assert!(f.dot(&m.layout().origins()[n]).abs() < 1e-9 * t[n] * m.layout().radius());
+    }
+    // pretension raises the normal force
+    let loose = Inputs {
+        h: open_loop_command(&m, theta, 1.0).unwrap(),
+        tau_ext: Vec3::zeros(),
+    };
+    let fm = fmodel(0.3, 0.2, 1e-4);
+    assert!(
+        fm.stiction_bound(&s.q, &inputs).unwrap() > 2.0 * fm.stiction_bound(&s.q, &loose).unwrap()
+    );
+}
+
+#[test]
+fn friction_parameters_are_validated_and_off_by_default() {
+    assert_eq!(Params::prototype().friction, Friction::OFF);
+    assert!(!Params::prototype().friction.is_on());
+    for (ms, mk, name) in [
+        (0.2, 0.3, "mu_s"),
+        (f64::NAN, 0.1, "mu_s"),
+        (f64::INFINITY, 0.1, "mu_s"),
+        (0.2, -0.1, "mu_k"),
+        (0.2, f64::NAN, "mu_k"),
+    ] {
+        let e = Model::new(Params {
+            friction: Friction {
+                mu_static: ms,
+                mu_kinetic: mk,
+            },
+            ..Params::prototype()
+        })
+        .unwrap_err();
+        assert_eq!(e.parameter(), name, "{ms} {mk}: {e}");
+    }
+    // absent in serialised parameters = off
+    let mut v = serde_json::to_value(Params::prototype()).unwrap();
+    v.as_object_mut().unwrap().remove("friction");
+    let p: Params = serde_json::from_value(v).unwrap();
+    assert_eq!(p, Params::prototype());
+}
+
+#[test]
+fn sticks_exactly_below_the_threshold_and_breaks_away_above() {
+    let m = fmodel(0.3, 0.25, 1e-6);
+    let inputs = pretensioned(&m, [0.0; 3]);
+    let s0 = m.initial_state([0.0; 3], Vec3::zeros());
+    let bound = m.stiction_bound(&s0.q, &inputs).unwrap();
+    let n: Vec3 = m.tendon_forces(&s0.q, &inputs).unwrap().iter().sum();
+    assert!((bound - 0.3 * m.layout().radius() * n.norm()).abs() < 1e-15);
+    assert!(bound > 1e-3, "pretension presses the ball: bound {bound}");
+    // the tendons balance at the commanded pose (eq. 9), so tau_o = tau_ext
+    let dir = Vec3::new(0.3, 0.8, -0.5).normalize();
+    let below = Inputs {
+        tau_ext: dir * (0.98 * bound),
+        ..inputs.clone()
+    };
+    let mut s = s0;
+    for dt in [1e-5, 1e-3, 0.1, 0.05] {
+        m.step(&mut s, dt, &below).unwrap();
+        assert_eq!(s.q, s0.q, "stuck: q unchanged bit for bit");
+        assert_eq!(s.omega, Vec3::zeros());
+    }
+    let above = Inputs {
+        tau_ext: dir * (1.02 * bound),
+        ..inputs
+    };
+    let mut s = s0;
+    m.step(&mut s, 1e-3, &above).unwrap();
+    assert!(s.omega.norm() > 0.0 && s.q.angle_to(&s0.q) > 0.0);
+    assert!(
+        s.omega.normalize().dot(&dir) > 0.5,
+        "breaks away along the torque: {}",
+        s.omega
+    );
+    // and without friction the sub-threshold torque moves it
+    let f = Model::prototype();
+    let mut s = s0;
+    f.step(&mut s, 1e-3, &below).unwrap();
+    assert!(s.q.angle_to(&s0.q) > 0.0);
+}
+
+fn swinging(m: &Model) -> (State, Inputs) {
+    let s = m.initial_state([0.2, 0.0, 0.0], Vec3::new(0.5, -0.3, 0.2));
+    (s, pretensioned(m, [0.2, 0.0, 0.0]))
+}
+
+#[test]
+fn friction_dissipates_energy_without_damping() {
+    for (ms, mk) in [(0.3, 0.25), (0.6, 0.5)] {
+        let m = Model::new(Params {
+            damping: Vec3::zeros(),
+            friction: Friction {
+                mu_static: ms,
+                mu_kinetic: mk,
+            },
+            tolerance: Tolerance {
+                rtol: 1e-9,
+                atol: 1e-11,
+                method: Method::Auto,
+            },
+            ..Params::prototype()
+        })
+        .unwrap();
+        let (mut s, inputs) = swinging(&m);
+        let e0 = m.energy(&s, &inputs).unwrap();
+        let ke0 = e0
+            - m.energy(
+                &State {
+                    omega: Vec3::zeros(),
+                    ..s
+                },
+                &inputs,
+            )
+            .unwrap();
+        let mut e_prev = e0;
+        for _ in 0..300 {
+            m.step(&mut s, 1e-3, &inputs).unwrap();
+            let e = m.energy(&s, &inputs).unwrap();
+            assert!(e <= e_prev + 1e-9 * ke0, "energy gained: {e_prev} -> {e}");
+            e_prev = e;
+        }
+        assert!(
+            e_prev < e0 - 0.5 * ke0,
+            "mu {ms}: {e0} -> {e_prev} (KE0 {ke0})"
+        );
+        assert_eq!(s.omega, Vec3::zeros(), "comes to rest and sticks");
+    }
+}
+
+/// Runs of exactly zero omega (stuck) in samples, as (start time, duration) longer than 4 ms.
+fn plateaus(model: &Model, sc: &Scenario) -> Vec<(f64, f64)> {
+    let out = run(model, sc, |_| {}).unwrap();
+    let mut runs = Vec::new();
+    let mut start = None;
+    for s in &out {
+        match (s.omega == [0.0; 3], start) {
+            (true, None) => start = Some(s.t),
+            (false, Some(t0)) => {
+                if s.t - t0 > 4e-3 {
+                    runs.push((t0, s.t - t0));
+                }
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    runs
+}
+
+#[test]
+fn plateau_at_each_reversal_of_the_open_loop_sine() {
+    // Fig. 4: theta1 = 20 deg sin(2 pi 0.5 t), open loop, no pretension
+    let sc = Scenario {
+        duration: 3.0,
+        t_min: 0.0,
+        ..Scenario::paper_sine()
+    };
+    assert!(plateaus(&Model::prototype(), &sc).is_empty());
+    let runs = plateaus(&fmodel(0.6, 0.3, 1e-4), &sc);
+    // reversals of the reference at t = 0.5, 1.5, 2.5 s: one plateau right after each
+    assert_eq!(runs.len(), 3, "{runs:?}");
+    for ((t0, d), rev) in runs.iter().zip([0.5, 1.5, 2.5]) {
+        assert!(*t0 >= rev - 0.02 && *t0 < rev + 0.05, "{runs:?}");
+        assert!(*d >= 0.008, "{runs:?}");
+    }
+}
+
+#[test]
+fn one_long_step_equals_many_short_ones_with_friction() {
+    let m = fmodel(0.6, 0.5, 1e-8);
+    let (s0, inputs) = swinging(&m);
+    let go = |dt: f64, n: usize| {
+        let mut s = s0;
+        let mut stops = 0;
+        for _ in 0..n {
+            let moving = s.omega != Vec3::zeros();
+            m.step(&mut s, dt, &inputs).unwrap();
+            stops += usize::from(moving && s.omega == Vec3::zeros());
+        }
+        (s, stops)
+    };
+    let (a, _) = go(0.1, 1);
+    let (b, stops) = go(1e-5, 10_000);
+    let (c, _) = go(1e-3, 100);
+    assert!(stops >= 1, "the run must include a stop");
+    for x in [&b, &c] {
+        let err = a.q.angle_to(&x.q);
+        assert!(err < 1e-6, "{err:e}");
+        assert!(
+            (a.omega - x.omega).norm() < 1e-4,
+            "{} vs {}",
+            a.omega,
+            x.omega
+        );
+    }
+}
+
+/// `q` bits after 0.5 s of the paper's sine (5 N pretension, 1 ms held steps, and under the smooth
+/// command with 10 ms calls), recorded with the frictionless code before friction was added.
+const BASELINE: [(Method, [u64; 4], [u64; 4]); 3] = [
+    (
+        Method::Auto,
+        [
+            4607045503268627686,
+            13748127487071330209,
+            4595426077591388127,
+            4531681807191056026,
+        ],
+        [
+            4607045502328688941,
+            13748189073409143239,
+            4595426098907774508,
+            4531723234651181716,
+        ],
+    ),
+    (
+        Method::Dopri5,
+        [
+            4607045503268627686,
+            13748127487071330209,
+            4595426077591388127,
+            4531681807191056026,
+        ],
+        [
+            4607045502328688941,
+            13748189073409143239,
+            4595426098907774508,
+            4531723234651181716,
+        ],
+    ),
+    (
+        Method::Rodas4,
+        [
+            4607045503268301793,
+            13748127229733390343,
+            4595426077598779163,
+            4531681768352139375,
+        ],
+        [
+            4607045502329534434,
+            13748189170958862486,
+            4595426098888599742,
+            4531723286505741896,
+        ],
+    ),
+];
+
+fn bits(q: &UnitQuaternion<f64>) -> [u64; 4] {
+    [q.w.to_bits(), q.i.to_bits(), q.j.to_bits(), q.k.to_bits()]
+}
+
+#[test]
+fn frictionless_default_is_bit_identical_to_before() {
+    let sc = Scenario {
+        duration: 0.5,
+        ..Scenario::paper_sine()
+    };
+    for (method, held, smooth) in BASELINE {
+        let m = Model::new(Params {
+            tolerance: Tolerance {
+                rtol: 1e-4,
+                atol: 1e-4 * 1e-2, // as recorded
+                method,
+            },
+            ..Params::prototype()
+        })
+        .unwrap();
+        let a = replay(&m, &sc, &commands(&m, &sc).unwrap()).unwrap();
+        let b = replay_smooth(&m, &sc, &smooth_command(&m, &sc).unwrap(), 0.01).unwrap();
+        assert_eq!(bits(a.last().unwrap()), held, "{method:?} held");
+        assert_eq!(bits(b.last().unwrap()), smooth, "{method:?} smooth");
+    }
+}
+
+#[test]
+fn fig4_with_friction_converges_to_a_tight_reference() {
+    // equal accuracy at the default tolerance: the frictionless run is within 3e-7 rad of its
+    // rtol = 1e-9 reference on this case (measured), and the run with friction must be as close
+    let sc = Scenario {
+        duration: 3.0,
+        t_min: 0.0,
+        ..Scenario::paper_sine()
+    };
+    let reference = run(&fmodel(0.3, 0.25, 1e-9), &sc, |_| {}).unwrap();
+    let out = run(&fmodel(0.3, 0.25, 1e-4), &sc, |_| {}).unwrap();
+    let err = out
+        .iter()
+        .zip(&reference)
+        .map(|(a, b)| (a.theta[0] - b.theta[0]).abs())
+        .fold(0.0, f64::max);
+    assert!(err < 1e-6, "max |theta1 - reference| = {err:e} rad");
+}
+
+/// A ramp of external torque along `dir` reaching `bound` at `t_break`, tendons held.
+struct Ramp {
+    h: Vec<f64>,
+    dir: Vec3,
+    bound: f64,
+    t_break: f64,
+}
+
+impl tendon_joint::InputSignal for Ramp {
+    fn h(&self, _t: f64, h: &mut [f64]) {
+        h.copy_from_slice(&self.h);
+    }
+    fn tau_ext(&self, t: f64) -> Vec3 {
+        self.dir * (self.bound * t / self.t_break)
+    }
+}
+
+#[test]
+fn advance_sticks_until_the_ramp_reaches_the_threshold() {
+    let m = fmodel(0.3, 0.25, 1e-6);
+    let inputs = pretensioned(&m, [0.0; 3]);
+    let s0 = m.initial_state([0.0; 3], Vec3::zeros());
+    let sig = Ramp {
+        h: inputs.h.clone(),
+        dir: Vec3::new(0.0, 0.6, 0.8),
+        bound: m.stiction_bound(&s0.q, &inputs).unwrap(),
+        t_break: 0.0523,
+    };
+    let mut s = s0;
+    for _ in 0..5 {
+        m.advance(&mut s, 0.01, &sig).unwrap();
+        assert_eq!((s.q, s.omega), (s0.q, Vec3::zeros()), "stuck at {}", s.time);
+    }
+    m.advance(&mut s, 0.002, &sig).unwrap(); // to 0.052
+    assert_eq!(s.q, s0.q);
+    m.advance(&mut s, 0.002, &sig).unwrap(); // to 0.054
+    assert!(s.omega.norm() > 0.0 && s.omega.normalize().dot(&sig.dir) > 0.5);
+}
