@@ -536,6 +536,10 @@ impl Instance {
         // the importer's tolerance (setupExperiment / enterInitializationMode) replaces rtol
         p.tolerance.rtol = self.tolerance.unwrap_or(v(Role::Rtol));
         p.tolerance.atol = v(Role::Atol);
+        p.friction = tendon_joint::Friction {
+            mu_static: v(Role::FrictionStatic),
+            mu_kinetic: v(Role::FrictionKinetic),
+        };
         p
     }
 

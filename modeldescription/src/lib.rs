@@ -177,6 +177,10 @@ pub enum Role {
     Rtol,
     /// Parameter: absolute tolerance of the co-simulation integrator.
     Atol,
+    /// Parameter `mu_s`: static friction coefficient of the ball in its socket (0 = no friction).
+    FrictionStatic,
+    /// Parameter `mu_k`: kinetic friction coefficient (<= mu_s).
+    FrictionKinetic,
     // ---- controller and sensor models (see [`controllers`])
     /// Input reference angle theta_ref1 .. theta_ref3 (index 0..2).
     ThetaRef(usize),
@@ -371,6 +375,8 @@ pub mod vr {
     pub const OMEGA0: u32 = 153; // 153..155
     pub const RTOL: u32 = 160;
     pub const ATOL: u32 = 161;
+    pub const MU_S: u32 = 162;
+    pub const MU_K: u32 = 163;
 }
 
 const AX: [&str; 3] = ["x", "y", "z"];
@@ -860,6 +866,26 @@ impl Table {
             "Absolute tolerance of the co-simulation integrator (on the quaternion and omega states)".into(),
         )
         .min = Some(0.0);
+        b.param(
+            "mu_s".into(),
+            vr::MU_S,
+            Role::FrictionStatic,
+            "1",
+            None,
+            p.friction.mu_static,
+            "Static friction coefficient of the ball in its socket: it sticks while the other torques stay within mu_s r |net tendon force| (0 = frictionless, the default)".into(),
+        )
+        .min = Some(0.0);
+        b.param(
+            "mu_k".into(),
+            vr::MU_K,
+            Role::FrictionKinetic,
+            "1",
+            None,
+            p.friction.mu_kinetic,
+            "Kinetic friction coefficient (<= mu_s): sliding friction torque mu_k r |net tendon force|".into(),
+        )
+        .min = Some(0.0);
 
         let mut vars = b.vars;
         fill_dependencies(&mut vars);
@@ -980,6 +1006,8 @@ fn fill_dependencies(vars: &mut [Variable]) {
                     | Role::Com(_)
                     | Role::Gravity(_)
                     | Role::Gyroscopic
+                    | Role::FrictionStatic
+                    | Role::FrictionKinetic
                     | Role::Theta0(_)
                     | Role::Omega0(_)
             )

@@ -235,7 +235,8 @@ def test_input_leaving_no_free_tendon_length_is_rejected(version):
 
 @pytest.mark.parametrize(
     "name,value,expect",
-    [("EA", 0.0, "EA"), ("r", -0.01, "r"), ("O1_y", 0.02, "O1"), ("J_yy", -1.0, "J_yy"), ("rtol", 0.5, "rtol")],
+    [("EA", 0.0, "EA"), ("r", -0.01, "r"), ("O1_y", 0.02, "O1"), ("J_yy", -1.0, "J_yy"), ("rtol", 0.5, "rtol"),
+     ("mu_k", 0.2, "mu_s")],  # mu_k above the default mu_s = 0
 )
 def test_refused_parameters_fail_loudly_naming_the_parameter(version, name, value, expect):
     p = Plant(version)
@@ -431,3 +432,21 @@ def test_fmpy_container_fmu_holding_the_plant_runs(tmp_path):
     assert np.max(np.abs(r["theta1"])) > 0.1
     # the container samples its inputs at its own step: allow one step of delay
     assert np.max(np.abs(r["theta1"] - direct["theta1"])) < 2e-2
+
+
+def test_friction_parameters_hold_the_joint_below_the_stiction_bound(version):
+    """mu_s, mu_k (off by default): with friction a small torque at rest leaves the pose exactly
+    unchanged (true sticking); without friction the same torque turns the joint."""
+    md = read_model_description(str(fmu_path(version)))
+    starts = {v.name: float(v.start) for v in md.modelVariables if v.name in ("mu_s", "mu_k")}
+    assert starts == {"mu_s": 0.0, "mu_k": 0.0}
+    moved = {}
+    for mu in (0.0, 0.5):
+        p = Plant(version).init(mu_s=mu, mu_k=0.8 * mu)
+        p.set(tau_ext_y=0.005, **home_pretension())
+        for _ in range(100):
+            p.step(STEP)
+        moved[mu] = p.get("theta1", "theta2", "theta3")
+        p.free()
+    assert all(v == 0.0 for v in moved[0.5]), moved[0.5]
+    assert max(abs(v) for v in moved[0.0]) > 1e-4, moved[0.0]
