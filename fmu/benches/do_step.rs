@@ -7,51 +7,17 @@
 
 use fmi::fmi2::instance::{CoSimulation as _, Common as _};
 use fmi::fmi3::{CoSimulation as _, Common as _, Fmi3Model as _, GetSet as _};
-use modeldescription::{vr, xml};
-use std::io::{Cursor, Write};
+use modeldescription::vr;
+use std::io::Cursor;
 use std::time::{Duration, Instant};
 use tendon_joint::scenario::{commands, Scenario};
 use tendon_joint::{Inputs, Model, Vec3};
 
 const DT: f64 = 1e-3;
 
-fn fmu_bytes(major: u8) -> Vec<u8> {
-    let exe = std::env::current_exe().expect("bench executable");
-    let so = exe.parent().expect("deps dir").join("libTendonJoint.so");
-    let so = std::fs::read(&so).unwrap_or_else(|e| panic!("{}: {e}", so.display()));
-    let (xml, platform) = match major {
-        2 => (xml::fmi2(), "linux64"),
-        // fmi-schema 0.8.0 does not know unit/displayUnit/nominal on Float64 (see tests/importer.rs)
-        _ => (strip(&xml::fmi3()), "x86_64-linux"),
-    };
-    let mut z = zip::ZipWriter::new(Cursor::new(Vec::new()));
-    let opts =
-        zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Stored);
-    z.start_file("modelDescription.xml", opts).unwrap();
-    z.write_all(xml.as_bytes()).unwrap();
-    z.start_file(format!("binaries/{platform}/TendonJoint.so"), opts)
-        .unwrap();
-    z.write_all(&so).unwrap();
-    z.finish().unwrap().into_inner()
-}
-
-fn strip(xml: &str) -> String {
-    let mut out = String::new();
-    for line in xml.lines() {
-        let mut l = line.to_string();
-        if l.trim_start().starts_with("<Float64 ") {
-            for attr in [" unit=\"", " displayUnit=\"", " nominal=\""] {
-                while let Some(a) = l.find(attr) {
-                    let end = l[a + attr.len()..].find('"').unwrap() + a + attr.len() + 1;
-                    l.replace_range(a..end, "");
-                }
-            }
-        }
-        out.push_str(&l);
-        out.push('\n');
-    }
-    out
-}
+#[path = "../tests/support/mod.rs"]
+mod support;
+use support::fmu_bytes;
 
 fn h_vrs() -> [u32; 4] {
     [vr::H, vr::H + 1, vr::H + 2, vr::H + 3]

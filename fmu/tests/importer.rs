@@ -8,9 +8,8 @@
 use fmi::fmi2::instance::{CoSimulation as _, Common as _};
 use fmi::fmi3::{CoSimulation as _, Common as _, Fmi3Model as _, GetSet as _, ModelExchange as _};
 use fmi::traits::FmiImport;
-use modeldescription::{table, vr, xml};
-use std::io::{Cursor, Write};
-use std::path::PathBuf;
+use modeldescription::{table, vr};
+use std::io::Cursor;
 use tendon_joint::scenario::{commands, Scenario};
 use tendon_joint::{Inputs, Model, Vec3};
 
@@ -18,63 +17,8 @@ const DT: f64 = 1e-3;
 const STEPS: usize = 600;
 const THETA1_0: f64 = 0.1;
 
-fn cdylib() -> PathBuf {
-    // cargo compiles the library (crate types cdylib + rlib) for this test into the directory of the
-    // test executable: target/<profile>/deps/libTendonJoint.so
-    let exe = std::env::current_exe().expect("test executable path");
-    let deps = exe.parent().expect("target/<profile>/deps");
-    let so = deps.join("libTendonJoint.so");
-    assert!(
-        so.is_file(),
-        "{} missing: cargo builds it with the library",
-        so.display()
-    );
-    so
-}
-
-/// fmi-schema 0.8.0 (the `fmi` crate's parser) reads FMI 3.0 `<Float64>` strictly and does not know
-/// its `unit`, `displayUnit` and `nominal` attributes (valid FMI 3.0, accepted by fmpy's validation).
-/// Drop them from the Float64 elements for this importer; nothing else changes.
-fn without_float64_unit_attributes(xml: &str) -> String {
-    let mut out = String::with_capacity(xml.len());
-    for line in xml.lines() {
-        if line.trim_start().starts_with("<Float64 ") {
-            let mut l = line.to_string();
-            for attr in [" unit=\"", " displayUnit=\"", " nominal=\""] {
-                while let Some(a) = l.find(attr) {
-                    let end =
-                        l[a + attr.len()..].find('"').expect("closing quote") + a + attr.len() + 1;
-                    l.replace_range(a..end, "");
-                }
-            }
-            out.push_str(&l);
-        } else {
-            out.push_str(line);
-        }
-        out.push('\n');
-    }
-    out
-}
-
-fn fmu_bytes(major: u8) -> Vec<u8> {
-    let so = std::fs::read(cdylib()).expect("read the cdylib");
-    let (xml, platform) = match major {
-        2 => (xml::fmi2(), "linux64"),
-        _ => (
-            without_float64_unit_attributes(&xml::fmi3()),
-            "x86_64-linux",
-        ),
-    };
-    let mut z = zip::ZipWriter::new(Cursor::new(Vec::new()));
-    let opts =
-        zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Stored);
-    z.start_file("modelDescription.xml", opts).unwrap();
-    z.write_all(xml.as_bytes()).unwrap();
-    z.start_file(format!("binaries/{platform}/TendonJoint.so"), opts)
-        .unwrap();
-    z.write_all(&so).unwrap();
-    z.finish().unwrap().into_inner()
-}
+mod support;
+use support::fmu_bytes;
 
 /// The library's open-loop command for the paper's sine: the FMU's inputs.
 fn sine_commands() -> Vec<Vec<f64>> {

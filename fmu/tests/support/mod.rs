@@ -1,0 +1,66 @@
+//! Shared by the importer test and the doStep bench: the TendonJoint FMU assembled in memory from
+//! the cdylib cargo built next to the running executable (`target/<profile>/deps/libTendonJoint.so`)
+//! and the generated modelDescription.xml, so they always exercise the current code.
+
+use modeldescription::xml;
+use std::io::{Cursor, Write};
+use std::path::PathBuf;
+
+pub fn cdylib() -> PathBuf {
+    // cargo compiles the library (crate types cdylib + rlib) into the directory of the test or
+    // bench executable: target/<profile>/deps/libTendonJoint.so
+    let exe = std::env::current_exe().expect("test executable path");
+    let deps = exe.parent().expect("target/<profile>/deps");
+    let so = deps.join("libTendonJoint.so");
+    assert!(
+        so.is_file(),
+        "{} missing: cargo builds it with the library",
+        so.display()
+    );
+    so
+}
+
+/// fmi-schema 0.8.0 (the `fmi` crate's parser) reads FMI 3.0 `<Float64>` strictly and does not know
+/// its `unit`, `displayUnit` and `nominal` attributes (valid FMI 3.0, accepted by fmpy's validation).
+/// Drop them from the Float64 elements for this importer; nothing else changes.
+pub fn without_float64_unit_attributes(xml: &str) -> String {
+    let mut out = String::with_capacity(xml.len());
+    for line in xml.lines() {
+        if line.trim_start().starts_with("<Float64 ") {
+            let mut l = line.to_string();
+            for attr in [" unit=\"", " displayUnit=\"", " nominal=\""] {
+                while let Some(a) = l.find(attr) {
+                    let end =
+                        l[a + attr.len()..].find('"').expect("closing quote") + a + attr.len() + 1;
+                    l.replace_range(a..end, "");
+                }
+            }
+            out.push_str(&l);
+        } else {
+            out.push_str(line);
+        }
+        out.push('\n');
+    }
+    out
+}
+
+/// The FMI 2.0 (`major = 2`) or 3.0 FMU archive, in memory.
+pub fn fmu_bytes(major: u8) -> Vec<u8> {
+    let so = std::fs::read(cdylib()).expect("read the cdylib");
+    let (xml, platform) = match major {
+        2 => (xml::fmi2(), "linux64"),
+        _ => (
+            without_float64_unit_attributes(&xml::fmi3()),
+            "x86_64-linux",
+        ),
+    };
+    let mut z = zip::ZipWriter::new(Cursor::new(Vec::new()));
+    let opts =
+        zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Stored);
+    z.start_file("modelDescription.xml", opts).unwrap();
+    z.write_all(xml.as_bytes()).unwrap();
+    z.start_file(format!("binaries/{platform}/TendonJoint.so"), opts)
+        .unwrap();
+    z.write_all(&so).unwrap();
+    z.finish().unwrap().into_inner()
+}
