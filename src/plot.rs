@@ -309,3 +309,165 @@ where
     root.present().map_err(err)?;
     Ok(())
 }
+
+/// One run of an angle comparison for [`plot_angle_runs`]: a reference and several simulated
+/// trajectories of `[theta1, theta2, theta3]` (rad) on the common time base `t` (s).
+#[derive(Debug, Clone)]
+pub struct AngleRun<'a> {
+    /// The run's heading (e.g. "theta1 driven").
+    pub title: &'a str,
+    /// Times (s).
+    pub t: &'a [f64],
+    /// Reference angles (rad), one per time.
+    pub reference: &'a [[f64; 3]],
+    /// `(legend label, angles (rad))`, each with one entry per time.
+    pub series: Vec<(&'a str, &'a [[f64; 3]])>,
+    /// The driven angle (0..3): when given, a fourth panel shows each series' error on it,
+    /// `theta - theta_ref` (deg).
+    pub driven: Option<usize>,
+}
+
+/// Plots runs side by side (one column per run), each as three panels theta1, theta2, theta3 (deg)
+/// over time: the reference in black, the series in colour (the layout of the paper's Figs. 4-6),
+/// and, for a run with a driven angle, a fourth panel with the error on it. PNG, or SVG by
+/// extension.
+pub fn plot_angle_runs(path: &Path, title: &str, runs: &[AngleRun]) -> Result<(), String> {
+    ensure_font()?;
+    if runs.is_empty() {
+        return Err("no runs to plot".into());
+    }
+    for r in runs {
+        if r.reference.len() != r.t.len() || r.series.iter().any(|(_, s)| s.len() != r.t.len()) {
+            return Err(format!(
+                "run '{}': every series must have one value per time",
+                r.title
+            ));
+        }
+    }
+    let rows = if runs.iter().any(|r| r.driven.is_some()) {
+        4
+    } else {
+        3
+    };
+    let size = (760 * runs.len() as u32, 300 * rows as u32);
+    if path.extension().is_some_and(|e| e == "svg") {
+        let root = SVGBackend::new(path, size).into_drawing_area();
+        draw_angle_runs(root, title, runs, rows)
+    } else {
+        let root = BitMapBackend::new(path, size).into_drawing_area();
+        draw_angle_runs(root, title, runs, rows)
+    }
+}
+
+fn draw_angle_runs<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    runs: &[AngleRun],
+    rows: usize,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(err)?;
+    let root = root.titled(title, ("sans-serif", 22)).map_err(err)?;
+    let columns = root.split_evenly((1, runs.len()));
+    let colours = [
+        RGBColor(0, 90, 200),
+        RGBColor(220, 60, 0),
+        RGBColor(0, 150, 60),
+        RGBColor(150, 0, 170),
+        RGBColor(120, 120, 0),
+    ];
+    for (col, run) in columns.iter().zip(runs) {
+        let col = col.titled(run.title, ("sans-serif", 18)).map_err(err)?;
+        let panels = col.split_evenly((rows, 1));
+        let t0 = run.t.first().copied().unwrap_or(0.0);
+        let t1 = run.t.last().copied().unwrap_or(1.0).max(t0 + 1e-9);
+        // panel i < 3: theta_i; panel 3: the error on the driven angle
+        let value = |i: usize, k: usize, th: &[f64; 3]| match (i, run.driven) {
+            (3, Some(a)) => (th[a] - run.reference[k][a]).to_degrees(),
+            _ => th[i].to_degrees(),
+        };
+        let n_panels = if run.driven.is_some() { 4 } else { 3 };
+        for (i, panel) in panels.iter().enumerate().take(n_panels) {
+            let mut lo: f64 = -1.0;
+            let mut hi: f64 = 1.0;
+            let mut grow = |v: f64| {
+                if v.is_finite() {
+                    lo = lo.min(v);
+                    hi = hi.max(v);
+                }
+            };
+            for (_, s) in &run.series {
+                s.iter()
+                    .enumerate()
+                    .for_each(|(k, th)| grow(value(i, k, th)));
+            }
+            if i < 3 {
+                run.reference.iter().for_each(|th| grow(th[i].to_degrees()));
+            }
+            let pad = 0.08 * (hi - lo);
+            let mut chart = ChartBuilder::on(panel)
+                .margin(8)
+                .x_label_area_size(30)
+                .y_label_area_size(55)
+                .build_cartesian_2d(t0..t1, (lo - pad)..(hi + pad))
+                .map_err(err)?;
+            let y_desc = match (i, run.driven) {
+                (3, Some(a)) => format!("theta{} - ref (deg)", a + 1),
+                _ => format!("theta{} (deg)", i + 1),
+            };
+            chart
+                .configure_mesh()
+                .x_desc("t (s)")
+                .y_desc(y_desc)
+                .draw()
+                .map_err(err)?;
+            let reference: Vec<(f64, f64)> = if i < 3 {
+                run.t
+                    .iter()
+                    .zip(run.reference)
+                    .map(|(t, th)| (*t, th[i].to_degrees()))
+                    .collect()
+            } else {
+                vec![(t0, 0.0), (t1, 0.0)]
+            };
+            chart
+                .draw_series(LineSeries::new(reference, BLACK.stroke_width(2)))
+                .map_err(err)?
+                .label("reference")
+                .legend(|(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2))
+                });
+            for (k, (label, s)) in run.series.iter().enumerate() {
+                let c = colours[k % colours.len()];
+                chart
+                    .draw_series(LineSeries::new(
+                        run.t
+                            .iter()
+                            .zip(s.iter())
+                            .enumerate()
+                            .map(|(j, (t, th))| (*t, value(i, j, th))),
+                        c.stroke_width(1),
+                    ))
+                    .map_err(err)?
+                    .label(*label)
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
+                    });
+            }
+            if i == 0 {
+                chart
+                    .configure_series_labels()
+                    .position(SeriesLabelPosition::UpperRight)
+                    .background_style(WHITE.mix(0.85))
+                    .border_style(BLACK)
+                    .label_font(("sans-serif", 12))
+                    .draw()
+                    .map_err(err)?;
+            }
+        }
+    }
+    root.present().map_err(err)?;
+    Ok(())
+}

@@ -22,11 +22,15 @@
 //! from the noisy angles.
 //!
 //! # Timing
-//! Frames are captured at `t_k = k / rate` (s). Frame k becomes available at `t_k + latency`. The
-//! paper gives neither; the defaults are 20 Hz and no latency (assumptions). Measured on the
-//! frictionless model (`tests/control.rs`): with the paper's Kp = 0.95 at 20 Hz the visual servo
-//! converges for latencies up to about 10 ms and limit-cycles from about 20 ms, because the lightly
-//! damped joint has not settled when the next frame is taken.
+//! Frames are due at `t_k = k / rate` (s); frame k is captured at the first call of
+//! [`OpticalTracker::capture`] at or after `t_k`, shows the pose at that instant `t_c` (`t_c = t_k`
+//! when the simulation step divides the frame period) and becomes available at `t_c + latency`: a
+//! frame delivered at `t` describes the pose at `t - latency`, and the servo must compare it with the
+//! reference at `t_c` ([`crate::control::closed_loop`] does). The paper gives neither rate nor
+//! latency; the defaults are 20 Hz and no latency (assumptions). Measured on the frictionless model
+//! (`tests/control.rs`): with the paper's Kp = 0.95 at 20 Hz the visual servo converges for
+//! latencies up to about 10 ms and limit-cycles from about 20 ms, because the lightly damped joint
+//! has not settled when the next frame is taken.
 //!
 //! # Randomness
 //! A self-contained xoshiro256++ generator (Blackman & Vigna) seeded through SplitMix64, with
@@ -144,7 +148,8 @@ impl TrackerSpec {
 pub struct Measurement {
     /// Frame number k (from 0).
     pub seq: u64,
-    /// Capture time `k / rate` (s).
+    /// Capture time (s): the instant whose pose the frame shows, the first call of
+    /// [`OpticalTracker::capture`] at or after the frame's due time `k / rate`.
     pub t_capture: f64,
     /// Delivery time `t_capture + latency` (s).
     pub t_available: f64,
@@ -197,7 +202,8 @@ impl OpticalTracker {
     }
 
     /// Offers the true orientation `q_true` at simulation time `time` (s). If a frame is due
-    /// (`time >= next capture time`, within 1e-9 of a period) it is captured with `q_true` and queued for delivery;
+    /// (`time >= next capture time`, within 1e-9 of a period) it is captured with `q_true`, stamped
+    /// `t_capture = time` (the pose it shows) and `t_available = time + latency`, and queued for delivery;
     /// returns whether a frame was captured. Call it at least once per frame period: if several frames
     /// are overdue, only one is captured (at the first due time) and the others are skipped.
     pub fn capture(
@@ -217,10 +223,13 @@ impl OpticalTracker {
             return Ok(false);
         }
         let (theta, q) = self.measure(q_true);
+        // the frame shows `q_true`, the pose at `time`: stamp it with that instant (which is the
+        // due time when the caller's step divides the frame period), so that a frame delivered at
+        // `t` describes the pose at `t - latency` and the servo compares it with the reference then
         self.queue.push_back(Measurement {
             seq: self.next_frame,
-            t_capture: due,
-            t_available: due + self.spec.latency,
+            t_capture: time,
+            t_available: time + self.spec.latency,
             theta,
             q,
         });
