@@ -861,3 +861,124 @@ fn servo_degrades_with_tracker_latency() {
         means[2]
     );
 }
+
+/// A pose that changes quickly: 17 deg sin(2 pi t) in theta1, a ramp in theta2, constant theta3.
+fn moving_pose(t: f64) -> [f64; 3] {
+    [
+        deg(17.0) * (2.0 * std::f64::consts::PI * t).sin(),
+        deg(6.0) * t,
+        deg(3.0),
+    ]
+}
+
+#[test]
+fn tracker_frame_describes_the_pose_at_delivery_time_minus_latency() {
+    // a frame delivered at t with latency L shows the pose at its capture time t_c = t_available - L,
+    // also when the caller's step does not divide the frame period (7 ms steps, 50 ms frames: frames
+    // are taken late, at the first step after they are due, and must be stamped with that step)
+    let mut spec = TrackerSpec::paper();
+    spec.position_error = 0.0;
+    spec.latency = 0.03;
+    for dt in [1e-3f64, 7e-3] {
+        let mut tr = OpticalTracker::new(spec, 1).unwrap();
+        let mut frames = 0;
+        let mut late = 0;
+        for k in 0..=(2.0 / dt).round() as usize {
+            let t = k as f64 * dt;
+            tr.capture(t, &quaternion_from_angles(moving_pose(t)))
+                .unwrap();
+            for m in tr.deliver(t) {
+                frames += 1;
+                assert!(m.t_available <= t + 1e-12, "delivered early: {m:?} at {t}");
+                assert!((m.t_available - m.t_capture - spec.latency).abs() < 1e-12);
+                let due = m.seq as f64 / spec.rate;
+                assert!(
+                    m.t_capture >= due - 1e-12 && m.t_capture < due + dt,
+                    "{m:?}"
+                );
+                if m.t_capture > due + 1e-9 {
+                    late += 1;
+                }
+                let want = moving_pose(m.t_capture);
+                for i in 0..3 {
+                    assert!(
+                        (m.theta[i] - want[i]).abs() < 1e-9,
+                        "dt {dt}: frame {} shows theta{} = {} rad, the pose at its capture time {} s has {} rad",
+                        m.seq,
+                        i + 1,
+                        m.theta[i],
+                        m.t_capture,
+                        want[i]
+                    );
+                }
+            }
+        }
+        assert!(frames >= 39, "dt {dt}: {frames} frames");
+        if dt > 1e-3 {
+            assert!(
+                late > 10,
+                "the 7 ms steps should take most frames late: {late}"
+            );
+        } else {
+            assert_eq!(late, 0);
+        }
+    }
+}
+
+#[test]
+fn servo_compares_a_late_frame_with_the_reference_at_its_capture_time() {
+    // the nominal plant follows a 20 deg, 0.5 Hz sine open loop to within its small dynamic lag;
+    // with 30 ms latency a frame delivered at t shows the pose at t - 30 ms. Compared with the
+    // reference at the capture time the servo sees only the lag; compared with the reference at
+    // delivery it would see the reference's motion over 30 ms, Kp |h(ref(t)) - h(ref(t - L))|
+    let nominal = weightless();
+    let latency = 0.03;
+    let reference = |t: f64| [deg(20.0) * (std::f64::consts::PI * t).sin(), 0.0, 0.0];
+    let mut spec = TrackerSpec::paper();
+    spec.position_error = 0.0;
+    spec.latency = latency;
+    let ol = OpenLoop::new(0.0, Distribution::MinPretension).unwrap();
+    let gains = ServoGains::paper();
+    let mut servo = VisualServo::new(gains, ol.clone(), 4).unwrap();
+    let mut tracker = OpticalTracker::new(spec, 1).unwrap();
+    let run = run_visual_servo(
+        &nominal,
+        &nominal,
+        &reference,
+        &mut servo,
+        &mut tracker,
+        true,
+        1e-3,
+        4.0,
+    )
+    .unwrap();
+    let layout = nominal.layout();
+    let h_of = |t: f64| {
+        tendon_joint::kinematics::actuator_positions(layout, &rotation_from_angles(reference(t)))
+    };
+    let mut stale = 0.0f64;
+    let mut correction = 0.0f64;
+    for s in &run {
+        let base = ol.command(&nominal, s.theta_ref, &Vec3::zeros()).unwrap().h;
+        for (h, b) in s.h.iter().zip(&base) {
+            correction = correction.max((h - b).abs());
+        }
+        if s.t >= latency {
+            for (a, b) in h_of(s.t).iter().zip(&h_of(s.t - latency)) {
+                stale = stale.max(gains.kp * (a - b).abs());
+            }
+        }
+    }
+    eprintln!(
+        "largest servo correction {:.3e} m; a servo comparing with the reference at delivery would add up to {:.3e} m",
+        correction, stale
+    );
+    assert!(
+        stale > 1e-4,
+        "the test needs a reference that moves: {stale} m"
+    );
+    assert!(
+        correction < 0.25 * stale,
+        "correction {correction} m: the servo reacts to the reference's motion during the latency ({stale} m)"
+    );
+}
