@@ -23,11 +23,7 @@ fn main() {
         0,
         &cli,
     )
-    .and_then(|e| {
-        let mut rows = paper::open_loop_rows(&e, "III, Fig. 4");
-        rows.extend(paper::fig4_rows(&e));
-        paper::publish(&e, &rows, &cli)
-    });
+    .and_then(|e| paper::publish(&e, &paper::rows(&e), &cli));
     if let Err(e) = result {
         eprintln!("fig4: {e}");
         std::process::exit(1);

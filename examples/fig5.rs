@@ -28,11 +28,7 @@ fn main() {
         2,
         &cli,
     )
-    .and_then(|e| {
-        let mut rows = paper::open_loop_rows(&e, "III.A, Fig. 5");
-        rows.push(paper::overestimate_row(&e));
-        paper::publish(&e, &rows, &cli)
-    });
+    .and_then(|e| paper::publish(&e, &paper::rows(&e), &cli));
     if let Err(e) = result {
         eprintln!("fig5: {e}");
         std::process::exit(1);

@@ -26,23 +26,8 @@ use clap::Parser;
 
 fn main() {
     let cli = paper::Cli::parse();
-    let result = [0, 2]
-        .into_iter()
-        .map(|axis| paper::servo_run(axis, &cli))
-        .collect::<Result<Vec<_>, _>>()
-        .and_then(|runs| {
-            let e = paper::Experiment {
-                name: "fig6",
-                title: format!(
-                    "Fig. 6: visual servoing (eq. 12), 20 deg sine at 0.5 Hz, tracker latency {} ms",
-                    cli.latency * 1e3
-                ),
-                t: paper::times(&cli),
-                runs,
-            };
-            let rows: Vec<paper::Row> = e.runs.iter().flat_map(|r| paper::servo_rows(&e, r)).collect();
-            paper::publish(&e, &rows, &cli)
-        });
+    let result =
+        paper::servo_experiment(&cli).and_then(|e| paper::publish(&e, &paper::rows(&e), &cli));
     if let Err(e) = result {
         eprintln!("fig6: {e}");
         std::process::exit(1);

@@ -900,15 +900,13 @@ fn tracker_frame_describes_the_pose_at_delivery_time_minus_latency() {
                     late += 1;
                 }
                 let want = moving_pose(m.t_capture);
-                for i in 0..3 {
+                for (i, (got, want)) in m.theta.iter().zip(want).enumerate() {
                     assert!(
-                        (m.theta[i] - want[i]).abs() < 1e-9,
-                        "dt {dt}: frame {} shows theta{} = {} rad, the pose at its capture time {} s has {} rad",
+                        (got - want).abs() < 1e-9,
+                        "dt {dt}: frame {} shows theta{} = {got} rad, the pose at its capture time {} s has {want} rad",
                         m.seq,
                         i + 1,
-                        m.theta[i],
                         m.t_capture,
-                        want[i]
                     );
                 }
             }
@@ -939,7 +937,7 @@ fn servo_compares_a_late_frame_with_the_reference_at_its_capture_time() {
     spec.latency = latency;
     let ol = OpenLoop::new(0.0, Distribution::MinPretension).unwrap();
     let gains = ServoGains::paper();
-    let mut servo = VisualServo::new(gains, ol.clone(), 4).unwrap();
+    let mut servo = VisualServo::new(gains, ol, 4).unwrap();
     let mut tracker = OpticalTracker::new(spec, 1).unwrap();
     let run = run_visual_servo(
         &nominal,

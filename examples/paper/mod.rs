@@ -167,14 +167,19 @@ pub struct Experiment {
 }
 
 impl Experiment {
-    /// The CSV header: `t`, then per run `th{axis}_ref_theta{i}_deg` and
-    /// `th{axis}_{series}_theta{i}_deg` (i = 1..3).
+    /// The CSV header: `t` (s), then per run `th{axis}_ref_theta{i}_deg` and
+    /// `th{axis}_{series}_theta{i}_deg` (i = 1..3), followed by `th{axis}_{series}_stuck` (1 when
+    /// omega is exactly 0) for a series that records it.
     pub fn csv_header(&self) -> Vec<String> {
         let mut h = vec!["t".to_string()];
         for r in &self.runs {
-            let keys = std::iter::once("ref").chain(r.series.iter().map(|s| s.key));
-            for key in keys {
-                h.extend((1..=3).map(|i| format!("{}_{key}_theta{i}_deg", r.prefix())));
+            let p = r.prefix();
+            h.extend((1..=3).map(|i| format!("{p}_ref_theta{i}_deg")));
+            for s in &r.series {
+                h.extend((1..=3).map(|i| format!("{p}_{}_theta{i}_deg", s.key)));
+                if !s.stuck.is_empty() {
+                    h.push(format!("{p}_{}_stuck", s.key));
+                }
             }
         }
         h
@@ -183,12 +188,16 @@ impl Experiment {
     /// Writes the CSV: one row per time, angles in deg with 6 decimals.
     pub fn write_csv(&self, w: &mut impl Write) -> std::io::Result<()> {
         writeln!(w, "{}", self.csv_header().join(","))?;
+        let deg = |th: &[f64; 3]| th.map(|v| format!("{:.6}", v.to_degrees()));
         for (k, t) in self.t.iter().enumerate() {
             let mut cells = vec![format!("{t:.6}")];
             for r in &self.runs {
-                let all = std::iter::once(&r.reference).chain(r.series.iter().map(|s| &s.theta));
-                for th in all {
-                    cells.extend(th[k].iter().map(|v| format!("{:.6}", v.to_degrees())));
+                cells.extend(deg(&r.reference[k]));
+                for s in &r.series {
+                    cells.extend(deg(&s.theta[k]));
+                    if !s.stuck.is_empty() {
+                        cells.push(u8::from(s.stuck[k]).to_string());
+                    }
                 }
             }
             writeln!(w, "{}", cells.join(","))?;
@@ -868,4 +877,39 @@ pub fn servo_rows(e: &Experiment, r: &Run) -> Vec<Row> {
         ));
     }
     rows
+}
+
+/// The table of an experiment, by its name: `fig4`, `fig5` or `fig6`.
+pub fn rows(e: &Experiment) -> Vec<Row> {
+    match e.name {
+        "fig4" => {
+            let mut rows = open_loop_rows(e, "III, Fig. 4");
+            rows.extend(fig4_rows(e));
+            rows
+        }
+        "fig5" => {
+            let mut rows = open_loop_rows(e, "III.A, Fig. 5");
+            rows.push(overestimate_row(e));
+            rows
+        }
+        "fig6" => e.runs.iter().flat_map(|r| servo_rows(e, r)).collect(),
+        other => panic!("no table for experiment {other}"),
+    }
+}
+
+/// The visual-servo experiment of Fig. 6: theta1 driven, then theta3.
+pub fn servo_experiment(cli: &Cli) -> Result<Experiment, String> {
+    let runs = [0, 2]
+        .into_iter()
+        .map(|axis| servo_run(axis, cli))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(Experiment {
+        name: "fig6",
+        title: format!(
+            "Fig. 6: visual servoing (eq. 12), 20 deg sine at 0.5 Hz, tracker latency {} ms",
+            cli.latency * 1e3
+        ),
+        t: times(cli),
+        runs,
+    })
 }
