@@ -362,8 +362,9 @@ fn servo_table_comes_from_the_csv() {
     let row = paper::rows(&e)
         .into_iter()
         .find(|row| {
-            row.quantity
-                .starts_with("theta1 driven: driven-angle error in the first half")
+            row.quantity.starts_with(
+                "theta1 driven: driven-angle error in the first half cycle, servo (noise)",
+            )
         })
         .unwrap();
     assert!((row.value - want).abs() < 1e-12, "{} vs {want}", row.value);

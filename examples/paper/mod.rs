@@ -31,7 +31,9 @@
 //! (`s` the peak's sign); the largest `|theta|` of each zero-reference angle; `|e|` over the first half
 //! cycle and after the first cycle.
 //!
-//! A paper statement "about X" is taken to hold when ours is within X/2..3X/2.
+//! A paper statement "about X" is taken to hold when ours is within X/2..3X/2; "halved" (section
+//! III.B) when the ratio to the open loop is at most 0.75, and is not tested (`-`) where the open
+//! loop has no error to halve. These criteria were set before the runs.
 
 #![allow(dead_code)]
 
@@ -850,14 +852,16 @@ pub fn servo_rows(e: &Experiment, r: &Run) -> Vec<Row> {
             (open > 1e-6).then_some(peak <= 0.75 * open),
         ));
     }
-    rows.push(Row::new(
-        format!("theta{a} driven: driven-angle error in the first half cycle, servo (noise)"),
-        "about 2 deg",
-        src,
-        sv.first_half_error,
-        "deg",
-        Some(about(sv.first_half_error, 2.0)),
-    ));
+    for (m, what) in [(&sv, "noise"), (&sx, "exact tracker")] {
+        rows.push(Row::new(
+            format!("theta{a} driven: driven-angle error in the first half cycle, servo ({what})"),
+            "about 2 deg",
+            src,
+            m.first_half_error,
+            "deg",
+            Some(about(m.first_half_error, 2.0)),
+        ));
+    }
     rows.push(Row::new(
         format!("theta{a} driven: that first-half-cycle error below the open loop's peak error"),
         "smaller than the open-loop peak error",
