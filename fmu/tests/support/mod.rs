@@ -1,8 +1,8 @@
-//! Shared by the importer test and the doStep bench: the TendonJoint FMU assembled in memory from
+//! Shared by the importer and closed-loop tests and the doStep bench: the FMUs assembled in memory from
 //! the cdylib cargo built next to the running executable (`target/<profile>/deps/libTendonJoint.so`)
 //! and the generated modelDescription.xml, so they always exercise the current code.
 
-use modeldescription::xml;
+use modeldescription::{xml, ModelKind};
 use std::io::{Cursor, Write};
 use std::path::PathBuf;
 
@@ -44,13 +44,22 @@ pub fn without_float64_unit_attributes(xml: &str) -> String {
     out
 }
 
-/// The FMI 2.0 (`major = 2`) or 3.0 FMU archive, in memory.
+/// The FMI 2.0 (`major = 2`) or 3.0 FMU archive of the plant, `TendonJoint`, in memory.
+#[allow(dead_code)] // not every includer uses the plant-only shorthand
 pub fn fmu_bytes(major: u8) -> Vec<u8> {
+    fmu_bytes_of(ModelKind::Plant, major)
+}
+
+/// The FMI 2.0 (`major = 2`) or 3.0 FMU archive of any model of the library (the plant or a
+/// controller or sensor), in memory, as `cargo xtask dist` packs it: that model's
+/// modelDescription.xml and the one shared library under the model's identifier
+/// (`binaries/<platform>/<modelIdentifier>.so`); the guid / instantiationToken selects the model.
+pub fn fmu_bytes_of(kind: ModelKind, major: u8) -> Vec<u8> {
     let so = std::fs::read(cdylib()).expect("read the cdylib");
     let (xml, platform) = match major {
-        2 => (xml::fmi2(), "linux64"),
+        2 => (xml::fmi2_of(kind), "linux64"),
         _ => (
-            without_float64_unit_attributes(&xml::fmi3()),
+            without_float64_unit_attributes(&xml::fmi3_of(kind)),
             "x86_64-linux",
         ),
     };
@@ -59,8 +68,11 @@ pub fn fmu_bytes(major: u8) -> Vec<u8> {
         zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Stored);
     z.start_file("modelDescription.xml", opts).unwrap();
     z.write_all(xml.as_bytes()).unwrap();
-    z.start_file(format!("binaries/{platform}/TendonJoint.so"), opts)
-        .unwrap();
+    z.start_file(
+        format!("binaries/{platform}/{}.so", kind.identifier()),
+        opts,
+    )
+    .unwrap();
     z.write_all(&so).unwrap();
     z.finish().unwrap().into_inner()
 }
