@@ -6,15 +6,21 @@
 //! The controllers use the nominal joint, [`Params::prototype`] (no geometry parameters are
 //! exported for them).
 //!
-//! Sampling: the servo updates its integral once per `sample_period` and the tracker captures a
-//! frame once per `1 / rate`. The sample at time t is taken from the inputs at t the first time an
-//! output is read at t, or at doStep from t, whichever comes first: a master that sets the inputs,
-//! reads the outputs and then steps (the library's own loop, `control::closed_loop`) reproduces the
-//! library.
+//! Sampling: the tracker captures a frame once per `1 / rate` and shows the last delivered frame
+//! with its capture time `t_capture`. The servo updates its integral either once per new frame
+//! (frame-triggered: `t_meas` wired from the tracker's `t_capture`; the update compares the frame
+//! with the servo's `theta_ref` input at the frame's capture time, as `control::closed_loop` does)
+//! or, while `t_meas` keeps its start value [`T_MEAS_UNWIRED`] (not wired), once per
+//! `sample_period` against the current reference (the same as the library for latency 0). The
+//! sample at time t is taken from the inputs at t the first time an output is read at t, or at
+//! doStep from t, whichever comes first: a master that sets the inputs, reads the outputs and then
+//! steps (the library's own loop, `control::closed_loop`) reproduces the library.
 
 use crate::instance::{FmuError, FmuResult};
+use modeldescription::controllers::{T_CAPTURE_ROLE, T_MEAS_ROLE, T_MEAS_UNWIRED};
 use modeldescription::{ModelKind, Role, Table, N_TENDONS};
 use nalgebra::{Quaternion, UnitQuaternion};
+use std::collections::VecDeque;
 use tendon_joint::control::{
     ControlError, Distribution, LoadCompensation, OpenLoop, OpticalTracker, ServoGains,
     TrackerSpec, VisualServo,
@@ -37,15 +43,55 @@ pub enum Core {
         servo: Box<VisualServo>,
         period: f64,
         start: f64,
-        /// Index of the next sample (at start + k * period).
+        /// Index of the next sample (at start + k * period) on the servo's own clock.
         next: u64,
+        /// Frame-triggered: the `theta_ref` inputs at the servo's sample times, oldest first,
+        /// from the one at or before the latest `t_meas` on (at most [`REFERENCE_HISTORY`]).
+        history: VecDeque<(f64, [f64; 3])>,
+        /// Frame-triggered: the time of the last sample taken (-inf: none yet).
+        last_sample: f64,
+        /// Frame-triggered: the capture time of the last frame updated with (-inf: none yet).
+        last_frame: f64,
     },
     /// Optical tracker.
     Tracker {
         tracker: Box<OpticalTracker>,
         /// The last delivered angles (zero before the first frame).
         last: [f64; 3],
+        /// The capture time of the last delivered frame (one frame period before the start time
+        /// before the first frame).
+        t_capture: f64,
     },
+}
+
+/// How many `theta_ref` samples a frame-triggered servo keeps at most: the reference at a frame's
+/// capture time must still be among them when the frame arrives, i.e. the tracker's latency must be
+/// below this many communication steps (65 s at 1 ms). Older samples are dropped as soon as
+/// `t_meas` passes them.
+pub const REFERENCE_HISTORY: usize = 1 << 16;
+
+/// The reference at `t` from `history` (times increasing): the sample at `t` (within `tol`), else
+/// the linear interpolation between the samples around `t`. Err: why not (`t` outside the history).
+fn reference_at(history: &VecDeque<(f64, [f64; 3])>, t: f64, tol: f64) -> Result<[f64; 3], String> {
+    let i = history.partition_point(|(ti, _)| *ti < t - tol);
+    let Some(&(t1, r1)) = history.get(i) else {
+        return Err(format!(
+            "it is after the servo's latest sample ({} s)",
+            history.back().map_or(f64::NAN, |h| h.0)
+        ));
+    };
+    if (t1 - t).abs() <= tol {
+        return Ok(r1);
+    }
+    if i == 0 {
+        return Err(format!(
+            "it is before the oldest reference the servo keeps ({t1} s; it keeps the last \
+{REFERENCE_HISTORY} samples)"
+        ));
+    }
+    let (t0, r0) = history[i - 1];
+    let a = (t - t0) / (t1 - t0);
+    Ok([0, 1, 2].map(|j| r0[j] + a * (r1[j] - r0[j])))
 }
 
 /// Values by role from the table and the instance's value vector.
@@ -136,6 +182,9 @@ impl Core {
                     period: gains.sample_period,
                     start: start_time,
                     next: 0,
+                    history: VecDeque::new(),
+                    last_sample: f64::NEG_INFINITY,
+                    last_frame: f64::NEG_INFINITY,
                 })
             }
             ModelKind::Tracker => {
@@ -157,6 +206,7 @@ impl Core {
                 Ok(Core::Tracker {
                     tracker: Box::new(tracker),
                     last: [0.0; 3],
+                    t_capture: start_time - 1.0 / spec.rate,
                 })
             }
         }
@@ -173,12 +223,55 @@ impl Core {
                 period,
                 start,
                 next,
+                history,
+                last_sample,
+                last_frame,
             } => {
-                let due = *start + *next as f64 * *period;
-                if time < due - 1e-9 * *period {
-                    return Ok(());
-                }
-                let theta_ref = v.theta(Role::ThetaRef);
+                let tol = 1e-9 * *period;
+                let t_meas = v.get(T_MEAS_ROLE);
+                let frame_triggered = t_meas != T_MEAS_UNWIRED;
+                let theta_ref = if frame_triggered {
+                    // one sample per instant: the first call at `time`
+                    if time <= *last_sample {
+                        return Ok(());
+                    }
+                    *last_sample = time;
+                    if history.len() == REFERENCE_HISTORY {
+                        history.pop_front();
+                    }
+                    history.push_back((time, v.theta(Role::ThetaRef)));
+                    // a new frame: captured after the last one, and not before the start (the
+                    // tracker shows a capture time before its start time until its first frame)
+                    let new_frame = t_meas > *last_frame && t_meas >= *start - tol;
+                    let theta_ref = if new_frame {
+                        Some(reference_at(history, t_meas, tol).map_err(|why| {
+                            FmuError::error(format!(
+                                "at t = {time} s: input t_meas = {t_meas} s is refused: {why}"
+                            ))
+                        })?)
+                    } else {
+                        None
+                    };
+                    // keep the sample at or before t_meas and the later ones (t_meas only grows)
+                    while history.len() > 1 && history[1].0 <= t_meas + tol {
+                        history.pop_front();
+                    }
+                    match theta_ref {
+                        Some(r) => {
+                            *last_frame = t_meas;
+                            r
+                        }
+                        None => return Ok(()),
+                    }
+                } else {
+                    let due = *start + *next as f64 * *period;
+                    if time < due - tol {
+                        return Ok(());
+                    }
+                    let k_now = ((time - *start) / *period + 1e-9).floor().max(0.0) as u64;
+                    *next = k_now.max(*next) + 1;
+                    v.theta(Role::ThetaRef)
+                };
                 let meas = v.theta(Role::ThetaMeas);
                 if let Some(j) = meas.iter().position(|x| !x.is_finite()) {
                     return Err(FmuError::error(format!(
@@ -190,11 +283,13 @@ impl Core {
                 servo
                     .update(model, theta_ref, &quaternion_from_angles(meas))
                     .map_err(|e| input_refused(time, e))?;
-                let k_now = ((time - *start) / *period + 1e-9).floor().max(0.0) as u64;
-                *next = k_now.max(*next) + 1;
                 Ok(())
             }
-            Core::Tracker { tracker, last } => {
+            Core::Tracker {
+                tracker,
+                last,
+                t_capture,
+            } => {
                 let c = [
                     v.get(Role::QIn(0)),
                     v.get(Role::QIn(1)),
@@ -213,13 +308,15 @@ impl Core {
                     .map_err(|e| input_refused(time, e))?;
                 if let Some(m) = tracker.deliver(time).last() {
                     *last = m.theta;
+                    *t_capture = m.t_capture;
                 }
                 Ok(())
             }
         }
     }
 
-    /// The outputs at `time` (after [`Core::sample`]): h1..h4, or theta_meas1..3 for the tracker.
+    /// The outputs at `time` (after [`Core::sample`]): h1..h4, or theta_meas1..3 and t_capture
+    /// for the tracker.
     pub fn outputs(&mut self, table: &Table, values: &[f64], time: f64) -> FmuResult<Vec<f64>> {
         self.sample(table, values, time)?;
         let v = Values { table, values };
@@ -244,7 +341,9 @@ impl Core {
             Core::Servo { model, servo, .. } => servo
                 .command(model, v.theta(Role::ThetaRef))
                 .map_err(|e| input_refused(time, e)),
-            Core::Tracker { last, .. } => Ok(last.to_vec()),
+            Core::Tracker {
+                last, t_capture, ..
+            } => Ok(vec![last[0], last[1], last[2], *t_capture]),
         }
     }
 
@@ -253,6 +352,7 @@ impl Core {
         match role {
             Role::Command(k) => Some(k),
             Role::ThetaMeas(j) => Some(j),
+            r if r == T_CAPTURE_ROLE => Some(3),
             _ => None,
         }
     }

@@ -268,12 +268,15 @@ pub unsafe extern "C" fn fmi2GetString(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
     nvr: usize,
-    _value: *mut fmi2String,
+    value: *mut fmi2String,
 ) -> fmi2Status {
     unsafe {
         run(c, "fmi2GetString", |inst| {
             let vrs = slice(vr, nvr, "vr")?;
-            inst.no_variables_of_type("String", vrs)
+            let out = slice_mut(value, nvr, "value")?;
+            let ptrs = inst.get_string(vrs)?;
+            out.copy_from_slice(&ptrs);
+            Ok(())
         })
     }
 }
@@ -331,12 +334,18 @@ pub unsafe extern "C" fn fmi2SetString(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
     nvr: usize,
-    _value: *const fmi2String,
+    value: *const fmi2String,
 ) -> fmi2Status {
     unsafe {
         run(c, "fmi2SetString", |inst| {
             let vrs = slice(vr, nvr, "vr")?;
-            inst.no_variables_of_type("String", vrs)
+            let ptrs = slice(value, nvr, "value")?;
+            let values = ptrs
+                .iter()
+                .enumerate()
+                .map(|(k, &p)| c_string(p, &format!("value[{k}]")))
+                .collect::<Result<Vec<_>, _>>()?;
+            inst.set_string(vrs, &values)
         })
     }
 }

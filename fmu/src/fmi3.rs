@@ -383,7 +383,49 @@ no_variables!(fmi3GetInt32, fmi3SetInt32, fmi3Int32, "Int32");
 no_variables!(fmi3GetUInt32, fmi3SetUInt32, fmi3UInt32, "UInt32");
 no_variables!(fmi3GetInt64, fmi3SetInt64, fmi3Int64, "Int64");
 no_variables!(fmi3GetUInt64, fmi3SetUInt64, fmi3UInt64, "UInt64");
-no_variables!(fmi3GetString, fmi3SetString, fmi3String, "String");
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetString(
+    instance: fmi3Instance,
+    valueReferences: *const fmi3ValueReference,
+    nValueReferences: usize,
+    values: *mut fmi3String,
+    nValues: usize,
+) -> fmi3Status {
+    unsafe {
+        run(instance, "fmi3GetString", |inst| {
+            check_n_values(nValueReferences, nValues)?;
+            let vrs = slice(valueReferences, nValueReferences, "valueReferences")?;
+            let out = slice_mut(values, nValues, "values")?;
+            let ptrs = inst.get_string(vrs)?;
+            out.copy_from_slice(&ptrs);
+            Ok(())
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetString(
+    instance: fmi3Instance,
+    valueReferences: *const fmi3ValueReference,
+    nValueReferences: usize,
+    values: *const fmi3String,
+    nValues: usize,
+) -> fmi3Status {
+    unsafe {
+        run(instance, "fmi3SetString", |inst| {
+            check_n_values(nValueReferences, nValues)?;
+            let vrs = slice(valueReferences, nValueReferences, "valueReferences")?;
+            let ptrs = slice(values, nValues, "values")?;
+            let strings = ptrs
+                .iter()
+                .enumerate()
+                .map(|(k, &p)| c_string(p, &format!("values[{k}]")))
+                .collect::<Result<Vec<_>, _>>()?;
+            inst.set_string(vrs, &strings)
+        })
+    }
+}
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetBinary(

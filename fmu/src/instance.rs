@@ -6,10 +6,13 @@
 //! importer's logger and turn it into a status.
 
 use crate::controllers::Core;
+use crate::rig::{self, Measured, ZenohMode};
 use crate::state_format::{self, Snapshot};
 use modeldescription::{
-    table_of, Causality, ModelKind, Role, Table, VarType, Variable, N_EVENT_INDICATORS, N_STATES,
+    table_of, Causality, ModelKind, Role, Start, Table, VarType, Variable, N_EVENT_INDICATORS,
+    N_STATES,
 };
+use std::ffi::{c_char, CString};
 use nalgebra::{Quaternion, UnitQuaternion};
 use tendon_joint::{Inputs, Model, Params, State, Vec3};
 
@@ -173,6 +176,24 @@ pub struct Instance {
     stop_time: Option<f64>,
     /// Tolerance given by the importer (setupExperiment / enterInitializationMode); replaces rtol.
     tolerance: Option<f64>,
+    /// Values of String parameters by table index (empty for other variables).
+    strings: Vec<String>,
+    /// The strings handed out by the last getString (valid until the next call, as FMI says).
+    string_out: Vec<CString>,
+    /// The Zenoh rig bridge, open between exitInitializationMode and terminate / reset / free.
+    rig: Option<rig::Link>,
+    /// The rig's measurements at the end of the last doStep.
+    measured: Measured,
+}
+
+fn start_strings(t: &Table) -> Vec<String> {
+    t.variables()
+        .iter()
+        .map(|v| match v.start {
+            Some(Start::String(s)) => s.to_string(),
+            _ => String::new(),
+        })
+        .collect()
 }
 
 fn start_values(t: &Table) -> Vec<f64> {
@@ -250,6 +271,10 @@ impl Instance {
             start_time: 0.0,
             stop_time: None,
             tolerance: None,
+            strings: start_strings(t),
+            string_out: Vec::new(),
+            rig: None,
+            measured: Measured::default(),
         };
         inst.sync_inputs();
         inst
@@ -446,8 +471,23 @@ impl Instance {
         model
             .check_inputs(&self.inputs)
             .map_err(|e| FmuError::error(format!("the inputs are refused: {e}")))?;
+        let bridge = self.rig_settings()?;
         self.initial_state(&model);
         self.model = Some(model);
+        if bridge.mode != ZenohMode::Off {
+            if self.interface == Interface::ModelExchange {
+                return Err(FmuError::error(format!(
+                    "zenoh_mode = {:?} needs co-simulation: the rig bridge runs at doStep, so model exchange takes zenoh_mode = off only",
+                    self.string_of(Role::ZenohMode)
+                )));
+            }
+            let mut link = rig::Link::open(&bridge, self.start_time)?;
+            for note in link.take_notes() {
+                self.log(Status::Ok, category::EVENTS, &note);
+            }
+            self.measured = link.measured();
+            self.rig = Some(link);
+        }
         let next = match (self.interface, self.version) {
             (Interface::ModelExchange, _) => Mode::Event,
             (Interface::CoSimulation, FmiVersion::V3) if self.event_mode_used => Mode::Event,
@@ -471,12 +511,52 @@ impl Instance {
             &[Mode::Step, Mode::Event, Mode::ContinuousTime],
             "terminate",
         )?;
+        let closed = self.close_rig();
         self.set_mode(Mode::Terminated);
-        Ok(())
+        closed
+    }
+
+    /// Close the rig bridge, if open (terminate, reset, free).
+    pub fn close_rig(&mut self) -> FmuResult {
+        match self.rig.take() {
+            Some(link) => {
+                let r = link.close();
+                self.log(Status::Ok, category::EVENTS, "zenoh bridge closed");
+                r
+            }
+            None => Ok(()),
+        }
+    }
+
+    /// The bridge parameters, checked.
+    fn rig_settings(&self) -> FmuResult<rig::Settings> {
+        Ok(rig::Settings {
+            mode: ZenohMode::parse(self.string_of(Role::ZenohMode))?,
+            connect: self.string_of(Role::ZenohConnect).to_string(),
+            config: self.string_of(Role::ZenohConfig).to_string(),
+            rig_id: self.string_of(Role::RigId).to_string(),
+            realtime: self.value_of(Role::Realtime) != 0.0,
+            timeout: self.value_of(Role::RigTimeout),
+        })
+    }
+
+    fn string_of(&self, role: Role) -> &str {
+        let i = self
+            .table
+            .index_of(self.table.vr_of(role))
+            .expect("roles of the table have an index");
+        &self.strings[i]
+    }
+
+    fn shadowing(&self) -> bool {
+        self.rig.is_some() && self.string_of(Role::ZenohMode) == "shadow"
     }
 
     /// fmi2Reset / fmi3Reset: back to Instantiated with the start values.
     pub fn reset(&mut self) -> FmuResult {
+        let closed = self.close_rig();
+        self.measured = Measured::default();
+        self.strings = start_strings(self.table);
         self.values = start_values(self.table);
         self.sync_inputs();
         self.model = None;
@@ -493,7 +573,7 @@ impl Instance {
         self.stop_time = None;
         self.tolerance = None;
         self.set_mode(Mode::Instantiated);
-        Ok(())
+        closed
     }
 
     // ------------------------------------------------------------------ parameters -> model
@@ -696,10 +776,12 @@ impl Instance {
                     .map_err(|e| FmuError::error(e.to_string()))?;
             }
         }
+        let shadowing = self.shadowing();
         for &(i, x) in changes {
             self.values[i] = x;
             match self.table.variables()[i].role {
-                Role::H(k) => self.inputs.h[k] = x,
+                // shadow mode: the model follows the rig's measured/tendon, not the inputs
+                Role::H(k) if !shadowing => self.inputs.h[k] = x,
                 Role::TauExt(a) => self.inputs.tau_ext[a] = x,
                 _ => {}
             }
@@ -747,6 +829,46 @@ impl Instance {
             changes.push((i, if b { 1.0 } else { 0.0 }));
         }
         self.store(&changes)
+    }
+
+    /// Set String variables (the bridge's parameters). All values are checked before any is
+    /// stored.
+    pub fn set_string(&mut self, vrs: &[u32], values: &[String]) -> FmuResult {
+        if vrs.len() != values.len() {
+            return Err(FmuError::error(format!(
+                "{} value references but {} values",
+                vrs.len(),
+                values.len()
+            )));
+        }
+        let mut changes = Vec::with_capacity(vrs.len());
+        for (&vr, x) in vrs.iter().zip(values) {
+            let (i, v) = self.variable(vr, VarType::String)?;
+            self.check_settable(v)?;
+            if v.role == Role::ZenohMode {
+                ZenohMode::parse(x)?;
+            }
+            changes.push((i, x.clone()));
+        }
+        for (i, x) in changes {
+            self.strings[i] = x;
+        }
+        Ok(())
+    }
+
+    /// Get String variables: pointers valid until the next getString call on this instance.
+    pub fn get_string(&mut self, vrs: &[u32]) -> FmuResult<Vec<*const c_char>> {
+        self.require_readable()?;
+        let mut out = Vec::with_capacity(vrs.len());
+        for &vr in vrs {
+            let (i, v) = self.variable(vr, VarType::String)?;
+            let c = CString::new(self.strings[i].as_str()).map_err(|_| {
+                FmuError::error(format!("{} contains a NUL character", v.name))
+            })?;
+            out.push(c);
+        }
+        self.string_out = out;
+        Ok(self.string_out.iter().map(|c| c.as_ptr()).collect())
     }
 
     fn require_readable(&self) -> FmuResult {
@@ -857,6 +979,9 @@ impl Instance {
                     }
                     stretches.as_ref().expect("computed")[n]
                 }
+                Role::MeasTheta(j) => self.measured.theta[j],
+                Role::MeasH(n) => self.measured.h[n],
+                Role::MeasAge => self.measured.age,
                 _ => self.values[i],
             };
             out[k] = x;
@@ -900,8 +1025,11 @@ impl Instance {
         }
         self.require_readable()?;
         for (k, &vr) in vrs.iter().enumerate() {
-            let (i, _) = self.variable(vr, VarType::Boolean)?;
-            out[k] = self.values[i] != 0.0;
+            let (i, v) = self.variable(vr, VarType::Boolean)?;
+            out[k] = match v.role {
+                Role::RigAlive => self.measured.alive,
+                _ => self.values[i] != 0.0,
+            };
         }
         Ok(())
     }
@@ -955,6 +1083,15 @@ impl Instance {
             return Ok(());
         }
         let model = self.model.as_ref().expect("Step mode has a model");
+        if let Some(link) = self.rig.as_mut() {
+            let stepped = link.step(model, &mut self.sim, &mut self.inputs, t, dt);
+            self.measured = link.measured();
+            let notes = link.take_notes();
+            for note in notes {
+                self.log(Status::Warning, category::WARNING, &note);
+            }
+            return stepped;
+        }
         model.step(&mut self.sim, dt, &self.inputs).map_err(|e| {
             FmuError::error(format!("the step from t = {t} s by {dt} s failed: {e}"))
         })?;

@@ -21,6 +21,7 @@ pub mod controllers;
 pub mod fmi2;
 pub mod fmi3;
 pub mod instance;
+pub mod rig;
 pub mod state_format;
 
 use instance::{FmiVersion, FmuError, FmuResult, Instance, Status};

@@ -55,11 +55,13 @@ from observed tensions (eq. 11, gain Kg, 0 = off). Co-simulation."
             ModelKind::Servo => {
                 "Visual servo of the tendon-driven spherical joint (eq. 12): reference and measured \
 angles in, actuator positions out (open-loop command plus a PI correction in tendon space, updated \
-once per sample_period). Co-simulation."
+once per tracker frame against the reference at the frame's capture time t_meas, or once per \
+sample_period when t_meas is not wired). Co-simulation."
             }
             ModelKind::Tracker => {
                 "Optical tracker model: true orientation quaternion in, measured angles out, with \
-seeded Gaussian noise, a frame rate and a latency. Co-simulation."
+seeded Gaussian noise, a frame rate and a latency; t_capture is the capture time of the frame shown. \
+Co-simulation."
             }
         }
     }
@@ -94,14 +96,30 @@ pub fn table_by_token(token: &str) -> Option<&'static Table> {
         .find(|t| t.token() == token)
 }
 
+/// The start value of the servo's input `t_meas`, minus the largest double (it stands for
+/// -infinity, "no capture time", as the largest double stands for +infinity in `integral_max`):
+/// while `t_meas` holds exactly this value (not wired), the servo samples on its own clock, once
+/// per `sample_period`; any other value makes it frame-triggered (see `docs/controller-fmus.md`).
+pub const T_MEAS_UNWIRED: f64 = -f64::MAX;
+
+/// The role of the servo's input `t_meas` (the capture time of its `theta_meas`). [`Role`] has no
+/// variant for it; the controllers' adapter finds it by this name.
+pub const T_MEAS_ROLE: Role = Role::Setting("t_meas");
+
+/// The role of the tracker's output `t_capture` (the capture time of the frame its `theta_meas`
+/// show). [`Role`] has no variant for it; the controllers' adapter finds it by this name.
+pub const T_CAPTURE_ROLE: Role = Role::Setting("t_capture");
+
 /// Value references of the controller and sensor models.
 pub mod cvr {
     pub const THETA_REF: u32 = 1; // 1..3
     pub const T_OBS: u32 = 4; // 4..7 (controller)
     pub const THETA_MEAS_IN: u32 = 4; // 4..6 (servo)
+    pub const T_MEAS: u32 = 7; // (servo)
     pub const Q_IN: u32 = 1; // 1..4 (tracker)
     pub const H: u32 = 10; // 10..13
     pub const THETA_MEAS_OUT: u32 = 10; // 10..12 (tracker)
+    pub const T_CAPTURE: u32 = 13; // (tracker)
     pub const PARAM: u32 = 100; // 100.. in table order
 }
 
@@ -286,6 +304,19 @@ fn servo() -> Table {
             format!("Measured angle theta{} (from the tracker)", j + 1),
         );
     }
+    b.push(
+        "t_meas".into(),
+        cvr::T_MEAS,
+        Causality::Input,
+        T_MEAS_ROLE,
+        Some("s"),
+        None,
+        Some(Start::Real(T_MEAS_UNWIRED)),
+        "Capture time of theta_meas (wire from the tracker's t_capture): the servo then updates \
+once per new frame against the reference at this time; left at its start value (minus the largest \
+double: not wired) it updates once per sample_period against the current reference"
+            .into(),
+    );
     h_outputs(&mut b);
     let mut k = 0;
     setting(
@@ -381,6 +412,16 @@ fn tracker() -> Table {
             ),
         );
     }
+    output(
+        &mut b,
+        "t_capture".into(),
+        cvr::T_CAPTURE,
+        T_CAPTURE_ROLE,
+        "s",
+        "Capture time of the last delivered frame (the instant its theta_meas show; held between \
+frames); before the first frame, one frame period before the start time"
+            .into(),
+    );
     let mut k = 0;
     setting(
         &mut b,
@@ -485,6 +526,7 @@ mod tests {
         for n in [
             "theta_meas1",
             "theta_meas3",
+            "t_meas",
             "Kp",
             "Ki_neg",
             "sample_period",
@@ -492,7 +534,15 @@ mod tests {
             assert!(s.by_name(n).is_some(), "{n}");
         }
         let r = table_of(ModelKind::Tracker);
-        for n in ["q_w", "q_z", "theta_meas1", "seed", "rate", "latency"] {
+        for n in [
+            "q_w",
+            "q_z",
+            "theta_meas1",
+            "t_capture",
+            "seed",
+            "rate",
+            "latency",
+        ] {
             assert!(r.by_name(n).is_some(), "{n}");
         }
     }

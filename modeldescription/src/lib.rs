@@ -71,6 +71,7 @@ impl Causality {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Variability {
     Fixed,
+    Discrete,
     Continuous,
 }
 
@@ -79,6 +80,7 @@ impl Variability {
     pub fn as_str(self) -> &'static str {
         match self {
             Variability::Fixed => "fixed",
+            Variability::Discrete => "discrete",
             Variability::Continuous => "continuous",
         }
     }
@@ -101,11 +103,12 @@ impl Initial {
     }
 }
 
-/// The variable's type: FMI 2.0 `Real` / FMI 3.0 `Float64`, or `Boolean`.
+/// The variable's type: FMI 2.0 `Real` / FMI 3.0 `Float64`, `Boolean`, or `String`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum VarType {
     Real,
     Boolean,
+    String,
 }
 
 /// A start value.
@@ -113,6 +116,7 @@ pub enum VarType {
 pub enum Start {
     Real(f64),
     Boolean(bool),
+    String(&'static str),
 }
 
 /// A Cartesian axis, 0 = x, 1 = y, 2 = z.
@@ -194,6 +198,27 @@ pub enum Role {
     QIn(usize),
     /// A controller or sensor parameter, named as the library names it (`t_min`, `Kg`, `Kp`, ...).
     Setting(&'static str),
+    // ---- the Zenoh rig bridge (CS only)
+    /// String parameter `zenoh_mode`: off, drive or shadow.
+    ZenohMode,
+    /// String parameter `zenoh_connect`: endpoints to connect to.
+    ZenohConnect,
+    /// String parameter `zenoh_config`: path of a zenoh JSON5 configuration file.
+    ZenohConfig,
+    /// String parameter `rig_id`.
+    RigId,
+    /// Boolean parameter `realtime`: pace doStep to the wall clock.
+    Realtime,
+    /// Parameter `rig_timeout`, s.
+    RigTimeout,
+    /// Output: the rig's measured angle theta1..theta3 (index 0..2).
+    MeasTheta(usize),
+    /// Output: the rig's measured actuator position h_n.
+    MeasH(Tendon),
+    /// Output `meas_age`: seconds since the last measured sample.
+    MeasAge,
+    /// Boolean output `rig_alive`: the rig's liveliness token is declared.
+    RigAlive,
 }
 
 /// One model variable.
@@ -230,7 +255,7 @@ impl Variable {
         match self.start {
             Some(Start::Real(v)) => Some(v),
             Some(Start::Boolean(b)) => Some(if b { 1.0 } else { 0.0 }),
-            None => None,
+            Some(Start::String(_)) | None => None,
         }
     }
 }
@@ -377,7 +402,22 @@ pub mod vr {
     pub const ATOL: u32 = 161;
     pub const MU_S: u32 = 162;
     pub const MU_K: u32 = 163;
+    pub const MEAS_THETA: u32 = 50; // 50..52
+    pub const MEAS_H: u32 = 53; // 53..56
+    pub const MEAS_AGE: u32 = 57;
+    pub const RIG_ALIVE: u32 = 58;
+    pub const ZENOH_MODE: u32 = 170;
+    pub const ZENOH_CONNECT: u32 = 171;
+    pub const ZENOH_CONFIG: u32 = 172;
+    pub const RIG_ID: u32 = 173;
+    pub const REALTIME: u32 = 174;
+    pub const RIG_TIMEOUT: u32 = 175;
 }
+
+/// Default of `zenoh_connect`: where `tendon-joint rig` listens by default.
+pub const DEFAULT_ZENOH_CONNECT: &str = "tcp/127.0.0.1:7447";
+/// Default of `rig_timeout`, s.
+pub const DEFAULT_RIG_TIMEOUT: f64 = 1.0;
 
 const AX: [&str; 3] = ["x", "y", "z"];
 const QC: [&str; 4] = ["w", "x", "y", "z"];
@@ -417,6 +457,7 @@ impl Builder {
         };
         let var_type = match start {
             Some(Start::Boolean(_)) => VarType::Boolean,
+            Some(Start::String(_)) => VarType::String,
             _ => VarType::Real,
         };
         self.vars.push(Variable {
@@ -886,6 +927,7 @@ impl Table {
             "Kinetic friction coefficient (<= mu_s): sliding friction torque mu_k r |net tendon force|".into(),
         )
         .min = Some(0.0);
+        rig_bridge(&mut b);
 
         let mut vars = b.vars;
         fill_dependencies(&mut vars);
@@ -979,6 +1021,138 @@ impl Table {
     }
 }
 
+/// The Zenoh rig bridge's parameters and outputs (issue #6, contracts.md section 5).
+fn rig_bridge(b: &mut Builder) {
+    fn fixed_string(
+        b: &mut Builder,
+        name: &str,
+        vr: u32,
+        role: Role,
+        start: &'static str,
+        description: &str,
+    ) {
+        b.push(
+            name.into(),
+            vr,
+            Causality::Parameter,
+            role,
+            None,
+            None,
+            Some(Start::String(start)),
+            description.into(),
+        );
+    }
+    fixed_string(
+        b,
+        "zenoh_mode",
+        vr::ZENOH_MODE,
+        Role::ZenohMode,
+        "off",
+        "Rig bridge: off (no socket is opened), drive (publish the h inputs on cmd/tendon each doStep and report the rig's measurements) or shadow (follow the rig's measured/tendon stream, ignore the h inputs, publish twin/state and twin/residual); co-simulation only",
+    );
+    fixed_string(
+        b,
+        "zenoh_connect",
+        vr::ZENOH_CONNECT,
+        Role::ZenohConnect,
+        DEFAULT_ZENOH_CONNECT,
+        "Rig bridge: zenoh endpoints to connect to, comma-separated (e.g. tcp/127.0.0.1:7447, tls/rig.local:7447); empty: those of zenoh_config",
+    );
+    fixed_string(
+        b,
+        "zenoh_config",
+        vr::ZENOH_CONFIG,
+        Role::ZenohConfig,
+        "",
+        "Rig bridge: path of a standard zenoh JSON5 configuration file (TLS, user/password, ACL); empty: none. Scouting stays off whatever it says",
+    );
+    fixed_string(
+        b,
+        "rig_id",
+        vr::RIG_ID,
+        Role::RigId,
+        "rig0",
+        "Rig bridge: the rig id <rig> of the keys tendonjoint/<rig>/...",
+    );
+    let v = b.push(
+        "realtime".into(),
+        vr::REALTIME,
+        Causality::Parameter,
+        Role::Realtime,
+        None,
+        None,
+        Some(Start::Boolean(false)),
+        "Rig bridge: pace doStep to the wall clock (a step of dt returns no earlier than dt after the previous one)".into(),
+    );
+    v.variability = Variability::Fixed;
+    v.initial = Some(Initial::Exact);
+    let v = b.param(
+        "rig_timeout".into(),
+        vr::RIG_TIMEOUT,
+        Role::RigTimeout,
+        "s",
+        None,
+        DEFAULT_RIG_TIMEOUT,
+        "Rig bridge: how long initialization waits to reach the endpoints, and how long a shadow-mode doStep waits for the rig samples it needs (then it holds the last one, and meas_age shows the gap)".into(),
+    );
+    v.min = Some(0.0);
+    for i in 0..3 {
+        b.push(
+            format!("meas_theta{}", i + 1),
+            vr::MEAS_THETA + i as u32,
+            Causality::Output,
+            Role::MeasTheta(i),
+            Some("rad"),
+            Some("deg"),
+            None,
+            format!("Rig bridge: theta{} of the latest measured/joint sample (0 before the first)", i + 1),
+        );
+    }
+    for k in 0..N_TENDONS {
+        b.push(
+            format!("meas_h{}", k + 1),
+            vr::MEAS_H + k as u32,
+            Causality::Output,
+            Role::MeasH(k),
+            Some("m"),
+            Some("mm"),
+            None,
+            format!("Rig bridge: h{} of the latest measured/tendon sample (0 before the first)", k + 1),
+        )
+        .nominal = Some(1e-3);
+    }
+    b.push(
+        "meas_age".into(),
+        vr::MEAS_AGE,
+        Causality::Output,
+        Role::MeasAge,
+        Some("s"),
+        None,
+        None,
+        "Rig bridge: wall-clock seconds since the latest measured sample (either topic) arrived, at the end of the last doStep; since initialization when none has; 0 when zenoh_mode = off".into(),
+    );
+    b.push(
+        "rig_alive".into(),
+        vr::RIG_ALIVE,
+        Causality::Output,
+        Role::RigAlive,
+        None,
+        None,
+        None,
+        "Rig bridge: the rig's liveliness token tendonjoint/<rig>/alive/rig is declared (false when zenoh_mode = off)".into(),
+    )
+    .var_type = VarType::Boolean;
+    // the rig's values change only at communication points
+    for v in b.vars.iter_mut() {
+        if matches!(
+            v.role,
+            Role::MeasTheta(_) | Role::MeasH(_) | Role::MeasAge | Role::RigAlive
+        ) {
+            v.variability = Variability::Discrete;
+        }
+    }
+}
+
 fn fill_dependencies(vars: &mut [Variable]) {
     let vrs = |f: &dyn Fn(&Role) -> bool, vars: &[Variable]| -> Vec<u32> {
         vars.iter()
@@ -1064,6 +1238,10 @@ fn fill_dependencies(vars: &mut [Variable]) {
                 Some(cat(&[&all_params_but_tol, &inputs])),
             ),
             Role::Stretch(k) => (Some(cat(&[&xq, &[h_vr(k)]])), None),
+            // the rig's measurements depend on no input or state of the model
+            Role::MeasTheta(_) | Role::MeasH(_) | Role::MeasAge | Role::RigAlive => {
+                (Some(vec![]), Some(vec![]))
+            }
             _ => (None, None),
         };
         v.dependencies = deps;

@@ -138,6 +138,8 @@ fn type_attrs(v: &Variable, derivative: Option<String>) -> Vec<(&'static str, St
     match v.start {
         Some(Start::Real(x)) => a.push(("start", fmt_f64(x))),
         Some(Start::Boolean(b)) => a.push(("start", s(b))),
+        // FMI 2.0 `<String start=..>`; FMI 3.0 takes a `<Start value=..>` child instead
+        Some(Start::String(v)) => a.push(("start", s(v))),
         None => {}
     }
     if let Some(d) = derivative {
@@ -242,6 +244,7 @@ fn fmi2_for(t: &Table) -> String {
                 x.empty("Real", &type_attrs(v, d));
             }
             VarType::Boolean => x.empty("Boolean", &type_attrs(v, None)),
+            VarType::String => x.empty("String", &type_attrs(v, None)),
         }
         x.end("ScalarVariable");
     }
@@ -367,11 +370,18 @@ fn fmi3_for(t: &Table) -> String {
     x.start("ModelVariables", &[]);
     for v in vars {
         let mut a = variable_attrs(v);
+        if let Some(Start::String(start)) = v.start {
+            x.start("String", &a);
+            x.empty("Start", &[("value", s(start))]);
+            x.end("String");
+            continue;
+        }
         let d = v.derivative_of.map(s);
         a.extend(type_attrs(v, d));
         match v.var_type {
             VarType::Real => x.empty("Float64", &a),
             VarType::Boolean => x.empty("Boolean", &a),
+            VarType::String => x.empty("String", &a),
         }
     }
     x.end("ModelVariables");

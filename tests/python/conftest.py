@@ -151,6 +151,11 @@ class Plant:
         return self
 
     def set(self, **values):
+        strings = {k: v for k, v in values.items() if isinstance(v, str)}
+        if strings:
+            vrs = [self.vr[k] for k in strings]
+            self.fmu.setString(vrs, list(strings.values()))
+        values = {k: v for k, v in values.items() if not isinstance(v, str)}
         bools = {k: v for k, v in values.items() if isinstance(v, bool)}
         reals = {k: v for k, v in values.items() if not isinstance(v, bool)}
         if reals:
@@ -167,6 +172,13 @@ class Plant:
         if self.version == "2.0":
             return list(self.fmu.getReal(vrs))
         return list(self.fmu.getFloat64(vrs))
+
+    def get_bool(self, *names) -> list[bool]:
+        return [bool(b) for b in self.fmu.getBoolean([self.vr[n] for n in names])]
+
+    def get_string(self, *names) -> list[str]:
+        out = self.fmu.getString([self.vr[n] for n in names])
+        return [x.decode() if isinstance(x, bytes) else x for x in out]
 
     def step(self, dt: float):
         self.fmu.doStep(currentCommunicationPoint=self.time, communicationStepSize=dt)

@@ -212,6 +212,7 @@ pub(crate) fn variables_table() -> String {
         let start = match v.start {
             Some(Start::Real(x)) => num(x),
             Some(Start::Boolean(b)) => b.to_string(),
+            Some(Start::String(x)) => format!("\"{}\"", esc(x)),
             None => String::new(),
         };
         s.push_str(&format!(

@@ -38,14 +38,26 @@ fn target_dir(root: &Path) -> PathBuf {
 
 fn build_cdylib(root: &Path) -> Result<PathBuf, String> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    // The `tendon-joint` binary (the virtual rig and the twin the bridge tests run) is built in
+    // the same invocation, so both share one feature resolution and one build of zenoh.
     let status = Command::new(&cargo)
         .current_dir(root)
-        .args(["build", "--release", "-p", "tendon_joint_fmu", "--lib"])
+        .args([
+            "build",
+            "--release",
+            "-p",
+            "tendon_joint_fmu",
+            "--lib",
+            "-p",
+            "tendon_joint",
+            "--bin",
+            "tendon-joint",
+        ])
         .status()
         .map_err(|e| format!("cannot run {cargo}: {e}"))?;
     if !status.success() {
         return Err(format!(
-            "cargo build --release -p tendon_joint_fmu failed ({status})"
+            "cargo build --release -p tendon_joint_fmu --lib -p tendon_joint --bin tendon-joint failed ({status})"
         ));
     }
     let so = target_dir(root)

@@ -1,0 +1,483 @@
+//! A zenoh session that never scouts, and typed, counted publishers and subscribers over it.
+//!
+//! Everything is blocking (zenoh's `Wait`), so callers need no async runtime. Subscribers run
+//! their callback on zenoh's threads and hand samples over through an [`Inbox`]: the latest
+//! sample with its arrival time, an optional bounded queue, and counts of received, malformed,
+//! lost (gaps in `seq`) and restarted (`seq` going back) samples.
+
+use crate::protocol::{decode, encode, qos, Payload, Topic};
+use std::collections::VecDeque;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Condvar, Mutex, MutexGuard};
+use std::time::{Duration, Instant};
+use zenoh::bytes::Encoding;
+use zenoh::sample::SampleKind;
+use zenoh::{Session, Wait};
+
+/// An error of the bridge, with the whole explanation in its message.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct BridgeError(pub String);
+
+fn err(msg: impl Into<String>) -> BridgeError {
+    BridgeError(msg.into())
+}
+
+/// Zenoh node mode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NodeMode {
+    Peer,
+    Client,
+}
+
+/// How to open a session.
+#[derive(Debug, Clone)]
+pub struct Options {
+    pub mode: NodeMode,
+    /// Endpoints to connect to, e.g. `tcp/127.0.0.1:7447`.
+    pub connect: Vec<String>,
+    /// Endpoints to listen on. Empty: listen nowhere (zenoh's peer default, all interfaces on a
+    /// random port, is replaced on purpose).
+    pub listen: Vec<String>,
+    /// A standard zenoh JSON5 configuration file (TLS, user/password, ACL, ...). Its endpoints
+    /// are used unless `connect` / `listen` are given; its scouting settings are overridden.
+    pub config_file: Option<PathBuf>,
+    /// How long opening may take: connecting to every `connect` endpoint must succeed within it.
+    pub timeout: Duration,
+}
+
+impl Default for Options {
+    fn default() -> Options {
+        Options {
+            mode: NodeMode::Peer,
+            connect: Vec::new(),
+            listen: Vec::new(),
+            config_file: None,
+            timeout: Duration::from_secs(5),
+        }
+    }
+}
+
+/// Endpoints from a comma- or whitespace-separated list; empty entries are dropped.
+pub fn parse_endpoints(s: &str) -> Vec<String> {
+    s.split(|c: char| c == ',' || c.is_whitespace())
+        .filter(|e| !e.is_empty())
+        .map(str::to_string)
+        .collect()
+}
+
+fn json_list(v: &[String]) -> String {
+    serde_json::to_string(v).expect("strings serialize")
+}
+
+/// The zenoh configuration of `opts`: the file (if any), then the explicit settings, then
+/// scouting (multicast and gossip) forced off whatever the file says.
+pub fn config(opts: &Options) -> Result<zenoh::Config, BridgeError> {
+    let mut c = match &opts.config_file {
+        Some(path) => zenoh::Config::from_file(path).map_err(|e| {
+            err(format!(
+                "zenoh_config = {}: could not load the zenoh configuration: {e}",
+                path.display()
+            ))
+        })?,
+        None => zenoh::Config::default(),
+    };
+    let set = |c: &mut zenoh::Config, key: &str, value: String| {
+        c.insert_json5(key, &value)
+            .map_err(|e| err(format!("zenoh configuration {key} = {value}: {e}")))
+    };
+    if opts.config_file.is_none() {
+        let mode = match opts.mode {
+            NodeMode::Peer => "\"peer\"",
+            NodeMode::Client => "\"client\"",
+        };
+        set(&mut c, "mode", mode.into())?;
+    }
+    if !opts.connect.is_empty() || opts.config_file.is_none() {
+        set(&mut c, "connect/endpoints", json_list(&opts.connect))?;
+    }
+    if !opts.listen.is_empty() || opts.config_file.is_none() {
+        set(&mut c, "listen/endpoints", json_list(&opts.listen))?;
+    }
+    let ms = opts.timeout.as_millis().max(1) as i64;
+    set(&mut c, "connect/timeout_ms", ms.to_string())?;
+    set(&mut c, "connect/exit_on_failure", "true".into())?;
+    set(&mut c, "scouting/multicast/enabled", "false".into())?;
+    set(&mut c, "scouting/gossip/enabled", "false".into())?;
+    Ok(c)
+}
+
+/// Open a session: bounded by `opts.timeout`, it fails with a message naming the endpoints when
+/// they cannot be reached or refuse the credentials.
+pub fn open(opts: &Options) -> Result<Session, BridgeError> {
+    let c = config(opts)?;
+    let started = Instant::now();
+    zenoh::open(c).wait().map_err(|e| {
+        err(format!(
+            "could not open a zenoh session (connect {:?}, listen {:?}{}) within {:.1} s: {e} (after {:.2} s); check that the rig is running, the endpoint, and the credentials / TLS settings of the configuration",
+            opts.connect,
+            opts.listen,
+            opts.config_file
+                .as_ref()
+                .map(|p| format!(", config {}", p.display()))
+                .unwrap_or_default(),
+            opts.timeout.as_secs_f64(),
+            started.elapsed().as_secs_f64()
+        ))
+    })
+}
+
+/// Close a session, waiting for its links to close.
+pub fn close(session: &Session) -> Result<(), BridgeError> {
+    session
+        .close()
+        .wait()
+        .map_err(|e| err(format!("closing the zenoh session failed: {e}")))
+}
+
+/// A publisher of one topic that numbers its samples (`seq` from 0, +1 per sample).
+pub struct Outbox {
+    publisher: zenoh::pubsub::Publisher<'static>,
+    key: String,
+    next_seq: u64,
+}
+
+impl Outbox {
+    /// Declare a publisher on `key` with the QoS of `topic`.
+    pub fn new(session: &Session, key: &str, topic: Topic) -> Result<Outbox, BridgeError> {
+        let (cc, prio, express) = qos(topic);
+        let publisher = session
+            .declare_publisher(key.to_string())
+            .encoding(Encoding::APPLICATION_JSON)
+            .congestion_control(cc)
+            .priority(prio)
+            .express(express)
+            .wait()
+            .map_err(|e| err(format!("declaring a publisher on {key}: {e}")))?;
+        Ok(Outbox {
+            publisher,
+            key: key.to_string(),
+            next_seq: 0,
+        })
+    }
+
+    /// The seq the next sample gets.
+    pub fn next_seq(&self) -> u64 {
+        self.next_seq
+    }
+
+    /// The key published on.
+    pub fn key(&self) -> &str {
+        &self.key
+    }
+
+    /// Publish the sample `make(seq)`; seq advances only when the sample was handed to zenoh.
+    pub fn publish<T: Payload>(&mut self, make: impl FnOnce(u64) -> T) -> Result<u64, BridgeError> {
+        let seq = self.next_seq;
+        let p = make(seq);
+        let bytes = encode(&self.key, &p).map_err(|e| err(e.to_string()))?;
+        self.publisher
+            .put(bytes)
+            .wait()
+            .map_err(|e| err(format!("publishing on {}: {e}", self.key)))?;
+        self.next_seq += 1;
+        Ok(seq)
+    }
+
+    /// Publish raw bytes (tests of malformed input).
+    pub fn publish_raw(&self, bytes: Vec<u8>) -> Result<(), BridgeError> {
+        self.publisher
+            .put(bytes)
+            .wait()
+            .map_err(|e| err(format!("publishing on {}: {e}", self.key)))
+    }
+}
+
+/// What an [`Inbox`] has seen.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Counts {
+    /// Valid samples.
+    pub received: u64,
+    /// Payloads that failed to decode (ignored).
+    pub malformed: u64,
+    /// Samples missing by `seq` (gaps).
+    pub lost: u64,
+    /// Times `seq` went back (the publisher restarted).
+    pub restarts: u64,
+    /// Samples dropped because the queue was full.
+    pub overflow: u64,
+    /// The last decoding error.
+    pub last_error: Option<String>,
+}
+
+struct InboxState<T> {
+    latest: Option<(T, Instant)>,
+    queue: VecDeque<T>,
+    last_seq: Option<u64>,
+    counts: Counts,
+}
+
+struct InboxShared<T> {
+    state: Mutex<InboxState<T>>,
+    cond: Condvar,
+    queue_limit: usize,
+}
+
+/// Samples of one topic as they arrive, shared between zenoh's callback and the consumer.
+pub struct Inbox<T> {
+    shared: Arc<InboxShared<T>>,
+}
+
+impl<T> Clone for Inbox<T> {
+    fn clone(&self) -> Self {
+        Inbox {
+            shared: self.shared.clone(),
+        }
+    }
+}
+
+/// Queue bound of an [`Inbox`] (a minute at 1 kHz); more is counted as overflow.
+pub const QUEUE_LIMIT: usize = 60_000;
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    // a panic in another holder does not make the counts unusable
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+impl<T: Payload + Clone + Send + 'static> Inbox<T> {
+    /// An empty inbox; `queued`: keep every sample in a queue (else only the latest).
+    pub fn new(queued: bool) -> Inbox<T> {
+        Inbox {
+            shared: Arc::new(InboxShared {
+                state: Mutex::new(InboxState {
+                    latest: None,
+                    queue: VecDeque::new(),
+                    last_seq: None,
+                    counts: Counts::default(),
+                }),
+                cond: Condvar::new(),
+                queue_limit: if queued { QUEUE_LIMIT } else { 0 },
+            }),
+        }
+    }
+
+    /// Take one payload (what the subscriber callback calls).
+    pub fn deliver(&self, key: &str, bytes: &[u8]) {
+        let mut s = lock(&self.shared.state);
+        match decode::<T>(key, bytes) {
+            Err(e) => {
+                s.counts.malformed += 1;
+                s.counts.last_error = Some(e.to_string());
+            }
+            Ok(p) => {
+                let seq = p.seq();
+                match s.last_seq {
+                    Some(last) if seq > last + 1 => s.counts.lost += seq - last - 1,
+                    Some(last) if seq <= last => s.counts.restarts += 1,
+                    _ => {}
+                }
+                s.last_seq = Some(seq);
+                s.counts.received += 1;
+                if self.shared.queue_limit > 0 {
+                    if s.queue.len() >= self.shared.queue_limit {
+                        s.counts.overflow += 1;
+                    } else {
+                        s.queue.push_back(p.clone());
+                    }
+                }
+                s.latest = Some((p, Instant::now()));
+                drop(s);
+                self.shared.cond.notify_all();
+            }
+        }
+    }
+
+    /// Subscribe this inbox to `key`. Keep the returned subscriber alive as long as samples
+    /// should arrive.
+    pub fn subscribe(
+        &self,
+        session: &Session,
+        key: &str,
+    ) -> Result<zenoh::pubsub::Subscriber<()>, BridgeError> {
+        let inbox = self.clone();
+        let k = key.to_string();
+        session
+            .declare_subscriber(key.to_string())
+            .callback(move |sample| {
+                let bytes = sample.payload().to_bytes();
+                inbox.deliver(&k, &bytes);
+            })
+            .wait()
+            .map_err(|e| err(format!("declaring a subscriber on {key}: {e}")))
+    }
+
+    /// The latest sample and when it arrived.
+    pub fn latest(&self) -> Option<(T, Instant)> {
+        lock(&self.shared.state).latest.clone()
+    }
+
+    /// The counts so far.
+    pub fn counts(&self) -> Counts {
+        lock(&self.shared.state).counts.clone()
+    }
+
+    /// Take every queued sample.
+    pub fn drain(&self) -> Vec<T> {
+        lock(&self.shared.state).queue.drain(..).collect()
+    }
+
+    /// Wait until `ready(queue)` holds or `timeout` passes; returns whether it holds. The queue
+    /// is not consumed.
+    pub fn wait_for(&self, timeout: Duration, ready: impl Fn(&VecDeque<T>) -> bool) -> bool {
+        let deadline = Instant::now() + timeout;
+        let mut s = lock(&self.shared.state);
+        loop {
+            if ready(&s.queue) {
+                return true;
+            }
+            let now = Instant::now();
+            if now >= deadline {
+                return false;
+            }
+            s = self
+                .shared
+                .cond
+                .wait_timeout(s, deadline - now)
+                .unwrap_or_else(|p| p.into_inner())
+                .0;
+        }
+    }
+
+    /// The oldest queued sample, left in the queue.
+    pub fn front(&self) -> Option<T> {
+        lock(&self.shared.state).queue.front().cloned()
+    }
+
+    /// Remove and return the oldest queued sample.
+    pub fn pop_front(&self) -> Option<T> {
+        lock(&self.shared.state).queue.pop_front()
+    }
+
+    /// Remove and return the queued samples for which `take` holds, from the front, stopping
+    /// at the first for which it does not.
+    pub fn pop_while(&self, take: impl Fn(&T) -> bool) -> Vec<T> {
+        let mut s = lock(&self.shared.state);
+        let mut out = Vec::new();
+        while let Some(front) = s.queue.front() {
+            if !take(front) {
+                break;
+            }
+            out.push(s.queue.pop_front().expect("front exists"));
+        }
+        out
+    }
+}
+
+/// Liveliness of a token key: true while a token is declared somewhere.
+pub struct Liveliness {
+    alive: Arc<AtomicBool>,
+    _subscriber: zenoh::pubsub::Subscriber<()>,
+}
+
+impl Liveliness {
+    /// Watch `key` (history on: a token already declared counts at once).
+    pub fn watch(session: &Session, key: &str) -> Result<Liveliness, BridgeError> {
+        let alive = Arc::new(AtomicBool::new(false));
+        let a = alive.clone();
+        let subscriber = session
+            .liveliness()
+            .declare_subscriber(key.to_string())
+            .history(true)
+            .callback(move |s| a.store(s.kind() == SampleKind::Put, Ordering::SeqCst))
+            .wait()
+            .map_err(|e| err(format!("declaring a liveliness subscriber on {key}: {e}")))?;
+        Ok(Liveliness {
+            alive,
+            _subscriber: subscriber,
+        })
+    }
+
+    /// Whether the token is alive now.
+    pub fn alive(&self) -> bool {
+        self.alive.load(Ordering::SeqCst)
+    }
+
+    /// Wait until alive or `timeout`.
+    pub fn wait_alive(&self, timeout: Duration) -> bool {
+        let deadline = Instant::now() + timeout;
+        while !self.alive() {
+            if Instant::now() >= deadline {
+                return false;
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        true
+    }
+}
+
+/// Declare the liveliness token `key`; it lives until dropped (or the session closes).
+pub fn declare_token(
+    session: &Session,
+    key: &str,
+) -> Result<zenoh::liveliness::LivelinessToken, BridgeError> {
+    session
+        .liveliness()
+        .declare_token(key.to_string())
+        .wait()
+        .map_err(|e| err(format!("declaring the liveliness token {key}: {e}")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::protocol::TendonSample;
+
+    fn sample(seq: u64) -> Vec<u8> {
+        format!(r#"{{"seq":{seq},"t":{},"h":[0,0,0,0]}}"#, seq as f64 * 1e-3).into_bytes()
+    }
+
+    #[test]
+    fn inbox_counts_gaps_restarts_and_malformed() {
+        let inbox = Inbox::<TendonSample>::new(true);
+        for s in [0, 1, 2, 5, 6] {
+            inbox.deliver("k", &sample(s));
+        }
+        inbox.deliver("k", b"{bad");
+        inbox.deliver("k", &sample(0));
+        let c = inbox.counts();
+        assert_eq!(c.received, 6);
+        assert_eq!(c.lost, 2);
+        assert_eq!(c.restarts, 1);
+        assert_eq!(c.malformed, 1);
+        assert!(c.last_error.unwrap().starts_with("k: "));
+        let first = inbox.pop_while(|s| s.seq < 3);
+        assert_eq!(first.iter().map(|s| s.seq).collect::<Vec<_>>(), [0, 1, 2]);
+        assert_eq!(inbox.drain().len(), 3);
+        assert!(!inbox.wait_for(Duration::from_millis(5), |q| !q.is_empty()));
+    }
+
+    #[test]
+    fn config_never_scouts_and_replaces_the_default_listener() {
+        let c = config(&Options {
+            connect: vec!["tcp/127.0.0.1:7447".into()],
+            ..Options::default()
+        })
+        .unwrap();
+        let json = format!("{c}");
+        assert!(json.contains("\"multicast\":{\"enabled\":false"), "{json}");
+        assert!(json.contains("\"gossip\":{\"enabled\":false"), "{json}");
+        assert!(json.contains("tcp/127.0.0.1:7447"), "{json}");
+        assert_eq!(parse_endpoints(" tcp/a:1, tcp/b:2 ,,"), ["tcp/a:1", "tcp/b:2"]);
+    }
+
+    #[test]
+    fn a_bad_config_file_is_named() {
+        let e = config(&Options {
+            config_file: Some("/nonexistent/zenoh.json5".into()),
+            ..Options::default()
+        })
+        .unwrap_err();
+        assert!(e.0.contains("zenoh_config = /nonexistent/zenoh.json5"), "{e}");
+    }
+}

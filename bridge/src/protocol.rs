@@ -1,0 +1,373 @@
+//! The rig protocol of `contracts.md` section 5: key expressions, JSON payloads, QoS.
+//!
+//! Every payload is one JSON object (UTF-8, encoding `application/json`, SI units) with `seq`
+//! (u64, +1 per sample of its publisher: a gap is a lost sample) and `t` (s, the publisher's
+//! clock). Decoding is strict about what the contract fixes (array lengths, finite numbers) and
+//! tolerant of extra fields, so a newer publisher does not break an older subscriber.
+
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+use zenoh::qos::{CongestionControl, Priority};
+
+/// The rig id when none is given.
+pub const DEFAULT_RIG: &str = "rig0";
+
+/// Number of tendons the protocol carries (`h: [4 numbers]`).
+pub const N_TENDONS: usize = 4;
+
+/// A payload that does not meet the protocol: what is wrong, naming the field.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{key}: {reason}")]
+pub struct Malformed {
+    /// The key (topic) the payload came from or was meant for.
+    pub key: String,
+    pub reason: String,
+}
+
+/// The key expressions of one rig.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Keys {
+    pub rig: String,
+    pub cmd_tendon: String,
+    pub measured_tendon: String,
+    pub measured_joint: String,
+    pub twin_state: String,
+    pub twin_residual: String,
+    pub fault: String,
+    pub alive_rig: String,
+    pub alive_driver: String,
+    pub alive_twin: String,
+}
+
+impl Keys {
+    /// The keys of rig `rig`, `tendonjoint/<rig>/...`. The id must be one non-empty key chunk
+    /// without wildcards or reserved characters.
+    pub fn new(rig: &str) -> Result<Keys, String> {
+        if rig.is_empty() {
+            return Err("rig_id is empty".into());
+        }
+        if let Some(c) = rig
+            .chars()
+            .find(|c| matches!(c, '/' | '*' | '$' | '?' | '#' | '@') || c.is_whitespace())
+        {
+            return Err(format!(
+                "rig_id = {rig:?} contains {c:?}: it must be one key chunk without /, *, $, ?, #, @ or spaces"
+            ));
+        }
+        let k = |s: &str| format!("tendonjoint/{rig}/{s}");
+        Ok(Keys {
+            rig: rig.to_string(),
+            cmd_tendon: k("cmd/tendon"),
+            measured_tendon: k("measured/tendon"),
+            measured_joint: k("measured/joint"),
+            twin_state: k("twin/state"),
+            twin_residual: k("twin/residual"),
+            fault: k("fault"),
+            alive_rig: k("alive/rig"),
+            alive_driver: k("alive/driver"),
+            alive_twin: k("alive/twin"),
+        })
+    }
+}
+
+/// The topics, for their QoS.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Topic {
+    CmdTendon,
+    MeasuredTendon,
+    MeasuredJoint,
+    TwinState,
+    TwinResidual,
+    Fault,
+}
+
+/// Publisher QoS of a topic: (congestion control, priority, express).
+///
+/// - Commands: `Block` (a command is never dropped by zenoh; a gap in `seq` is then a real
+///   loss the rig reports), priority `RealTime`, express (sent at once, not batched).
+/// - Measurements: `Drop` (a late measurement is worth less than a fresh one; the publisher
+///   must never stall the rig's loop), `DataHigh`, express.
+/// - Twin outputs: `Block`, `Data`, express: the predictions are the twin's product; a shadow
+///   run that replays a recorded stream publishes them in bursts, and `Drop` lost a tenth of
+///   them (measured). A twin the network cannot keep up with falls behind instead.
+/// - Faults: `Block`, `InteractiveHigh`: rare, and each one matters.
+///
+/// Reliability is the link's: TCP and TLS links are reliable.
+pub fn qos(topic: Topic) -> (CongestionControl, Priority, bool) {
+    match topic {
+        Topic::CmdTendon => (CongestionControl::Block, Priority::RealTime, true),
+        Topic::MeasuredTendon | Topic::MeasuredJoint => {
+            (CongestionControl::Drop, Priority::DataHigh, true)
+        }
+        Topic::TwinState | Topic::TwinResidual => (CongestionControl::Block, Priority::Data, true),
+        Topic::Fault => (CongestionControl::Block, Priority::InteractiveHigh, false),
+    }
+}
+
+/// `cmd/tendon` and `measured/tendon`: actuator positions h_n, m.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TendonSample {
+    pub seq: u64,
+    pub t: f64,
+    pub h: [f64; N_TENDONS],
+}
+
+/// `measured/joint`: the tracker's orientation (unit quaternion [w, x, y, z]) and angles, rad.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct JointSample {
+    pub seq: u64,
+    pub t: f64,
+    pub q: [f64; 4],
+    pub theta: [f64; 3],
+}
+
+/// `twin/state`: the model's prediction.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TwinState {
+    pub seq: u64,
+    pub t: f64,
+    pub theta: [f64; 3],
+    pub omega: [f64; 3],
+    pub q: [f64; 4],
+    pub tension: [f64; N_TENDONS],
+    #[serde(rename = "L")]
+    pub arc_length: [f64; N_TENDONS],
+}
+
+/// `twin/residual`: measured minus predicted.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Residual {
+    pub seq: u64,
+    pub t: f64,
+    /// theta_measured - theta_predicted, rad.
+    pub dtheta: [f64; 3],
+    /// Rotation angle between the measured and the predicted orientation, rad, in [0, pi].
+    pub angle: f64,
+}
+
+/// `fault`: something went wrong that subscribers should know about.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Fault {
+    pub seq: u64,
+    pub t: f64,
+    /// `watchdog`, `watchdog_cleared`, `position_limit`, `rate_limit`, `malformed`, `lost`,
+    /// `restart`.
+    pub kind: String,
+    /// The key the fault is about.
+    pub key: String,
+    /// A human-readable explanation.
+    pub detail: String,
+    /// How many such faults this publisher has counted so far (malformed payloads, lost samples).
+    pub count: u64,
+}
+
+/// A protocol payload: it names its fields' problems and knows its own finiteness rules.
+pub trait Payload: Serialize + DeserializeOwned {
+    /// `seq` of the sample.
+    fn seq(&self) -> u64;
+    /// `t` of the sample.
+    fn time(&self) -> f64;
+    /// The numeric fields that must be finite, by name.
+    fn numbers(&self) -> Vec<(&'static str, f64)>;
+}
+
+fn named<const N: usize>(name: &'static [&'static str; N], x: &[f64; N]) -> Vec<(&'static str, f64)> {
+    name.iter().copied().zip(x.iter().copied()).collect()
+}
+
+impl Payload for TendonSample {
+    fn seq(&self) -> u64 {
+        self.seq
+    }
+    fn time(&self) -> f64 {
+        self.t
+    }
+    fn numbers(&self) -> Vec<(&'static str, f64)> {
+        let mut v = vec![("t", self.t)];
+        v.extend(named(&["h[0]", "h[1]", "h[2]", "h[3]"], &self.h));
+        v
+    }
+}
+
+impl Payload for JointSample {
+    fn seq(&self) -> u64 {
+        self.seq
+    }
+    fn time(&self) -> f64 {
+        self.t
+    }
+    fn numbers(&self) -> Vec<(&'static str, f64)> {
+        let mut v = vec![("t", self.t)];
+        v.extend(named(&["q[0]", "q[1]", "q[2]", "q[3]"], &self.q));
+        v.extend(named(&["theta[0]", "theta[1]", "theta[2]"], &self.theta));
+        v
+    }
+}
+
+impl Payload for TwinState {
+    fn seq(&self) -> u64 {
+        self.seq
+    }
+    fn time(&self) -> f64 {
+        self.t
+    }
+    fn numbers(&self) -> Vec<(&'static str, f64)> {
+        let mut v = vec![("t", self.t)];
+        v.extend(named(&["theta[0]", "theta[1]", "theta[2]"], &self.theta));
+        v.extend(named(&["omega[0]", "omega[1]", "omega[2]"], &self.omega));
+        v.extend(named(&["q[0]", "q[1]", "q[2]", "q[3]"], &self.q));
+        v.extend(named(
+            &["tension[0]", "tension[1]", "tension[2]", "tension[3]"],
+            &self.tension,
+        ));
+        v.extend(named(&["L[0]", "L[1]", "L[2]", "L[3]"], &self.arc_length));
+        v
+    }
+}
+
+impl Payload for Residual {
+    fn seq(&self) -> u64 {
+        self.seq
+    }
+    fn time(&self) -> f64 {
+        self.t
+    }
+    fn numbers(&self) -> Vec<(&'static str, f64)> {
+        let mut v = vec![("t", self.t), ("angle", self.angle)];
+        v.extend(named(&["dtheta[0]", "dtheta[1]", "dtheta[2]"], &self.dtheta));
+        v
+    }
+}
+
+impl Payload for Fault {
+    fn seq(&self) -> u64 {
+        self.seq
+    }
+    fn time(&self) -> f64 {
+        self.t
+    }
+    fn numbers(&self) -> Vec<(&'static str, f64)> {
+        vec![("t", self.t)]
+    }
+}
+
+fn check_finite<T: Payload>(key: &str, p: &T) -> Result<(), Malformed> {
+    for (name, x) in p.numbers() {
+        if !x.is_finite() {
+            return Err(Malformed {
+                key: key.to_string(),
+                reason: format!("{name} = {x} is not finite"),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Decode a payload received on `key`: valid UTF-8 JSON of the schema, numbers finite.
+pub fn decode<T: Payload>(key: &str, bytes: &[u8]) -> Result<T, Malformed> {
+    let bad = |reason: String| Malformed {
+        key: key.to_string(),
+        reason,
+    };
+    let text = std::str::from_utf8(bytes).map_err(|e| bad(format!("not UTF-8: {e}")))?;
+    let p: T = serde_json::from_str(text).map_err(|e| bad(format!("not a valid payload: {e}")))?;
+    check_finite(key, &p)?;
+    Ok(p)
+}
+
+/// Encode a payload for `key`; a non-finite number is refused (JSON has no NaN), naming it.
+pub fn encode<T: Payload>(key: &str, p: &T) -> Result<Vec<u8>, Malformed> {
+    check_finite(key, p)?;
+    serde_json::to_vec(p).map_err(|e| Malformed {
+        key: key.to_string(),
+        reason: format!("could not encode: {e}"),
+    })
+}
+
+/// Theta of a unit quaternion in the contract's convention is computed by the model library; the
+/// rotation angle between two unit quaternions [w, x, y, z] is needed here for residuals:
+/// `2 atan2(|vec(a* b)|, |scalar(a* b)|)`, in [0, pi], exact near 0.
+pub fn rotation_angle(a: [f64; 4], b: [f64; 4]) -> f64 {
+    // a* b = (w1 w2 + v1.v2, w1 v2 - w2 v1 - v1 x v2)
+    let (w1, x1, y1, z1) = (a[0], a[1], a[2], a[3]);
+    let (w2, x2, y2, z2) = (b[0], b[1], b[2], b[3]);
+    let w = w1 * w2 + x1 * x2 + y1 * y2 + z1 * z2;
+    let x = w1 * x2 - w2 * x1 - (y1 * z2 - z1 * y2);
+    let y = w1 * y2 - w2 * y1 - (z1 * x2 - x1 * z2);
+    let z = w1 * z2 - w2 * z1 - (x1 * y2 - y1 * x2);
+    let v = (x * x + y * y + z * z).sqrt();
+    2.0 * v.atan2(w.abs())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn keys_follow_the_contract() {
+        let k = Keys::new("rig0").unwrap();
+        assert_eq!(k.cmd_tendon, "tendonjoint/rig0/cmd/tendon");
+        assert_eq!(k.measured_joint, "tendonjoint/rig0/measured/joint");
+        assert_eq!(k.alive_twin, "tendonjoint/rig0/alive/twin");
+        for bad in ["", "a/b", "r*", "x y", "$rig"] {
+            let e = Keys::new(bad).unwrap_err();
+            assert!(e.contains("rig_id"), "{e}");
+        }
+    }
+
+    #[test]
+    fn decode_is_strict_about_lengths_and_numbers() {
+        let k = "tendonjoint/rig0/cmd/tendon";
+        let ok: TendonSample = decode(k, br#"{"seq":3,"t":0.5,"h":[0,1e-3,0,0],"extra":1}"#).unwrap();
+        assert_eq!(ok.seq, 3);
+        assert_eq!(ok.h[1], 1e-3);
+        for bad in [
+            &br#"{"seq":3,"t":0.5,"h":[0,0,0]}"#[..],
+            br#"{"seq":3,"t":0.5,"h":[0,0,0,0,0]}"#,
+            br#"{"seq":-1,"t":0.5,"h":[0,0,0,0]}"#,
+            br#"{"seq":1,"t":0.5,"h":[0,NaN,0,0]}"#,
+            br#"{"seq":1,"t":0.5,"h":[0,1e999,0,0]}"#,
+            br#"{"seq":1,"h":[0,0,0,0]}"#,
+            b"not json",
+            b"\xff\xfe",
+        ] {
+            assert!(decode::<TendonSample>(k, bad).is_err(), "{:?}", String::from_utf8_lossy(bad));
+        }
+    }
+
+    #[test]
+    fn encode_refuses_non_finite_naming_the_field() {
+        let s = TendonSample {
+            seq: 0,
+            t: 0.0,
+            h: [0.0, f64::NAN, 0.0, 0.0],
+        };
+        let e = encode("k", &s).unwrap_err();
+        assert!(e.reason.contains("h[1]"), "{e}");
+        let twin = TwinState {
+            seq: 1,
+            t: 0.1,
+            theta: [0.1, 0.2, 0.3],
+            omega: [0.0; 3],
+            q: [1.0, 0.0, 0.0, 0.0],
+            tension: [1.0; 4],
+            arc_length: [0.02; 4],
+        };
+        let bytes = encode("k", &twin).unwrap();
+        let text = String::from_utf8(bytes.clone()).unwrap();
+        assert!(text.contains("\"L\":"), "{text}");
+        assert_eq!(decode::<TwinState>("k", &bytes).unwrap(), twin);
+    }
+
+    #[test]
+    fn rotation_angle_is_the_angle_between() {
+        let half = 0.3_f64 / 2.0;
+        let a = [1.0, 0.0, 0.0, 0.0];
+        let b = [half.cos(), 0.0, half.sin(), 0.0];
+        assert!((rotation_angle(a, b) - 0.3).abs() < 1e-15);
+        // q and -q are the same rotation
+        let nb = [-b[0], -b[1], -b[2], -b[3]];
+        assert!((rotation_angle(a, nb) - 0.3).abs() < 1e-15);
+        assert_eq!(rotation_angle(b, b), 0.0);
+    }
+}

@@ -1,0 +1,595 @@
+//! The Zenoh rig bridge of the TendonJoint FMU (issue #6, contracts.md section 5).
+//!
+//! - `zenoh_mode = off` (the default): nothing here runs and no socket is opened.
+//! - `drive`: each doStep publishes its h inputs on `cmd/tendon` (seq, t = the step's start),
+//!   integrates the model beside the rig as usual, and reports the rig's latest `measured/joint`
+//!   and `measured/tendon` samples in meas_theta1..3, meas_h1..4, meas_age and rig_alive.
+//! - `shadow`: the h inputs are ignored. The FMU follows the rig's `measured/tendon` stream in
+//!   the rig's time (the first sample received is the FMU's start time), holding each sample
+//!   until the next (zero-order hold). A step to t waits up to `rig_timeout` for a sample at or
+//!   after t, so a shadow run is a deterministic function of the stream. It publishes
+//!   `twin/state` at each step's end and `twin/residual` for each `measured/joint` sample, at
+//!   that sample's time (the integration is split there when the sample arrives in time).
+//!
+//! The session opens at exitInitializationMode and closes at terminate, reset and
+//! freeInstance: subscribers undeclared, token withdrawn, links closed. Zenoh keeps a global
+//! runtime whose threads outlive a session, so the shared library is linked with `-z nodelete`
+//! (fmu/build.rs): an importer's dlclose leaves it mapped instead of unmapping running code.
+
+use crate::instance::{FmuError, FmuResult};
+use tendon_joint::{Inputs, Model, State};
+
+/// The bridge mode, from the `zenoh_mode` parameter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ZenohMode {
+    Off,
+    Drive,
+    Shadow,
+}
+
+impl ZenohMode {
+    /// Parse `zenoh_mode`; anything but off, drive or shadow is refused, naming the parameter.
+    pub fn parse(s: &str) -> FmuResult<ZenohMode> {
+        match s {
+            "off" => Ok(ZenohMode::Off),
+            "drive" => Ok(ZenohMode::Drive),
+            "shadow" => Ok(ZenohMode::Shadow),
+            other => Err(FmuError::error(format!(
+                "zenoh_mode = {other:?} is refused: it must be off, drive or shadow"
+            ))),
+        }
+    }
+}
+
+/// The bridge parameters.
+#[derive(Debug, Clone)]
+pub struct Settings {
+    pub mode: ZenohMode,
+    pub connect: String,
+    pub config: String,
+    pub rig_id: String,
+    pub realtime: bool,
+    /// rig_timeout, s.
+    pub timeout: f64,
+}
+
+/// The rig's latest measurements, as the FMU outputs them.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Measured {
+    pub theta: [f64; 3],
+    pub h: [f64; 4],
+    /// Seconds since the latest sample (either topic), or since the session opened.
+    pub age: f64,
+    pub alive: bool,
+}
+
+#[cfg(not(feature = "zenoh"))]
+mod live {
+    use super::*;
+
+    /// Without the `zenoh` feature there is no bridge: any mode but off is refused.
+    pub struct Link;
+
+    impl Link {
+        pub fn open(_s: &Settings, _start_time: f64) -> FmuResult<Link> {
+            Err(FmuError::error(
+                "zenoh_mode is not off, but this FMU was built without the zenoh feature",
+            ))
+        }
+        pub fn step(
+            &mut self,
+            _m: &Model,
+            _s: &mut State,
+            _i: &mut Inputs,
+            _t: f64,
+            _dt: f64,
+        ) -> FmuResult {
+            Ok(())
+        }
+        pub fn measured(&self) -> Measured {
+            Measured::default()
+        }
+        pub fn take_notes(&mut self) -> Vec<String> {
+            Vec::new()
+        }
+        pub fn close(self) -> FmuResult {
+            Ok(())
+        }
+    }
+}
+
+#[cfg(feature = "zenoh")]
+mod live {
+    use super::*;
+    use std::collections::VecDeque;
+    use std::time::{Duration, Instant};
+    use tendon_joint_bridge::link::{close, declare_token, parse_endpoints};
+    use tendon_joint_bridge::protocol::rotation_angle;
+    use tendon_joint_bridge::zenoh::{self, Wait};
+    use tendon_joint_bridge::{
+        open, Inbox, JointSample, Keys, Liveliness, Options, Outbox, Residual, Session,
+        TendonSample, Topic, TwinState,
+    };
+
+    /// Rig times within this of a step's end count as at the end (float noise of t + dt).
+    const TIME_EPS: f64 = 1e-9;
+    /// Predictions kept for late measured/joint samples (a few seconds at 1 kHz).
+    const HISTORY: usize = 4096;
+
+    /// An open bridge.
+    pub struct Link {
+        mode: ZenohMode,
+        realtime: bool,
+        timeout: Duration,
+        /// Declared last, dropped first: publishers, subscribers, token, then the session.
+        cmd: Option<Outbox>,
+        twin: Option<Outbox>,
+        residual: Option<Outbox>,
+        tendon: Inbox<TendonSample>,
+        joint: Inbox<JointSample>,
+        subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
+        alive: Option<Liveliness>,
+        token: Option<zenoh::liveliness::LivelinessToken>,
+        session: Option<Session>,
+        opened: Instant,
+        /// Wall-clock pacing origin: (wall time, FMU time).
+        pace: Option<(Instant, f64)>,
+        // ---- shadow
+        start_time: f64,
+        /// Rig time of the FMU's start time (set by the first sample, reset at a rig restart).
+        anchor: Option<f64>,
+        /// The sample being held and the last seq seen.
+        hold: Option<TendonSample>,
+        /// Joint samples not yet compared.
+        pending_joint: VecDeque<JointSample>,
+        /// (FMU time, theta, q) of recent predictions, for late joint samples.
+        history: VecDeque<(f64, [f64; 3], [f64; 4])>,
+        waiting: bool,
+        notes: Vec<String>,
+    }
+
+    fn bridge_err(e: impl std::fmt::Display) -> FmuError {
+        FmuError::error(e.to_string())
+    }
+
+    impl Link {
+        /// Open the session of `s` (bounded by rig_timeout): publishers, subscribers, tokens.
+        pub fn open(s: &Settings, start_time: f64) -> FmuResult<Link> {
+            let keys = Keys::new(&s.rig_id).map_err(FmuError::error)?;
+            if !(s.timeout.is_finite() && s.timeout > 0.0) {
+                return Err(FmuError::error(format!(
+                    "rig_timeout = {} is refused: it must be finite and > 0",
+                    s.timeout
+                )));
+            }
+            let timeout = Duration::from_secs_f64(s.timeout);
+            let connect = parse_endpoints(&s.connect);
+            if connect.is_empty() && s.config.is_empty() {
+                return Err(FmuError::error(
+                    "zenoh_connect is empty and no zenoh_config is given: the bridge has nowhere to connect",
+                ));
+            }
+            let opts = Options {
+                connect,
+                config_file: (!s.config.is_empty()).then(|| s.config.clone().into()),
+                timeout,
+                ..Options::default()
+            };
+            let session = open(&opts).map_err(bridge_err)?;
+            let tendon = Inbox::new(s.mode == ZenohMode::Shadow);
+            let joint = Inbox::new(s.mode == ZenohMode::Shadow);
+            let mut subscribers = Vec::new();
+            let mut link = Link {
+                mode: s.mode,
+                realtime: s.realtime,
+                timeout,
+                cmd: None,
+                twin: None,
+                residual: None,
+                tendon: tendon.clone(),
+                joint: joint.clone(),
+                subscribers: Vec::new(),
+                alive: None,
+                token: None,
+                session: None,
+                opened: Instant::now(),
+                pace: None,
+                start_time,
+                anchor: None,
+                hold: None,
+                pending_joint: VecDeque::new(),
+                history: VecDeque::new(),
+                waiting: false,
+                notes: Vec::new(),
+            };
+            let declared = (|| -> FmuResult {
+                subscribers.push(
+                    tendon
+                        .subscribe(&session, &keys.measured_tendon)
+                        .map_err(bridge_err)?,
+                );
+                subscribers.push(
+                    joint
+                        .subscribe(&session, &keys.measured_joint)
+                        .map_err(bridge_err)?,
+                );
+                link.alive = Some(Liveliness::watch(&session, &keys.alive_rig).map_err(bridge_err)?);
+                match s.mode {
+                    ZenohMode::Drive => {
+                        link.cmd = Some(
+                            Outbox::new(&session, &keys.cmd_tendon, Topic::CmdTendon)
+                                .map_err(bridge_err)?,
+                        );
+                        link.token =
+                            Some(declare_token(&session, &keys.alive_driver).map_err(bridge_err)?);
+                    }
+                    ZenohMode::Shadow => {
+                        link.twin = Some(
+                            Outbox::new(&session, &keys.twin_state, Topic::TwinState)
+                                .map_err(bridge_err)?,
+                        );
+                        link.residual = Some(
+                            Outbox::new(&session, &keys.twin_residual, Topic::TwinResidual)
+                                .map_err(bridge_err)?,
+                        );
+                        link.token =
+                            Some(declare_token(&session, &keys.alive_twin).map_err(bridge_err)?);
+                    }
+                    ZenohMode::Off => unreachable!("no link is opened in mode off"),
+                }
+                Ok(())
+            })();
+            link.subscribers = subscribers;
+            link.session = Some(session);
+            if let Err(e) = declared {
+                let _ = link.close();
+                return Err(e);
+            }
+            link.notes.push(format!(
+                "zenoh bridge open in {:?} mode for rig {} (connect {:?})",
+                s.mode, keys.rig, opts.connect
+            ));
+            Ok(link)
+        }
+
+        /// Messages for the log since the last call.
+        pub fn take_notes(&mut self) -> Vec<String> {
+            std::mem::take(&mut self.notes)
+        }
+
+        /// The rig's latest measurements.
+        pub fn measured(&self) -> Measured {
+            let j = self.joint_latest();
+            let t = self.tendon.latest();
+            let newest = [j.as_ref().map(|x| x.1), t.as_ref().map(|x| x.1)]
+                .into_iter()
+                .flatten()
+                .max()
+                .unwrap_or(self.opened);
+            Measured {
+                theta: j.map(|x| x.0.theta).unwrap_or_default(),
+                h: match self.mode {
+                    // shadow: the sample the model holds (what it follows)
+                    ZenohMode::Shadow => self
+                        .hold
+                        .map(|s| s.h)
+                        .or(t.map(|x| x.0.h))
+                        .unwrap_or_default(),
+                    _ => t.map(|x| x.0.h).unwrap_or_default(),
+                },
+                age: newest.elapsed().as_secs_f64(),
+                alive: self.alive.as_ref().map(|a| a.alive()).unwrap_or(false),
+            }
+        }
+
+        fn joint_latest(&self) -> Option<(JointSample, Instant)> {
+            self.joint.latest()
+        }
+
+        /// One doStep from t by dt.
+        pub fn step(
+            &mut self,
+            model: &Model,
+            sim: &mut State,
+            inputs: &mut Inputs,
+            t: f64,
+            dt: f64,
+        ) -> FmuResult {
+            match self.mode {
+                ZenohMode::Drive => {
+                    let h: [f64; 4] = std::array::from_fn(|k| inputs.h[k]);
+                    self.cmd
+                        .as_mut()
+                        .expect("drive mode has a command publisher")
+                        .publish(|seq| TendonSample { seq, t, h })
+                        .map_err(bridge_err)?;
+                    model.step(sim, dt, inputs).map_err(|e| {
+                        FmuError::error(format!("the step from t = {t} s by {dt} s failed: {e}"))
+                    })?;
+                }
+                ZenohMode::Shadow => self.shadow_step(model, sim, inputs, t, dt)?,
+                ZenohMode::Off => unreachable!("no link is opened in mode off"),
+            }
+            if self.realtime {
+                self.pace_to(t + dt);
+            }
+            Ok(())
+        }
+
+        /// Sleep until the wall clock has advanced as far as FMU time since pacing began.
+        fn pace_to(&mut self, t_end: f64) {
+            let (wall0, t0) = *self.pace.get_or_insert((Instant::now(), t_end));
+            let due = wall0 + Duration::from_secs_f64((t_end - t0).max(0.0));
+            let now = Instant::now();
+            if due > now {
+                std::thread::sleep(due - now);
+            } else if now - due > Duration::from_millis(100) {
+                // more than 100 ms behind: do not race to catch up, start pacing afresh
+                self.notes.push(format!(
+                    "realtime: {:.3} s behind the wall clock at t = {t_end} s; pacing restarts",
+                    (now - due).as_secs_f64()
+                ));
+                self.pace = Some((now, t_end));
+            }
+        }
+
+        fn rig_time(&self, fmu_t: f64) -> f64 {
+            self.anchor.unwrap_or(0.0) + (fmu_t - self.start_time)
+        }
+
+        fn fmu_time(&self, rig_t: f64) -> f64 {
+            self.start_time + (rig_t - self.anchor.unwrap_or(0.0))
+        }
+
+        /// Integrate to FMU time `to` (nothing if already within TIME_EPS of it). `step`: the
+        /// communication step (t, dt) when `to` is its end, so that a step with no split
+        /// integrates over exactly dt, as in off mode (bit-identical to an offline run).
+        fn advance(
+            &mut self,
+            model: &Model,
+            sim: &mut State,
+            inputs: &Inputs,
+            to: f64,
+            step: Option<(f64, f64)>,
+        ) -> FmuResult {
+            let d = match step {
+                Some((t, dt)) if sim.time == t => dt,
+                _ => to - sim.time,
+            };
+            if d > TIME_EPS {
+                let from = sim.time;
+                model.step(sim, d, inputs).map_err(|e| {
+                    FmuError::error(format!(
+                        "the shadow step from t = {from} s to {to} s failed: {e}"
+                    ))
+                })?;
+            }
+            let o = model.outputs(sim, inputs);
+            if self.history.len() >= HISTORY {
+                self.history.pop_front();
+            }
+            self.history.push_back((sim.time, o.theta, o.q));
+            Ok(())
+        }
+
+        fn publish_residual(&mut self, j: &JointSample, theta: [f64; 3], q: [f64; 4]) -> FmuResult {
+            let dtheta = std::array::from_fn(|i| j.theta[i] - theta[i]);
+            let angle = rotation_angle(j.q, q);
+            let t = j.t;
+            self.residual
+                .as_mut()
+                .expect("shadow mode has a residual publisher")
+                .publish(|seq| Residual {
+                    seq,
+                    t,
+                    dtheta,
+                    angle,
+                })
+                .map_err(bridge_err)?;
+            Ok(())
+        }
+
+        /// The prediction recorded nearest to FMU time `t` (late joint samples).
+        fn prediction_near(&self, t: f64) -> Option<([f64; 3], [f64; 4])> {
+            self.history
+                .iter()
+                .min_by(|a, b| (a.0 - t).abs().total_cmp(&(b.0 - t).abs()))
+                .map(|e| (e.1, e.2))
+        }
+
+        fn shadow_step(
+            &mut self,
+            model: &Model,
+            sim: &mut State,
+            inputs: &mut Inputs,
+            t: f64,
+            dt: f64,
+        ) -> FmuResult {
+            // the first sample anchors the rig's time to the FMU's start time
+            if self.anchor.is_none() {
+                if !self.tendon.wait_for(self.timeout, |q| !q.is_empty()) {
+                    self.note_wait(t, "no measured/tendon sample has arrived yet");
+                    return self.hold_through(model, sim, inputs, t, dt);
+                }
+                let s0 = self.tendon.pop_front().expect("waited for a sample");
+                self.anchor = Some(s0.t - (t - self.start_time));
+                self.hold = Some(s0);
+                inputs.h.copy_from_slice(&s0.h);
+            }
+            self.shadow_samples(model, sim, inputs, t, dt)
+        }
+
+        fn note_wait(&mut self, t: f64, why: &str) {
+            if !self.waiting {
+                self.notes.push(format!(
+                    "shadow: {why} after waiting {:.3} s (rig_timeout) at t = {t} s; holding the last sample",
+                    self.timeout.as_secs_f64()
+                ));
+            }
+            self.waiting = true;
+        }
+
+        fn hold_through(
+            &mut self,
+            model: &Model,
+            sim: &mut State,
+            inputs: &Inputs,
+            t: f64,
+            dt: f64,
+        ) -> FmuResult {
+            let to = t + dt;
+            self.advance(model, sim, inputs, to, Some((t, dt)))?;
+            self.publish_state(model, sim, inputs)
+        }
+
+        fn publish_state(&mut self, model: &Model, sim: &State, inputs: &Inputs) -> FmuResult {
+            let o = model.outputs(sim, inputs);
+            let t = self.rig_time(sim.time);
+            let omega = [o.omega[0], o.omega[1], o.omega[2]];
+            let tension: [f64; 4] = std::array::from_fn(|k| o.tensions[k]);
+            let arc_length: [f64; 4] = std::array::from_fn(|k| o.arc_lengths[k]);
+            self.twin
+                .as_mut()
+                .expect("shadow mode has a state publisher")
+                .publish(move |seq| TwinState {
+                    seq,
+                    t,
+                    theta: o.theta,
+                    omega,
+                    q: o.q,
+                    tension,
+                    arc_length,
+                })
+                .map_err(bridge_err)?;
+            Ok(())
+        }
+
+        fn shadow_samples(
+            &mut self,
+            model: &Model,
+            sim: &mut State,
+            inputs: &mut Inputs,
+            t: f64,
+            dt: f64,
+        ) -> FmuResult {
+            let end = t + dt;
+            let mut waited_out = false;
+            for _ in 0..2 {
+                let hold = self.hold;
+                // a sample that goes back in seq or time: the rig's stream restarted
+                let restarted =
+                    move |s: &TendonSample| hold.is_some_and(|h| s.seq <= h.seq || s.t < h.t);
+                let target = self.rig_time(end);
+                // wait for a sample at or after the step's end (then every sample before it is
+                // known) or for a restart
+                let ready = |q: &VecDeque<TendonSample>| {
+                    q.iter().any(|s| s.t >= target - TIME_EPS)
+                        || q.front().is_some_and(restarted)
+                };
+                waited_out = !self.tendon.wait_for(self.timeout, ready);
+                match self.tendon.front() {
+                    Some(front) if restarted(&front) => {
+                        let prev = hold.expect("a restart follows a held sample");
+                        self.notes.push(format!(
+                            "shadow: the rig's stream restarted (seq {} -> {}, t {} -> {}); its time is re-anchored at t = {} s",
+                            prev.seq, front.seq, prev.t, front.t, sim.time
+                        ));
+                        self.anchor = Some(front.t - (sim.time - self.start_time));
+                        // the restarted stream's first sample takes effect now
+                        let s0 = self.tendon.pop_front().expect("front exists");
+                        inputs.h.copy_from_slice(&s0.h);
+                        self.hold = Some(s0);
+                        if waited_out {
+                            break;
+                        }
+                    }
+                    _ => break,
+                }
+            }
+            let target = self.rig_time(end);
+            if waited_out {
+                let why = format!(
+                    "no measured/tendon sample at or after rig time {target} s has arrived"
+                );
+                self.note_wait(end, &why);
+            } else if self.waiting {
+                self.notes
+                    .push(format!("shadow: measured/tendon samples are back at t = {end} s"));
+                self.waiting = false;
+            }
+            // samples before the step's end take effect within it; one at the end takes effect
+            // from the end on (held over the next step, as a master holds an input)
+            let samples = self.tendon.pop_while(|s| s.t < target - TIME_EPS);
+            self.pending_joint.extend(self.joint.drain());
+            for s in samples {
+                let at = self.fmu_time(s.t).max(sim.time).min(end);
+                self.compare_joints_until(model, sim, inputs, at, (t, dt))?;
+                self.advance(model, sim, inputs, at, None)?;
+                inputs.h.copy_from_slice(&s.h);
+                self.hold = Some(s);
+            }
+            self.compare_joints_until(model, sim, inputs, end, (t, dt))?;
+            self.advance(model, sim, inputs, end, Some((t, dt)))?;
+            self.publish_state(model, sim, inputs)
+        }
+
+        /// Residuals for the pending joint samples at FMU times up to `until`: at the sample's
+        /// time (the integration is split there) or, for a sample older than the current state,
+        /// against the nearest recorded prediction.
+        fn compare_joints_until(
+            &mut self,
+            model: &Model,
+            sim: &mut State,
+            inputs: &Inputs,
+            until: f64,
+            step: (f64, f64),
+        ) -> FmuResult {
+            while let Some(j) = self.pending_joint.front().copied() {
+                let at = self.fmu_time(j.t);
+                if at > until + TIME_EPS {
+                    break;
+                }
+                self.pending_joint.pop_front();
+                if at >= sim.time - TIME_EPS {
+                    // at the step's end: integrate exactly the step, as without the split
+                    let end = step.0 + step.1;
+                    let whole = ((at - end).abs() <= TIME_EPS).then_some(step);
+                    self.advance(model, sim, inputs, at, whole)?;
+                    let o = model.outputs(sim, inputs);
+                    self.publish_residual(&j, o.theta, o.q)?;
+                } else if let Some((theta, q)) = self.prediction_near(at) {
+                    self.publish_residual(&j, theta, q)?;
+                }
+            }
+            Ok(())
+        }
+
+        /// Close: publishers and subscribers undeclared, token withdrawn, session closed.
+        pub fn close(mut self) -> FmuResult {
+            self.cmd = None;
+            self.twin = None;
+            self.residual = None;
+            for s in self.subscribers.drain(..) {
+                let _ = s.undeclare().wait();
+            }
+            self.alive = None;
+            if let Some(t) = self.token.take() {
+                let _ = t.undeclare().wait();
+            }
+            match self.session.take() {
+                Some(s) => close(&s).map_err(bridge_err),
+                None => Ok(()),
+            }
+        }
+    }
+
+    impl Drop for Link {
+        fn drop(&mut self) {
+            if let Some(s) = self.session.take() {
+                let _ = close(&s);
+            }
+        }
+    }
+}
+
+pub use live::Link;

@@ -1,0 +1,573 @@
+"""The Zenoh rig bridge of TendonJoint (issue #6) through fmpy and eclipse-zenoh.
+
+Everything runs on 127.0.0.1 with multicast and gossip scouting off, on free ports, and every wait
+and loop is bounded in count and time."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+import textwrap
+import threading
+import time
+
+import numpy as np
+import pytest
+import zenoh
+from fmpy import simulate_fmu
+
+from conftest import OUTPUTS, Plant, fmu_path, read_inputs
+from zenoh_util import ROOT, Alive, Collector, Rig, free_port, keys, put, session, thread_count
+
+K = keys()
+DT = 1e-3
+
+
+def endpoint(port: int, proto: str = "tcp") -> str:
+    return f"{proto}/127.0.0.1:{port}"
+
+
+def sine(n: int) -> np.ndarray:
+    return read_inputs()[:n]
+
+
+def open_sockets() -> int:
+    n = 0
+    for fd in os.listdir("/proc/self/fd"):
+        try:
+            if os.readlink(f"/proc/self/fd/{fd}").startswith("socket:"):
+                n += 1
+        except OSError:
+            pass
+    return n
+
+
+def drive(version, port, n_steps, extra=None, inputs=None, output=None, **kw):
+    start = {"zenoh_mode": "drive", "zenoh_connect": endpoint(port), "rig_timeout": 2.0}
+    start.update(extra or {})
+    return simulate_fmu(
+        str(fmu_path(version)),
+        fmi_type="CoSimulation",
+        start_values=start,
+        stop_time=n_steps * DT,
+        step_size=DT,
+        output_interval=DT,
+        input=inputs,
+        output=output or ["h1", "h2", "h3", "h4", "theta1", "theta2", "theta3", "meas_theta1", "meas_theta2",
+                          "meas_theta3", "meas_h1", "meas_h2", "meas_h3", "meas_h4", "meas_age", "rig_alive"],
+        **kw,
+    )
+
+
+class Publisher(threading.Thread):
+    """Publishes fixed measured/joint and measured/tendon samples at ~500 Hz until stopped (bounded)."""
+
+    def __init__(self, s, theta, q, h, limit_s=30.0):
+        super().__init__(daemon=True)
+        self.s, self.theta, self.q, self.h = s, theta, q, h
+        self.stop_flag = threading.Event()
+        self.limit_s = limit_s
+
+    def run(self):
+        pj = self.s.declare_publisher(K["mjoint"])
+        pt = self.s.declare_publisher(K["mtendon"])
+        t0 = time.monotonic()
+        seq = 0
+        while not self.stop_flag.is_set() and time.monotonic() - t0 < self.limit_s:
+            t = time.monotonic() - t0
+            put(pj, {"seq": seq, "t": t, "q": self.q, "theta": self.theta})
+            put(pt, {"seq": seq, "t": t, "h": self.h})
+            seq += 1
+            time.sleep(0.002)
+
+
+# ---------------------------------------------------------------- parameters and off mode
+
+
+def test_off_mode_opens_no_socket_and_starts_no_thread(version):
+    before_sockets, before_threads = open_sockets(), thread_count()
+    p = Plant(version)
+    p.init()
+    assert p.get_string("zenoh_mode") == ["off"]
+    for _ in range(10):
+        p.step(DT)
+    assert open_sockets() == before_sockets
+    assert thread_count() == before_threads
+    assert p.get("meas_age", "meas_theta1") == [0.0, 0.0]
+    assert p.get_bool("rig_alive") == [False]
+    p.fmu.terminate()
+    p.free()
+
+
+def test_bad_bridge_parameters_are_refused_by_name(version):
+    p = Plant(version)
+    with pytest.raises(Exception):
+        p.set(zenoh_mode="fly")
+    assert "zenoh_mode" in p.errors() and "off, drive or shadow" in p.errors()
+    p.free()
+    p = Plant(version, kind="ME")
+    p.enter_init()
+    p.set(zenoh_mode="drive")
+    with pytest.raises(Exception):
+        p.exit_init()
+    assert "co-simulation" in p.errors()
+    p.free()
+    p = Plant(version)
+    p.enter_init()
+    p.set(zenoh_mode="drive", rig_id="a/b")
+    with pytest.raises(Exception):
+        p.exit_init()
+    assert "rig_id" in p.errors()
+    p.free()
+
+
+def test_unreachable_endpoint_fails_initialization_in_bounded_time(version):
+    port = free_port()  # nobody listens there
+    p = Plant(version)
+    p.enter_init()
+    p.set(zenoh_mode="drive", zenoh_connect=endpoint(port), rig_timeout=0.5)
+    t0 = time.monotonic()
+    with pytest.raises(Exception):
+        p.exit_init()
+    elapsed = time.monotonic() - t0
+    assert elapsed < 5.0, elapsed
+    assert "could not open a zenoh session" in p.errors(), p.errors()
+    assert endpoint(port) in p.errors()
+    p.free()
+
+
+# ---------------------------------------------------------------- drive
+
+
+def test_drive_every_command_arrives_once_in_order_with_the_inputs(version):
+    port = free_port()
+    s = session(listen=[endpoint(port)])
+    try:
+        token = s.liveliness().declare_token(K["alive_rig"])
+        cmds = Collector(s, K["cmd"])
+        driver = Alive(s, K["alive_driver"])
+        theta, q, h = [0.1, -0.2, 0.3], [0.9, 0.1, 0.2, 0.3742], [1e-3, -1e-3, 2e-3, -2e-3]
+        pub = Publisher(s, theta, q, h)
+        pub.start()
+        n = 300
+        u = sine(n + 1)
+        res = drive(version, port, n, inputs=u)
+        pub.stop_flag.set()
+        pub.join(5)
+        assert cmds.wait_count(n, timeout=5), len(cmds.items)
+        got = cmds.snapshot()
+        assert len(got) == n, "each step's command arrives once"
+        assert [c["seq"] for c in got] == list(range(n))
+        t = np.array([c["t"] for c in got])
+        np.testing.assert_allclose(t, np.arange(n) * DT, atol=1e-12)
+        hs = np.array([c["h"] for c in got])
+        expect = np.column_stack([np.interp(t, u["time"], u[f"h{k}"]) for k in range(1, 5)])
+        np.testing.assert_allclose(hs, expect, rtol=0, atol=1e-15)
+        assert abs(hs).max() > 1e-4, "the sine moves the commands"
+        # the measured values appear in the outputs
+        last = res[-1]
+        assert [last["meas_theta1"], last["meas_theta2"], last["meas_theta3"]] == theta
+        assert [last[f"meas_h{k}"] for k in range(1, 5)] == h
+        assert bool(last["rig_alive"])
+        assert 0 <= last["meas_age"] < 0.5
+        assert driver.events and driver.events[0] is True and driver.wait(False, 5), "driver token withdrawn at free"
+        del token
+    finally:
+        s.close()
+
+
+def test_drive_against_the_virtual_rig(version):
+    port = free_port()
+    with Rig("--listen", endpoint(port), "--rate", "500", duration=30) as rig:
+        s = session(connect=[endpoint(port)])
+        try:
+            joint = Collector(s, K["mjoint"])
+            n = 600
+            u = sine(n + 1)
+            res = drive(version, port, n, inputs=u, extra={"realtime": True})
+            assert joint.wait_count(10, timeout=5)
+        finally:
+            s.close()
+        out, err = rig.stop()
+    last = res[-1]
+    assert bool(last["rig_alive"])
+    assert last["meas_age"] < 0.1
+    # the rig holds the last accepted command: the FMU sees one of the commands it sent lately
+    sent = np.column_stack([np.interp(np.arange(n) * DT, u["time"], u[f"h{k}"]) for k in range(1, 5)])
+    meas_h = np.array([last[f"meas_h{k}"] for k in range(1, 5)])
+    recent = sent[-200:]
+    assert np.min(np.abs(recent - meas_h).max(axis=1)) < 1e-15, (meas_h, recent[-1])
+    # the rig's joint moves with the commands, roughly like the model (friction, noise differ)
+    moved = max(abs(r["meas_theta1"]) for r in res)
+    assert moved > math.radians(2), moved
+    assert abs(last["meas_theta1"] - last["theta1"]) < math.radians(10)
+
+
+def test_drive_survives_a_rig_restart_with_the_gap_in_meas_age_and_rig_alive(version):
+    port = free_port()
+    rig = Rig("--listen", endpoint(port), "--rate", "200", duration=30)
+    result = {}
+
+    def run():
+        result["res"] = drive(version, port, 2500, extra={"realtime": True})
+
+    th = threading.Thread(target=run)
+    th.start()
+    time.sleep(0.6)
+    rig.stop()
+    time.sleep(0.5)
+    rig2 = Rig("--listen", endpoint(port), "--rate", "200", duration=30)
+    th.join(20)
+    rig2.stop()
+    assert not th.is_alive()
+    res = result["res"]
+    alive = res["rig_alive"].astype(bool)
+    assert alive[100], "alive before the restart"
+    assert not alive.all(), "the restart shows in rig_alive"
+    assert alive[-1], "alive again after the restart"
+    assert res["meas_age"].max() > 0.3, "the gap shows in meas_age"
+    assert res["meas_age"][-1] < 0.1
+
+
+def test_malformed_measurements_crash_nobody(version):
+    port = free_port()
+    s = session(listen=[endpoint(port)])
+    try:
+        theta, q, h = [0.01, 0.02, 0.03], [1.0, 0.0, 0.0, 0.0], [1e-4, 0.0, 0.0, 0.0]
+        pj = s.declare_publisher(K["mjoint"])
+        pt = s.declare_publisher(K["mtendon"])
+        stop = threading.Event()
+
+        def garbage():
+            bad = [b"{not json", b'{"seq":1,"t":0,"h":[1,2,3]}', b'{"seq":1,"t":0,"h":[NaN,0,0,0]}',
+                   b'{"seq":1,"t":0,"q":[1,0,0],"theta":[0,0,0]}', b"\xff\xfe", b""]
+            good = 0
+            t0 = time.monotonic()
+            while not stop.is_set() and time.monotonic() - t0 < 20:
+                for b in bad:
+                    pj.put(b)
+                    pt.put(b)
+                put(pj, {"seq": good, "t": 0.0, "q": q, "theta": theta})
+                put(pt, {"seq": good, "t": 0.0, "h": h})
+                good += 1
+                time.sleep(0.002)
+
+        g = threading.Thread(target=garbage, daemon=True)
+        g.start()
+        res = drive(version, port, 300)
+        stop.set()
+        g.join(5)
+    finally:
+        s.close()
+    last = res[-1]
+    assert [last["meas_theta1"], last["meas_theta2"], last["meas_theta3"]] == theta
+    assert last["meas_h1"] == h[0]
+
+
+# ---------------------------------------------------------------- shadow
+
+
+def play(s, samples, joints=None, wait_twin=True):
+    """Publish a recorded stream once the twin's token is up (bounded)."""
+    if wait_twin:
+        assert Alive(s, K["alive_twin"]).wait(True, 10), "the twin never declared its token"
+    pt = s.declare_publisher(K["mtendon"], congestion_control=zenoh.CongestionControl.BLOCK)
+    pj = s.declare_publisher(K["mjoint"], congestion_control=zenoh.CongestionControl.BLOCK)
+    joints = joints or {}
+    for k, smp in enumerate(samples):
+        if k in joints:
+            put(pj, joints[k])
+        put(pt, smp)
+
+
+def shadow_run(version, port, n_steps, **extra):
+    start = {"zenoh_mode": "shadow", "zenoh_connect": endpoint(port), "rig_timeout": 5.0}
+    start.update(extra)
+    return simulate_fmu(str(fmu_path(version)), fmi_type="CoSimulation", start_values=start,
+                        stop_time=n_steps * DT, step_size=DT, output_interval=DT,
+                        output=OUTPUTS + ["meas_age", "rig_alive", "meas_h1"])
+
+
+def test_shadow_twin_state_equals_an_offline_simulation_and_residuals_are_right(version):
+    n = 400
+    u = sine(n)
+    samples = [{"seq": k, "t": 5.0 + k * DT, "h": [float(u[f"h{j}"][k]) for j in range(1, 5)]} for k in range(n)]
+    # measured/joint every 10th sample: an arbitrary orientation and angles (the residual is their
+    # difference from the prediction at that sample's time)
+    rng = np.random.default_rng(1)
+    joints = {}
+    for k in range(10, n, 10):
+        qv = rng.normal(size=4)
+        qv /= np.linalg.norm(qv)
+        joints[k] = {"seq": k // 10, "t": 5.0 + k * DT, "q": qv.tolist(), "theta": rng.normal(scale=0.1, size=3).tolist()}
+    port = free_port()
+    s = session(listen=[endpoint(port)])
+    try:
+        states = Collector(s, K["state"])
+        residuals = Collector(s, K["residual"])
+        player = threading.Thread(target=play, args=(s, samples, joints))
+        player.start()
+        shadow = shadow_run(version, port, n - 1)
+        player.join(10)
+        assert states.wait_count(n - 1, 5)
+        assert residuals.wait_count(len(joints), 5), len(residuals.items)
+        st = states.snapshot()
+        rs = residuals.snapshot()
+    finally:
+        s.close()
+    # offline: the same FMU, bridge off, fed the same stream as inputs at the same times
+    offline_in = np.array([(k * DT, *smp["h"]) for k, smp in enumerate(samples)],
+                          dtype=[("time", "f8"), ("h1", "f8"), ("h2", "f8"), ("h3", "f8"), ("h4", "f8")])
+    offline = simulate_fmu(str(fmu_path(version)), fmi_type="CoSimulation", stop_time=(n - 1) * DT, step_size=DT,
+                           output_interval=DT, input=offline_in, output=OUTPUTS)
+    assert [x["seq"] for x in st] == list(range(n - 1))
+    np.testing.assert_allclose([x["t"] for x in st], 5.0 + DT * np.arange(1, n), atol=1e-9)
+    pred = {round(x["t"] - 5.0, 9): x for x in st}
+    for name, key, idx in [("theta", "theta", ["theta1", "theta2", "theta3"]),
+                           ("omega", "omega", ["omega_x", "omega_y", "omega_z"]),
+                           ("q", "q", ["q_w", "q_x", "q_y", "q_z"]),
+                           ("tension", "tension", ["t1", "t2", "t3", "t4"]),
+                           ("L", "L", ["L1", "L2", "L3", "L4"])]:
+        twin = np.array([x[key] for x in st])
+        ref = np.column_stack([offline[c][1:] for c in idx])
+        np.testing.assert_array_equal(twin, ref, err_msg=name)
+        # the FMU's own outputs in shadow mode are the same prediction
+        np.testing.assert_array_equal(np.column_stack([shadow[c][1:] for c in idx]), ref, err_msg=name)
+    assert np.abs(np.array([x["theta"] for x in st])).max() > 0.05, "the stream moves the twin"
+    # residuals: measured minus the prediction at the joint sample's time
+    assert [r["seq"] for r in rs] == list(range(len(joints)))
+    for r, (k, j) in zip(rs, sorted(joints.items())):
+        assert r["t"] == j["t"]
+        p = pred[round(k * DT, 9)]
+        np.testing.assert_allclose(r["dtheta"], np.array(j["theta"]) - np.array(p["theta"]), rtol=0, atol=1e-15)
+        dot = abs(float(np.dot(j["q"], p["q"])))
+        assert r["angle"] == pytest.approx(2 * math.acos(min(1.0, dot)), abs=1e-7)
+
+
+def test_shadow_holds_through_a_gap_and_follows_a_restarted_stream(version):
+    n1, n2 = 100, 150
+    port = free_port()
+    s = session(listen=[endpoint(port)])
+
+    def stream():
+        assert Alive(s, K["alive_twin"]).wait(True, 10)
+        pt = s.declare_publisher(K["mtendon"], congestion_control=zenoh.CongestionControl.BLOCK)
+        token = s.liveliness().declare_token(K["alive_rig"])
+        for k in range(n1):
+            put(pt, {"seq": k, "t": k * DT, "h": [1e-3, 0, 0, 0]})
+        time.sleep(0.6)  # the gap: longer than rig_timeout
+        token.undeclare()
+        time.sleep(0.3)
+        token = s.liveliness().declare_token(K["alive_rig"])
+        for k in range(n2):  # restarted: seq and t from 0 again
+            put(pt, {"seq": k, "t": k * DT, "h": [2e-3, 0, 0, 0]})
+        time.sleep(1.0)
+        token.undeclare()
+
+    try:
+        th = threading.Thread(target=stream)
+        th.start()
+        res = shadow_run(version, port, n1 + 120, rig_timeout=0.2)
+        th.join(10)
+    finally:
+        s.close()
+    assert res["meas_h1"][50] == 1e-3
+    assert res["meas_h1"][-1] == 2e-3, "the restarted stream is followed"
+    assert res["meas_age"].max() > 0.15, "the gap shows in meas_age"
+    assert not res["rig_alive"].astype(bool).all()
+
+
+# ---------------------------------------------------------------- lifecycle
+
+CYCLE_SCRIPT = textwrap.dedent(
+    """
+    import json, sys, tempfile
+    sys.path.insert(0, {tests!r})
+    from fmpy import extract, simulate_fmu
+    from zenoh_util import session, thread_count
+    port, path, cycles, fresh = {port}, {path!r}, {cycles}, {fresh}
+    s = session(listen=["tcp/127.0.0.1:%d" % port])
+    unzipped = extract(path, tempfile.mkdtemp())
+    counts = []
+    for i in range(cycles):
+        # fmpy loads the library, runs, frees the instance and unloads (dlclose) the library
+        where = extract(path, tempfile.mkdtemp()) if fresh else unzipped
+        simulate_fmu(where, fmi_type="CoSimulation", stop_time=0.02, step_size=1e-3,
+                     start_values={{"zenoh_mode": "drive", "zenoh_connect": "tcp/127.0.0.1:%d" % port}})
+        counts.append(thread_count())
+    s.close()
+    print(json.dumps(counts))
+    """
+)
+
+
+def cycles(version, n, fresh=False):
+    script = CYCLE_SCRIPT.format(tests=str(ROOT / "tests" / "python"), port=free_port(),
+                                 path=str(fmu_path(version)), cycles=n, fresh=fresh)
+    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=240)
+    assert r.returncode == 0, r.stderr[-3000:]
+    counts = json.loads(r.stdout.strip().splitlines()[-1])
+    assert len(counts) == n
+    return counts
+
+
+@pytest.mark.parametrize("n", [20, 100])
+def test_load_run_free_unload_cycles_in_one_process(version, n):
+    """fmpy unloads the shared library after every freeInstance (dlclose) and loads it again for the
+    next run. zenoh's runtime threads outlive a session, so the library is linked -z nodelete: the
+    unload leaves it mapped, the next load gets the same copy, and its threads serve the next session.
+    20 cycles must not crash, and 100 drive-mode cycles must leave no threads behind."""
+    counts = cycles(version, n)
+    # a few pooled blocking threads come and go (tokio keeps idle ones for 10 s); a leak of even one
+    # thread per cycle would pass this bound within 5 cycles
+    assert max(counts) <= counts[0] + 4, counts
+
+
+def test_each_fresh_copy_of_the_library_keeps_one_runtime(version):
+    """An importer that extracts the FMU anew for every run loads a distinct copy of the library each
+    time; a copy can never be unmapped (nodelete), so each keeps its zenoh runtime. That costs a fixed
+    number of threads per copy (documented), and must not crash."""
+    counts = cycles(version, 5, fresh=True)
+    per_copy = [b - a for a, b in zip(counts, counts[1:])]
+    # measured: 6 or 7 threads per copy (zenoh's runtimes; +-1 pooled blocking thread)
+    assert all(0 < d <= 10 for d in per_copy), counts
+
+
+# ---------------------------------------------------------------- security
+
+
+def write(path, text):
+    path.write_text(textwrap.dedent(text))
+    return str(path)
+
+
+def driver_config(tmp_path, name, user=None, password=None, ca=None):
+    auth = ""
+    if user:
+        auth = f'auth: {{ usrpwd: {{ user: "{user}", password: "{password}" }} }},'
+    tls = f'link: {{ tls: {{ root_ca_certificate: "{ca}" }} }},' if ca else ""
+    return write(tmp_path / name, f"{{ transport: {{ {auth} {tls} }} }}")
+
+
+def try_init(version, port, config, proto="tcp"):
+    p = Plant(version)
+    p.enter_init()
+    p.set(zenoh_mode="drive", zenoh_connect=endpoint(port, proto), zenoh_config=config, rig_timeout=1.0)
+    t0 = time.monotonic()
+    try:
+        p.exit_init()
+        ok = True
+    except Exception:
+        ok = False
+    elapsed = time.monotonic() - t0
+    errors = p.errors()
+    if ok:
+        p.step(DT)
+        p.fmu.terminate()
+    p.free()
+    return ok, elapsed, errors
+
+
+def test_a_rig_with_user_password_refuses_wrong_credentials(version, tmp_path):
+    dictionary = write(tmp_path / "users.txt", "driver:s3cret\ntwin:tw1n\n")
+    rig_conf = write(tmp_path / "rig.json5", f"""
+        {{ transport: {{ auth: {{ usrpwd: {{ user: "rig", password: "r1g", dictionary_file: "{dictionary}" }} }} }} }}
+    """)
+    port = free_port()
+    with Rig("--listen", endpoint(port), "--config", rig_conf):
+        ok, elapsed, errors = try_init(version, port, driver_config(tmp_path, "bad.json5", "driver", "wrong"))
+        assert not ok and elapsed < 6, (ok, elapsed)
+        assert "could not open a zenoh session" in errors
+        ok, _, errors = try_init(version, port, driver_config(tmp_path, "none.json5"))
+        assert not ok, "no credentials at all"
+        ok, _, errors = try_init(version, port, driver_config(tmp_path, "good.json5", "driver", "s3cret"))
+        assert ok, errors
+
+
+def make_certs(d):
+    def run(*args):
+        subprocess.run(["openssl", *args], check=True, capture_output=True, cwd=d)
+
+    for ca in ["ca", "other_ca"]:
+        run("req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", f"{ca}.key", "-out", f"{ca}.pem",
+            "-days", "2", "-subj", f"/CN={ca}")
+    run("req", "-newkey", "rsa:2048", "-nodes", "-keyout", "rig.key", "-out", "rig.csr", "-subj", "/CN=127.0.0.1")
+    (d / "ext.cnf").write_text("subjectAltName=IP:127.0.0.1\n")
+    run("x509", "-req", "-in", "rig.csr", "-CA", "ca.pem", "-CAkey", "ca.key", "-CAcreateserial", "-out", "rig.pem",
+        "-days", "2", "-extfile", "ext.cnf")
+
+
+def test_a_rig_that_requires_tls_refuses_plain_and_untrusted_drivers(version, tmp_path):
+    make_certs(tmp_path)
+    rig_conf = write(tmp_path / "rig.json5", f"""
+        {{ transport: {{ link: {{ tls: {{ listen_certificate: "{tmp_path / 'rig.pem'}", listen_private_key: "{tmp_path / 'rig.key'}" }} }} }} }}
+    """)
+    port = free_port()
+    with Rig("--listen", endpoint(port, "tls"), "--config", rig_conf):
+        ok, elapsed, errors = try_init(version, port, "", proto="tcp")
+        assert not ok and elapsed < 6, "plain TCP to a TLS rig"
+        ok, _, errors = try_init(version, port, driver_config(tmp_path, "other.json5", ca=tmp_path / "other_ca.pem"), "tls")
+        assert not ok, "a certificate from another CA"
+        ok, _, errors = try_init(version, port, driver_config(tmp_path, "good.json5", ca=tmp_path / "ca.pem"), "tls")
+        assert ok, errors
+
+
+ACL_RIG = """
+{{
+  transport: {{ auth: {{ usrpwd: {{ user: "rig", password: "r1g", dictionary_file: "{dictionary}" }} }} }},
+  access_control: {{
+    enabled: true,
+    default_permission: "deny",
+    rules: [
+      {{ id: "observe", permission: "allow", flows: ["ingress", "egress"],
+         messages: ["put", "declare_subscriber", "liveliness_token", "liveliness_query", "declare_liveliness_subscriber"],
+         key_exprs: ["tendonjoint/rig0/measured/**", "tendonjoint/rig0/twin/**", "tendonjoint/rig0/fault", "tendonjoint/rig0/alive/**"] }},
+      {{ id: "command", permission: "allow", flows: ["ingress", "egress"],
+         messages: ["put", "declare_subscriber"],
+         key_exprs: ["tendonjoint/rig0/cmd/tendon"] }},
+    ],
+    subjects: [
+      {{ id: "anyone", usernames: ["driver", "twin"] }},
+      {{ id: "driver", usernames: ["driver"] }},
+    ],
+    policies: [
+      {{ rules: ["observe"], subjects: ["anyone"] }},
+      {{ rules: ["command"], subjects: ["driver"] }},
+    ],
+  }},
+}}
+"""
+
+
+def test_acl_lets_only_the_driver_put_on_cmd_tendon(version, tmp_path):
+    dictionary = write(tmp_path / "users.txt", "driver:s3cret\ntwin:tw1n\n")
+    rig_conf = write(tmp_path / "rig.json5", ACL_RIG.format(dictionary=dictionary))
+    port = free_port()
+    with Rig("--listen", endpoint(port), "--config", rig_conf, "--rate", "200", "--json-summary") as rig:
+        stranger = session(connect=[endpoint(port)], config=driver_config(tmp_path, "twin.json5", "twin", "tw1n"))
+        try:
+            tendon = Collector(stranger, K["mtendon"])
+            # the twin user puts a command the rig must never apply
+            for k in range(50):
+                put(stranger, K["cmd"], {"seq": k, "t": k * 0.01, "h": [3e-3, 0.0, 0.0, 0.0]})
+                time.sleep(0.002)
+            assert tendon.wait_count(20, 5), "the twin user may observe"
+            # the driver's commands are applied
+            u = np.zeros(301, dtype=[("time", "f8"), ("h1", "f8"), ("h2", "f8"), ("h3", "f8"), ("h4", "f8")])
+            u["time"] = np.arange(301) * DT
+            u["h1"] = 1e-3
+            res = drive(version, port, 300, inputs=u,
+                        extra={"zenoh_config": driver_config(tmp_path, "driver.json5", "driver", "s3cret"), "realtime": True})
+            time.sleep(0.1)
+            hs = [x["h"][0] for x in tendon.snapshot()]
+        finally:
+            stranger.close()
+        out, _ = rig.stop()
+    assert 3e-3 not in hs, "a stranger moved the rig"
+    assert 1e-3 in hs, "the driver moves the rig"
+    assert res["meas_h1"][-1] == 1e-3
+    summary = json.loads(out.strip().splitlines()[-1])
+    assert summary["commands_received"] == 300, summary

@@ -1,0 +1,146 @@
+"""Helpers for the Zenoh bridge tests: loopback sessions that never scout, free ports, JSON samples,
+collectors and the virtual rig as a child process. Every wait is bounded."""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import zenoh
+
+ROOT = Path(__file__).resolve().parents[2]
+TARGET = Path(os.environ.get("CARGO_TARGET_DIR", Path.home() / ".cache/tendon-joint/target"))
+RIG_BIN = TARGET / "release" / "tendon-joint"
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def keys(rig: str = "rig0") -> dict[str, str]:
+    base = f"tendonjoint/{rig}"
+    return {
+        "cmd": f"{base}/cmd/tendon",
+        "mtendon": f"{base}/measured/tendon",
+        "mjoint": f"{base}/measured/joint",
+        "state": f"{base}/twin/state",
+        "residual": f"{base}/twin/residual",
+        "fault": f"{base}/fault",
+        "alive_rig": f"{base}/alive/rig",
+        "alive_driver": f"{base}/alive/driver",
+        "alive_twin": f"{base}/alive/twin",
+    }
+
+
+def session(listen: list[str] | None = None, connect: list[str] | None = None, config: str | None = None) -> zenoh.Session:
+    """A peer session on explicit endpoints, multicast and gossip scouting off."""
+    conf = zenoh.Config.from_file(config) if config else zenoh.Config()
+    conf.insert_json5("mode", '"peer"')
+    conf.insert_json5("listen/endpoints", json.dumps(listen or []))
+    conf.insert_json5("connect/endpoints", json.dumps(connect or []))
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    conf.insert_json5("scouting/gossip/enabled", "false")
+    return zenoh.open(conf)
+
+
+class Collector:
+    """Decoded JSON samples of one key, in arrival order (with arrival time)."""
+
+    def __init__(self, s: zenoh.Session, key: str):
+        self.items: list[dict] = []
+        self.arrivals: list[float] = []
+        self.lock = threading.Lock()
+        self.sub = s.declare_subscriber(key, self._on)
+
+    def _on(self, sample):
+        d = json.loads(bytes(sample.payload.to_bytes()).decode())
+        with self.lock:
+            self.items.append(d)
+            self.arrivals.append(time.monotonic())
+
+    def snapshot(self) -> list[dict]:
+        with self.lock:
+            return list(self.items)
+
+    def wait_count(self, n: int, timeout: float = 10.0) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            with self.lock:
+                if len(self.items) >= n:
+                    return True
+            time.sleep(0.005)
+        return False
+
+
+class Alive:
+    """Liveliness of one token key."""
+
+    def __init__(self, s: zenoh.Session, key: str):
+        self.alive = False
+        self.events: list[bool] = []
+        self.sub = s.liveliness().declare_subscriber(key, self._on, history=True)
+
+    def _on(self, sample):
+        self.alive = sample.kind == zenoh.SampleKind.PUT
+        self.events.append(self.alive)
+
+    def wait(self, value: bool = True, timeout: float = 10.0) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if self.alive == value:
+                return True
+            time.sleep(0.005)
+        return False
+
+
+def put(pub_or_session, key_or_payload, payload=None):
+    """Put a JSON payload through a publisher or a session."""
+    if payload is None:
+        pub_or_session.put(json.dumps(key_or_payload).encode(), encoding=zenoh.Encoding.APPLICATION_JSON)
+    else:
+        pub_or_session.put(key_or_payload, json.dumps(payload).encode(), encoding=zenoh.Encoding.APPLICATION_JSON)
+
+
+class Rig:
+    """`tendon-joint rig` as a child process, bounded by --duration and killed on exit."""
+
+    def __init__(self, *args: str, duration: float = 30.0):
+        if not RIG_BIN.is_file():
+            raise RuntimeError(f"{RIG_BIN} is missing: scripts/python-tests.sh builds it")
+        self.proc = subprocess.Popen(
+            [str(RIG_BIN), "rig", "--duration", str(duration), *args],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        self.ready_line = self.proc.stdout.readline()
+        if not self.ready_line:
+            err = self.proc.stderr.read()
+            raise RuntimeError(f"the rig exited before it was ready: {err}")
+
+    def stop(self) -> tuple[str, str]:
+        if self.proc.poll() is None:
+            self.proc.terminate()
+        try:
+            out, err = self.proc.communicate(timeout=10)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            out, err = self.proc.communicate()
+        return out, err
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.stop()
+
+
+def thread_count() -> int:
+    return len(os.listdir("/proc/self/task"))
