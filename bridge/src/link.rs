@@ -97,7 +97,11 @@ pub fn config(opts: &Options) -> Result<zenoh::Config, BridgeError> {
     if !opts.connect.is_empty() || opts.config_file.is_none() {
         set(&mut c, "connect/endpoints", json_list(&opts.connect))?;
     }
-    if !opts.listen.is_empty() || opts.config_file.is_none() {
+    // zenoh's peer default listens on every interface (tcp/[::]:0): only explicit endpoints here,
+    // the file's if it names some, else none
+    let default_listen = zenoh::Config::default().get_json("listen/endpoints").ok();
+    let file_listen = c.get_json("listen/endpoints").ok();
+    if !opts.listen.is_empty() || opts.config_file.is_none() || file_listen == default_listen {
         set(&mut c, "listen/endpoints", json_list(&opts.listen))?;
     }
     let ms = opts.timeout.as_millis().max(1) as i64;
@@ -464,11 +468,51 @@ mod tests {
             ..Options::default()
         })
         .unwrap();
-        let json = format!("{c}");
-        assert!(json.contains("\"multicast\":{\"enabled\":false"), "{json}");
-        assert!(json.contains("\"gossip\":{\"enabled\":false"), "{json}");
-        assert!(json.contains("tcp/127.0.0.1:7447"), "{json}");
-        assert_eq!(parse_endpoints(" tcp/a:1, tcp/b:2 ,,"), ["tcp/a:1", "tcp/b:2"]);
+        let json: serde_json::Value = serde_json::from_str(&format!("{c}")).unwrap();
+        assert_eq!(json["scouting"]["multicast"]["enabled"], false);
+        assert_eq!(json["scouting"]["gossip"]["enabled"], false);
+        assert_eq!(json["connect"]["endpoints"][0], "tcp/127.0.0.1:7447");
+        assert_eq!(json["listen"]["endpoints"], serde_json::json!([]));
+        assert_eq!(json["connect"]["exit_on_failure"], true);
+        assert_eq!(
+            parse_endpoints(" tcp/a:1, tcp/b:2 ,,"),
+            ["tcp/a:1", "tcp/b:2"]
+        );
+    }
+
+    #[test]
+    fn a_config_file_without_listeners_does_not_listen_everywhere() {
+        let dir = std::env::temp_dir().join(format!("tj-bridge-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("auth.json5");
+        std::fs::write(
+            &path,
+            r#"{ transport: { auth: { usrpwd: { user: "u", password: "p" } } } }"#,
+        )
+        .unwrap();
+        let c = config(&Options {
+            config_file: Some(path.clone()),
+            connect: vec!["tcp/127.0.0.1:7447".into()],
+            ..Options::default()
+        })
+        .unwrap();
+        // zenoh's default would listen on every interface; the bridge listens nowhere instead
+        assert_eq!(c.get_json("listen/endpoints").unwrap(), "[]");
+        std::fs::write(
+            &path,
+            r#"{ listen: { endpoints: ["tcp/127.0.0.1:17447"] } }"#,
+        )
+        .unwrap();
+        let c = config(&Options {
+            config_file: Some(path),
+            ..Options::default()
+        })
+        .unwrap();
+        assert!(c
+            .get_json("listen/endpoints")
+            .unwrap()
+            .contains("tcp/127.0.0.1:17447"));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
@@ -478,6 +522,9 @@ mod tests {
             ..Options::default()
         })
         .unwrap_err();
-        assert!(e.0.contains("zenoh_config = /nonexistent/zenoh.json5"), "{e}");
+        assert!(
+            e.0.contains("zenoh_config = /nonexistent/zenoh.json5"),
+            "{e}"
+        );
     }
 }

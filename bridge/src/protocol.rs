@@ -171,7 +171,10 @@ pub trait Payload: Serialize + DeserializeOwned {
     fn numbers(&self) -> Vec<(&'static str, f64)>;
 }
 
-fn named<const N: usize>(name: &'static [&'static str; N], x: &[f64; N]) -> Vec<(&'static str, f64)> {
+fn named<const N: usize>(
+    name: &'static [&'static str; N],
+    x: &[f64; N],
+) -> Vec<(&'static str, f64)> {
     name.iter().copied().zip(x.iter().copied()).collect()
 }
 
@@ -234,7 +237,10 @@ impl Payload for Residual {
     }
     fn numbers(&self) -> Vec<(&'static str, f64)> {
         let mut v = vec![("t", self.t), ("angle", self.angle)];
-        v.extend(named(&["dtheta[0]", "dtheta[1]", "dtheta[2]"], &self.dtheta));
+        v.extend(named(
+            &["dtheta[0]", "dtheta[1]", "dtheta[2]"],
+            &self.dtheta,
+        ));
         v
     }
 }
@@ -318,7 +324,8 @@ mod tests {
     #[test]
     fn decode_is_strict_about_lengths_and_numbers() {
         let k = "tendonjoint/rig0/cmd/tendon";
-        let ok: TendonSample = decode(k, br#"{"seq":3,"t":0.5,"h":[0,1e-3,0,0],"extra":1}"#).unwrap();
+        let ok: TendonSample =
+            decode(k, br#"{"seq":3,"t":0.5,"h":[0,1e-3,0,0],"extra":1}"#).unwrap();
         assert_eq!(ok.seq, 3);
         assert_eq!(ok.h[1], 1e-3);
         for bad in [
@@ -331,7 +338,11 @@ mod tests {
             b"not json",
             b"\xff\xfe",
         ] {
-            assert!(decode::<TendonSample>(k, bad).is_err(), "{:?}", String::from_utf8_lossy(bad));
+            assert!(
+                decode::<TendonSample>(k, bad).is_err(),
+                "{:?}",
+                String::from_utf8_lossy(bad)
+            );
         }
     }
 

@@ -12,8 +12,8 @@ use modeldescription::{
     table_of, Causality, ModelKind, Role, Start, Table, VarType, Variable, N_EVENT_INDICATORS,
     N_STATES,
 };
-use std::ffi::{c_char, CString};
 use nalgebra::{Quaternion, UnitQuaternion};
+use std::ffi::{c_char, CString};
 use tendon_joint::{Inputs, Model, Params, State, Vec3};
 
 /// Which standard the instance was created through.
@@ -862,9 +862,8 @@ impl Instance {
         let mut out = Vec::with_capacity(vrs.len());
         for &vr in vrs {
             let (i, v) = self.variable(vr, VarType::String)?;
-            let c = CString::new(self.strings[i].as_str()).map_err(|_| {
-                FmuError::error(format!("{} contains a NUL character", v.name))
-            })?;
+            let c = CString::new(self.strings[i].as_str())
+                .map_err(|_| FmuError::error(format!("{} contains a NUL character", v.name)))?;
             out.push(c);
         }
         self.string_out = out;

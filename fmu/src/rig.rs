@@ -213,7 +213,8 @@ mod live {
                         .subscribe(&session, &keys.measured_joint)
                         .map_err(bridge_err)?,
                 );
-                link.alive = Some(Liveliness::watch(&session, &keys.alive_rig).map_err(bridge_err)?);
+                link.alive =
+                    Some(Liveliness::watch(&session, &keys.alive_rig).map_err(bridge_err)?);
                 match s.mode {
                     ZenohMode::Drive => {
                         link.cmd = Some(
@@ -483,8 +484,7 @@ mod live {
                 // wait for a sample at or after the step's end (then every sample before it is
                 // known) or for a restart
                 let ready = |q: &VecDeque<TendonSample>| {
-                    q.iter().any(|s| s.t >= target - TIME_EPS)
-                        || q.front().is_some_and(restarted)
+                    q.iter().any(|s| s.t >= target - TIME_EPS) || q.front().is_some_and(restarted)
                 };
                 waited_out = !self.tendon.wait_for(self.timeout, ready);
                 match self.tendon.front() {
@@ -513,8 +513,9 @@ mod live {
                 );
                 self.note_wait(end, &why);
             } else if self.waiting {
-                self.notes
-                    .push(format!("shadow: measured/tendon samples are back at t = {end} s"));
+                self.notes.push(format!(
+                    "shadow: measured/tendon samples are back at t = {end} s"
+                ));
                 self.waiting = false;
             }
             // samples before the step's end take effect within it; one at the end takes effect

@@ -415,20 +415,35 @@ fn open_loop_library() -> Vec<([f64; 3], Vec<f64>)> {
 const T_MIN: f64 = 5.0;
 const SEED: u64 = 0;
 
-/// Visual servo through the importer. `servo_meas`: the servo inputs the tracker's
-/// theta_meas1..3 go to (`THETA_MEAS` when wired right). Samples: plant theta1..3, servo h1..4.
-fn servo_cosim(major: u8, servo_meas: &[&str], points: usize) -> Vec<Vec<f64>> {
+/// Visual servo through the importer, the tracker's `latency` (s) given. `servo_meas`: the servo
+/// inputs the tracker's theta_meas1..3 go to (`THETA_MEAS` when wired right). `t_meas`: also wire
+/// the tracker's `t_capture` to the servo's `t_meas` (frame-triggered servo; without it the servo
+/// samples on its own clock). Samples: plant theta1..3, servo h1..4.
+fn servo_cosim(
+    major: u8,
+    servo_meas: &[&str],
+    latency: f64,
+    t_meas: bool,
+    points: usize,
+) -> Vec<Vec<f64>> {
     let sc = scenario();
     let mut m = Master::new(vec![
         ("plant", load(major, ModelKind::Plant, &[])),
         (
             "tracker",
-            load(major, ModelKind::Tracker, &[("seed", SEED as f64)]),
+            load(
+                major,
+                ModelKind::Tracker,
+                &[("seed", SEED as f64), ("latency", latency)],
+            ),
         ),
         ("servo", load(major, ModelKind::Servo, &[("t_min", T_MIN)])),
     ]);
     m.wire(("plant", &Q), ("tracker", &Q));
     m.wire(("tracker", &THETA_MEAS), ("servo", servo_meas));
+    if t_meas {
+        m.wire(("tracker", &["t_capture"]), ("servo", &["t_meas"]));
+    }
     m.wire(("reference", &THETA_REF), ("servo", &THETA_REF));
     m.wire(("servo", &H), ("plant", &H));
     m.probe(("plant", &THETA));
@@ -437,13 +452,18 @@ fn servo_cosim(major: u8, servo_meas: &[&str], points: usize) -> Vec<Vec<f64>> {
 }
 
 /// The library's visual-servo loop (`control::run_visual_servo`) with the FMUs' defaults: the
-/// paper's gains and tracker, t_min = 5 N, seed 0, plant = controller model = the prototype.
-fn servo_library() -> Vec<([f64; 3], Vec<f64>)> {
+/// paper's gains and tracker (with this `latency`, s), t_min = 5 N, seed 0, plant = controller
+/// model = the prototype.
+fn servo_library(latency: f64) -> Vec<([f64; 3], Vec<f64>)> {
     let model = Model::prototype();
     let sc = scenario();
     let ol = OpenLoop::new(T_MIN, Distribution::MinPretension).unwrap();
     let mut servo = VisualServo::new(ServoGains::paper(), ol, 4).unwrap();
-    let mut tracker = OpticalTracker::new(TrackerSpec::paper(), SEED).unwrap();
+    let spec = TrackerSpec {
+        latency,
+        ..TrackerSpec::paper()
+    };
+    let mut tracker = OpticalTracker::new(spec, SEED).unwrap();
     run_visual_servo(
         &model,
         &model,
@@ -478,13 +498,15 @@ fn worst(cosim: &[Vec<f64>], lib: &[([f64; 3], Vec<f64>)]) -> (f64, f64) {
 /// Agreement required of a correctly wired co-simulation. Each FMU runs the library's own code
 /// (the plant `Model::step`, the controllers `tendon_joint::control`) on the same f64 inputs, at
 /// the same instants, in the same order, and get/set pass f64 values unchanged: the loops are
-/// expected to agree to round-off (measured: exactly 0 in both FMI versions). The bounds leave
+/// expected to agree to round-off (measured: exactly 0 in both FMI versions, except 1.2e-15 rad
+/// and 6.5e-18 m with 20 ms tracker latency, where the loop limit-cycles). The bounds leave
 /// room for a different but equivalent floating-point evaluation order (e.g. a compiler
 /// reassociating sums) accumulated over 400 steps, the bounds of the direct-FFI test this replaces
 /// (1e-12 rad on theta there, with 1e-15 m on h): orders of magnitude below any wiring or
 /// sampling error. A mis-wired variant is asserted to differ by more than 1e-4 rad (measured:
 /// 0.24 rad with h1 and h2 swapped, 0.032 rad with t_obs1 and t_obs2 swapped, 0.78 rad with
-/// theta_meas1 and theta_meas2 swapped; setting the delayed tensions after reading the controller,
+/// theta_meas1 and theta_meas2 swapped, 0.079 rad with 5 ms or 20 ms tracker latency and no
+/// t_capture -> t_meas wire; setting the delayed tensions after reading the controller,
 /// one extra step of delay, gave 0.040 rad), and a
 /// servo sample taken one step early or late would shift h by a sizeable part of the servo's
 /// correction (up to 2e-4 m in this run).
@@ -563,9 +585,19 @@ fn load_compensation_matches_the_library(major: u8) {
 }
 
 fn servo_loop_matches_the_library(major: u8) {
-    let lib = servo_library();
+    let lib = servo_library(0.0);
     let what = format!("FMI {major}.0 visual servo");
-    assert_agrees(&what, &servo_cosim(major, &THETA_MEAS, lib.len()), &lib);
+    assert_agrees(
+        &what,
+        &servo_cosim(major, &THETA_MEAS, 0.0, false, lib.len()),
+        &lib,
+    );
+    // with latency 0, the frame-triggered servo (t_capture -> t_meas) is the same loop
+    assert_agrees(
+        &format!("{what}, t_capture -> t_meas"),
+        &servo_cosim(major, &THETA_MEAS, 0.0, true, lib.len()),
+        &lib,
+    );
     // the servo would now matter: its h differs from the plain open-loop command
     let (_, servo_effect) = worst(
         &lib.iter()
@@ -577,7 +609,46 @@ fn servo_loop_matches_the_library(major: u8) {
     assert!(servo_effect > 1e-6, "the servo should correct the command");
     // theta_meas1 and theta_meas2 swapped at the servo
     let wrong = ["theta_meas2", "theta_meas1", "theta_meas3"];
-    assert_miswired_differs(&what, &servo_cosim(major, &wrong, lib.len()), &lib);
+    assert_miswired_differs(
+        &what,
+        &servo_cosim(major, &wrong, 0.0, false, lib.len()),
+        &lib,
+    );
+}
+
+/// Tracker latencies (s) of the latency tests: 5 ms (the loop still converges) and 20 ms (where
+/// the paper's gains start to limit-cycle, tracker.rs), neither a multiple of the frame period.
+const LATENCIES: [f64; 2] = [0.005, 0.02];
+
+/// With latency, the frame-triggered servo (the tracker's `t_capture` wired to the servo's
+/// `t_meas`) is the library's loop: each frame updates the servo in the step it is delivered,
+/// against the reference at its capture time. The servo on its own clock (no `t_meas` wire, the
+/// wiring before `t_meas` existed) compares each frame, one frame period late, with the current
+/// reference: a different loop, which must be told apart.
+fn servo_loop_with_latency_matches_the_library(major: u8) {
+    for latency in LATENCIES {
+        let lib = servo_library(latency);
+        let what = format!("FMI {major}.0 visual servo, latency {} ms", latency * 1e3);
+        assert_agrees(
+            &what,
+            &servo_cosim(major, &THETA_MEAS, latency, true, lib.len()),
+            &lib,
+        );
+        // the latency matters: the library's loop differs from the one without latency
+        let (effect, _) = worst(
+            &lib.iter()
+                .map(|(t, h)| t.iter().chain(h).copied().collect())
+                .collect::<Vec<Vec<f64>>>(),
+            &servo_library(0.0),
+        );
+        println!("{what}: latency changes theta by up to {effect:e} rad");
+        assert!(effect > 1e-4, "the latency should change the loop");
+        assert_miswired_differs(
+            &format!("{what}, without t_meas"),
+            &servo_cosim(major, &THETA_MEAS, latency, false, lib.len()),
+            &lib,
+        );
+    }
 }
 
 #[test]
@@ -608,4 +679,14 @@ fn fmi2_tracker_servo_and_plant_match_the_library_visual_servo() {
 #[test]
 fn fmi3_tracker_servo_and_plant_match_the_library_visual_servo() {
     servo_loop_matches_the_library(3);
+}
+
+#[test]
+fn fmi2_tracker_with_latency_servo_and_plant_match_the_library_visual_servo() {
+    servo_loop_with_latency_matches_the_library(2);
+}
+
+#[test]
+fn fmi3_tracker_with_latency_servo_and_plant_match_the_library_visual_servo() {
+    servo_loop_with_latency_matches_the_library(3);
 }

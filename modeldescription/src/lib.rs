@@ -1105,7 +1105,10 @@ fn rig_bridge(b: &mut Builder) {
             Some("rad"),
             Some("deg"),
             None,
-            format!("Rig bridge: theta{} of the latest measured/joint sample (0 before the first)", i + 1),
+            format!(
+                "Rig bridge: theta{} of the latest measured/joint sample (0 before the first)",
+                i + 1
+            ),
         );
     }
     for k in 0..N_TENDONS {
@@ -1117,7 +1120,10 @@ fn rig_bridge(b: &mut Builder) {
             Some("m"),
             Some("mm"),
             None,
-            format!("Rig bridge: h{} of the latest measured/tendon sample (0 before the first)", k + 1),
+            format!(
+                "Rig bridge: h{} of the latest measured/tendon sample (0 before the first)",
+                k + 1
+            ),
         )
         .nominal = Some(1e-3);
     }

@@ -534,6 +534,12 @@ mod tests {
                 assert_eq!(f(&type_attrs["start"]).to_bits(), x.to_bits(), "{}", v.name)
             }
             Some(Start::Boolean(b)) => assert_eq!(type_attrs["start"], b.to_string()),
+            // FMI 2.0: a start attribute; FMI 3.0 writes a <Start value=..> child instead
+            Some(Start::String(x)) => {
+                if let Some(s) = type_attrs.get("start") {
+                    assert_eq!(s, x, "{}", v.name)
+                }
+            }
             None => assert!(!type_attrs.contains_key("start"), "{}", v.name),
         }
         // Inputs, parameters need a start value; calculated variables must not have one.
@@ -630,10 +636,10 @@ mod tests {
             let ty = &el[i + 1];
             assert_eq!(
                 ty.name,
-                if v.var_type == VarType::Real {
-                    "Real"
-                } else {
-                    "Boolean"
+                match v.var_type {
+                    VarType::Real => "Real",
+                    VarType::Boolean => "Boolean",
+                    VarType::String => "String",
                 }
             );
             check_variable(v, &e.attrs, &ty.attrs);
@@ -744,10 +750,10 @@ mod tests {
         for (e, v) in vars.iter().zip(t.variables()) {
             assert_eq!(
                 e.name,
-                if v.var_type == VarType::Real {
-                    "Float64"
-                } else {
-                    "Boolean"
+                match v.var_type {
+                    VarType::Real => "Float64",
+                    VarType::Boolean => "Boolean",
+                    VarType::String => "String",
                 }
             );
             check_variable(v, &e.attrs, &e.attrs);

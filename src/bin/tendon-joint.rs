@@ -15,6 +15,11 @@ use tendon_joint::statics::{
 };
 use tendon_joint::{Layout, Method, Model, Params, Tolerance, Vec3};
 
+/// `rig`, `twin` and `bench-zenoh`: the rig bridge's programs (issue #6).
+#[cfg(feature = "zenoh")]
+#[path = "zenoh/mod.rs"]
+mod services;
+
 const EXAMPLES: &str = "\
 Examples:
   tendon-joint layout                         the built-in prototype layout and its workspace
@@ -28,7 +33,10 @@ Examples:
   tendon-joint workspace --plot ws.png        force-closure workspace, tilt cone and tilt maps
   tendon-joint workspace --tension 1 50 --gravity   wrench-feasible workspace
   tendon-joint layout optimize --seed 3 --out best.toml   design a layout, then use --layout best.toml
-  tendon-joint sensitivity --error 0.001      trajectory error for 1 mm layout errors";
+  tendon-joint sensitivity --error 0.001      trajectory error for 1 mm layout errors
+  tendon-joint rig                            a virtual rig on tcp/127.0.0.1:7447 (zenoh)
+  tendon-joint twin --fmu dist/2.0/TendonJoint.fmu   the FMU shadowing that rig
+  tendon-joint bench-zenoh --seconds 10       loopback latency at 1 kHz, as JSON";
 
 /// Tendon-driven spherical joint: kinematics, statics and dynamics of the paper's 3-DOF joint.
 ///
@@ -100,6 +108,19 @@ enum Command {
         #[arg(long, default_value_t = 1e-5)]
         atol: f64,
     },
+    /// A virtual rig on zenoh: follows cmd/tendon with the prototype's imperfections (friction,
+    /// tracker noise, layout errors), publishes measured/tendon and measured/joint, and guards
+    /// itself like a real rig (watchdog, position and rate limits, malformed input).
+    #[cfg(feature = "zenoh")]
+    Rig(services::rig::RigArgs),
+    /// Run an FMU in shadow mode as a service (it follows the rig's measured/tendon and publishes
+    /// twin/state and twin/residual); print a summary of the residuals on exit (--json).
+    #[cfg(feature = "zenoh")]
+    Twin(services::twin::TwinArgs),
+    /// Loopback latency at 1 kHz: cmd/tendon -> measured/joint (an in-process lockstep rig) and
+    /// measured/tendon -> twin/state (an FMU in shadow mode); prints JSON.
+    #[cfg(feature = "zenoh")]
+    BenchZenoh(services::bench::BenchArgs),
 }
 
 #[derive(Subcommand)]
@@ -609,6 +630,12 @@ fn run(cli: Cli) -> Result<(), String> {
             });
             print_value(&out, cli.json);
         }
+        #[cfg(feature = "zenoh")]
+        Command::Rig(args) => services::rig::main(&args, layout)?,
+        #[cfg(feature = "zenoh")]
+        Command::Twin(args) => services::twin::main(&args, cli.json)?,
+        #[cfg(feature = "zenoh")]
+        Command::BenchZenoh(args) => services::bench::main(&args)?,
         Command::Bench { repeat, rtol, atol } => {
             let model = Model::new(Params {
                 tolerance: Tolerance {

@@ -8,13 +8,18 @@ inputs held:
       (with load compensation, Kg > 0: plant.t1..4 of the previous step -> controller.t_obs1..4)
 * visual servo:  TendonJoint -> OpticalTracker -> TendonJointServo -> TendonJoint
       plant.q_w..q_z -> tracker.q_w..q_z;  tracker.theta_meas1..3 -> servo.theta_meas1..3;
-      theta_ref(t) -> servo.theta_ref1..3;  servo.h1..4 -> plant.h1..4
+      tracker.t_capture -> servo.t_meas;  theta_ref(t) -> servo.theta_ref1..3;
+      servo.h1..4 -> plant.h1..4
+      (the t_capture -> t_meas wire makes the servo update once per new frame against the reference
+      at the frame's capture time, the library's loop for any tracker latency; without it the servo
+      samples on its own clock, the same loop only for latency 0)
 
 At each communication point the master sets inputs and reads outputs in data-flow order (the
 plant's orientation does not depend on its inputs at the same instant, so there is no algebraic
 loop), records the plant's outputs, then steps every FMU. This is the order of the library's own
 loops (`tendon_joint::scenario::run`, `tendon_joint::control::run_visual_servo`), which the tests
-compare with (dist/paper_sine_library.csv, dist/servo_loop_library.csv).
+compare with (dist/paper_sine_library.csv, dist/servo_loop_library.csv,
+dist/servo_loop_latency_library.csv).
 
 Run directly for a quick look:  .venv/bin/python tests/python/cosim.py [2.0|3.0]
 """
@@ -79,22 +84,26 @@ def open_loop(version: str, duration: float, dt: float = 1e-3, reference=paper_s
 
 
 def servo_loop(version: str, duration: float, dt: float = 1e-3, reference=paper_sine,
-               seed: float = 0.0) -> np.ndarray:
-    """Tracker + servo + plant. Rows: t, theta1..3, h1..4, theta_meas1..3."""
+               seed: float = 0.0, latency: float = 0.0, t_meas: bool = True) -> np.ndarray:
+    """Tracker (with this latency, s) + servo + plant. `t_meas`: wire tracker.t_capture ->
+    servo.t_meas (False: the servo on its own clock). Rows: t, theta1..3, h1..4, theta_meas1..3,
+    t_capture."""
     plant = Plant(version, name="plant")
     tracker = Plant(version, name="tracker", model="OpticalTracker")
     servo = Plant(version, name="servo", model="TendonJointServo")
     rows = []
     try:
-        _init([plant, tracker, servo], {tracker: {"seed": seed}})
+        _init([plant, tracker, servo], {tracker: {"seed": seed, "latency": latency}})
         for k in range(round(duration / dt)):
             t = k * dt
             tracker.set(**dict(zip(Q, plant.get(*Q))))
-            meas = tracker.get(*THETA_MEAS)
+            *meas, t_capture = tracker.get(*THETA_MEAS, "t_capture")
             servo.set(**dict(zip(THETA_REF, reference(t))), **dict(zip(THETA_MEAS, meas)))
+            if t_meas:
+                servo.set(t_meas=t_capture)
             h = servo.get(*H)
             plant.set(**dict(zip(H, h)))
-            rows.append([t, *plant.get(*THETA), *h, *meas])
+            rows.append([t, *plant.get(*THETA), *h, *meas, t_capture])
             for f in (plant, tracker, servo):
                 f.step(dt)
     finally:

@@ -82,6 +82,40 @@ def test_servo_tracker_and_plant_agree_with_the_library_visual_servo(version):
     assert 35 <= changes <= 40, changes
 
 
+# The tracker latency of dist/servo_loop_latency_library.csv (written by `cargo xtask dist`).
+LATENCY = 0.02
+
+
+def test_servo_with_tracker_latency_agrees_with_the_library(version):
+    """With a 20 ms tracker latency, tracker -> servo -> plant with tracker.t_capture -> servo.t_meas
+    equals control::run_visual_servo (dist/servo_loop_latency_library.csv); without that wire the
+    servo samples on its own clock and the loop differs."""
+    path = DIST / "servo_loop_latency_library.csv"
+    if not path.is_file():
+        pytest.fail(f"{path} is missing: run `cargo xtask dist`")
+    lib = np.genfromtxt(path, delimiter=",", names=True)
+    sv = cosim.servo_loop(version, 2.0, latency=LATENCY)
+    n = len(sv)
+    assert n == len(lib) == 2000
+    for j in range(3):
+        np.testing.assert_allclose(sv[:, 1 + j], lib[f"theta{j + 1}"], rtol=0, atol=1e-9)
+    for j in range(4):
+        np.testing.assert_allclose(sv[:, 4 + j], lib[f"h{j + 1}"], rtol=0, atol=1e-12)
+    # the frames show the pose LATENCY earlier: the first arrives at t = LATENCY, captured at 0;
+    # before it, t_capture is one frame period (50 ms) before the start time
+    t, t_capture = sv[:, 0], sv[:, 11]
+    first = np.argmax(t_capture >= 0.0)
+    assert abs(t[first] - LATENCY) < 1e-9
+    assert np.all(t_capture[:first] == -0.05)
+    assert np.all(np.abs(sv[:first, 8:11]) == 0.0)
+    assert np.all(t_capture <= t - LATENCY + 1e-9)
+    # the latency matters, and the old wiring (no t_meas) is a different loop
+    no_latency = np.genfromtxt(DIST / "servo_loop_library.csv", delimiter=",", names=True)
+    assert np.abs(lib["theta1"] - no_latency["theta1"]).max() > 1e-4
+    old = cosim.servo_loop(version, 2.0, latency=LATENCY, t_meas=False)
+    assert np.abs(old[:, 1] - lib["theta1"]).max() > 1e-4
+
+
 def test_tracker_seed_changes_the_noise(version):
     a = cosim.servo_loop(version, 0.2, seed=0.0)
     b = cosim.servo_loop(version, 0.2, seed=1.0)

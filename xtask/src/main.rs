@@ -128,7 +128,7 @@ fn paper_sine_library_csv() -> Result<String, String> {
 /// The servo loop of the Python co-simulation test (tests/python/test_controllers.py), run by
 /// the library itself (`control::run_visual_servo`): paper sine reference, 2 s at 1 ms, the
 /// library's default servo gains, t_min = 5 N, the paper's tracker with seed 0.
-fn servo_loop_library_csv() -> Result<String, String> {
+fn servo_loop_library_csv(latency: f64) -> Result<String, String> {
     use tendon_joint::control::{
         run_visual_servo, Distribution, OpenLoop, OpticalTracker, ServoGains, TrackerSpec,
         VisualServo,
@@ -139,7 +139,11 @@ fn servo_loop_library_csv() -> Result<String, String> {
     let ol = OpenLoop::new(5.0, Distribution::MinPretension).map_err(|e| e.to_string())?;
     let mut servo =
         VisualServo::new(ServoGains::paper(), ol, model.n_tendons()).map_err(|e| e.to_string())?;
-    let mut tracker = OpticalTracker::new(TrackerSpec::paper(), 0).map_err(|e| e.to_string())?;
+    let spec = TrackerSpec {
+        latency,
+        ..TrackerSpec::paper()
+    };
+    let mut tracker = OpticalTracker::new(spec, 0).map_err(|e| e.to_string())?;
     let reference = |t: f64| sc.reference.theta(t);
     let samples = run_visual_servo(
         &model,
@@ -219,8 +223,12 @@ fn dist() -> Result<(), String> {
         println!("wrote {} and {}", p2.display(), p3.display());
     }
     let servo_csv = dist.join("servo_loop_library.csv");
-    std::fs::write(&servo_csv, servo_loop_library_csv()?)
+    std::fs::write(&servo_csv, servo_loop_library_csv(0.0)?)
         .map_err(|e| format!("{}: {e}", servo_csv.display()))?;
+    // the same loop with 20 ms of tracker latency (the servo FMU wired t_capture -> t_meas)
+    let latency_csv = dist.join("servo_loop_latency_library.csv");
+    std::fs::write(&latency_csv, servo_loop_library_csv(0.02)?)
+        .map_err(|e| format!("{}: {e}", latency_csv.display()))?;
     println!("wrote {}", p2.display());
     println!("wrote {}", p3.display());
     println!("wrote {}", csv.display());

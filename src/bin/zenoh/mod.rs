@@ -1,0 +1,63 @@
+//! The stand-alone programs of the rig bridge (issue #6, contracts.md section 5), behind the
+//! `zenoh` feature: `tendon-joint rig` (a virtual rig), `tendon-joint twin` (an FMU in shadow
+//! mode as a service) and `tendon-joint bench-zenoh` (loopback latency).
+
+pub mod bench;
+pub mod fmu;
+pub mod rig;
+pub mod twin;
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, OnceLock};
+use std::time::Duration;
+use tendon_joint_bridge::link::parse_endpoints;
+use tendon_joint_bridge::{NodeMode, Options};
+
+/// The stop flag of the long-running services, raised by Ctrl-C (SIGINT).
+pub fn interrupt_flag() -> Arc<AtomicBool> {
+    static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();
+    FLAG.get_or_init(|| {
+        let flag = Arc::new(AtomicBool::new(false));
+        let f = flag.clone();
+        if let Err(e) = ctrlc::set_handler(move || f.store(true, Ordering::SeqCst)) {
+            eprintln!("warning: no Ctrl-C handler ({e}); stop with --duration");
+        }
+        flag
+    })
+    .clone()
+}
+
+/// Session options: peer mode, explicit endpoints, scouting off (the bridge's `open` forces it).
+pub fn session_options(
+    connect: &str,
+    listen: &str,
+    config: &Option<PathBuf>,
+    timeout: Duration,
+) -> Options {
+    Options {
+        mode: NodeMode::Peer,
+        connect: parse_endpoints(connect),
+        listen: parse_endpoints(listen),
+        config_file: config.clone(),
+        timeout,
+    }
+}
+
+/// A port on 127.0.0.1 that was free a moment ago.
+pub fn free_port() -> Result<u16, String> {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map(|a| a.port())
+        .map_err(|e| format!("no free port on 127.0.0.1: {e}"))
+}
+
+/// Percentiles of `v` (sorted in place): p50, p99, max; `None` when empty.
+pub fn percentiles(v: &mut [f64]) -> Option<(f64, f64, f64)> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let at = |p: f64| v[((v.len() - 1) as f64 * p).round() as usize];
+    Some((at(0.5), at(0.99), v[v.len() - 1]))
+}
