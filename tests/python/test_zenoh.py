@@ -571,3 +571,52 @@ def test_acl_lets_only_the_driver_put_on_cmd_tendon(version, tmp_path):
     assert res["meas_h1"][-1] == 1e-3
     summary = json.loads(out.strip().splitlines()[-1])
     assert summary["commands_received"] == 300, summary
+
+
+# ---------------------------------------------------------------- the twin service
+
+
+def twin_against_rig(rig_args: list[str], seconds: float = 2.0) -> dict:
+    """`tendon-joint twin` shadows a virtual rig that a Python driver steers with the paper's sine."""
+    from zenoh_util import RIG_BIN
+
+    port = free_port()
+    u = sine(int(seconds * 1000))
+    with Rig("--listen", endpoint(port), "--rate", "1000", "--no-tracker-noise", "--mu-s", "0", "--mu-k", "0",
+             *rig_args, duration=30):
+        twin = subprocess.Popen([str(RIG_BIN), "twin", "--fmu", str(fmu_path("2.0")), "--connect", endpoint(port),
+                                 "--duration", str(seconds + 1.5), "--json"],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        s = session(connect=[endpoint(port)])
+        try:
+            # peers do not forward between other peers, so the twin's token is not visible here
+            # (both talk to the rig only): give the twin time to open its session
+            time.sleep(1.0)
+            assert twin.poll() is None, twin.stderr.read()
+            pub = s.declare_publisher(K["cmd"], congestion_control=zenoh.CongestionControl.BLOCK)
+            t0 = time.monotonic()
+            for k in range(len(u)):
+                put(pub, {"seq": k, "t": k * DT, "h": [float(u[f"h{j}"][k]) for j in range(1, 5)]})
+                delay = t0 + (k + 1) * DT - time.monotonic()
+                if delay > 0:
+                    time.sleep(delay)
+            out, err = twin.communicate(timeout=30)
+        finally:
+            s.close()
+            if twin.poll() is None:
+                twin.kill()
+    assert twin.returncode == 0, err[-2000:]
+    return json.loads(out)
+
+
+def test_the_twin_service_follows_the_rig_and_sees_its_layout_error():
+    exact = twin_against_rig([])
+    off = twin_against_rig(["--layout-error", "0.001", "--seed", "3"])
+    for summary in (exact, off):
+        assert summary["error"] is None, summary
+        assert summary["fresh_steps"] > 1500, summary
+        assert summary["rig_not_alive_steps"] == 0, summary
+    rms = lambda s: max(a["rms"] for a in s["residual"])  # noqa: E731
+    # the same model on both sides: the residual is timing only; a 1 mm layout error shows
+    assert rms(exact) < math.radians(0.2), exact
+    assert rms(off) > 3 * rms(exact), (rms(off), rms(exact))
