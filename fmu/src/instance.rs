@@ -186,6 +186,16 @@ pub struct Instance {
     measured: Measured,
 }
 
+/// The value-reference and value counts of a get/set call must agree.
+fn same_length(vrs: usize, values: usize, what: &str) -> FmuResult {
+    if vrs == values {
+        return Ok(());
+    }
+    Err(FmuError::error(format!(
+        "{vrs} value references but {what}{values} values"
+    )))
+}
+
 fn start_strings(t: &Table) -> Vec<String> {
     t.variables()
         .iter()
@@ -796,13 +806,7 @@ impl Instance {
 
     /// Set Real (Float64) variables. All values are checked before any is stored.
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> FmuResult {
-        if vrs.len() != values.len() {
-            return Err(FmuError::error(format!(
-                "{} value references but {} values",
-                vrs.len(),
-                values.len()
-            )));
-        }
+        same_length(vrs.len(), values.len(), "")?;
         let mut changes = Vec::with_capacity(vrs.len());
         for (&vr, &x) in vrs.iter().zip(values) {
             let (i, v) = self.variable(vr, VarType::Real)?;
@@ -815,13 +819,7 @@ impl Instance {
 
     /// Set Boolean variables.
     pub fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> FmuResult {
-        if vrs.len() != values.len() {
-            return Err(FmuError::error(format!(
-                "{} value references but {} values",
-                vrs.len(),
-                values.len()
-            )));
-        }
+        same_length(vrs.len(), values.len(), "")?;
         let mut changes = Vec::with_capacity(vrs.len());
         for (&vr, &b) in vrs.iter().zip(values) {
             let (i, v) = self.variable(vr, VarType::Boolean)?;
@@ -834,13 +832,7 @@ impl Instance {
     /// Set String variables (the bridge's parameters). All values are checked before any is
     /// stored.
     pub fn set_string(&mut self, vrs: &[u32], values: &[String]) -> FmuResult {
-        if vrs.len() != values.len() {
-            return Err(FmuError::error(format!(
-                "{} value references but {} values",
-                vrs.len(),
-                values.len()
-            )));
-        }
+        same_length(vrs.len(), values.len(), "")?;
         let mut changes = Vec::with_capacity(vrs.len());
         for (&vr, x) in vrs.iter().zip(values) {
             let (i, v) = self.variable(vr, VarType::String)?;
@@ -915,13 +907,7 @@ impl Instance {
 
     /// Get Real (Float64) variables.
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> FmuResult {
-        if vrs.len() != out.len() {
-            return Err(FmuError::error(format!(
-                "{} value references but room for {} values",
-                vrs.len(),
-                out.len()
-            )));
-        }
+        same_length(vrs.len(), out.len(), "room for ")?;
         self.require_readable()?;
         if self.kind() != ModelKind::Plant {
             return self.get_real_core(vrs, out);
@@ -1015,13 +1001,7 @@ impl Instance {
 
     /// Get Boolean variables.
     pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [bool]) -> FmuResult {
-        if vrs.len() != out.len() {
-            return Err(FmuError::error(format!(
-                "{} value references but room for {} values",
-                vrs.len(),
-                out.len()
-            )));
-        }
+        same_length(vrs.len(), out.len(), "room for ")?;
         self.require_readable()?;
         for (k, &vr) in vrs.iter().enumerate() {
             let (i, v) = self.variable(vr, VarType::Boolean)?;
