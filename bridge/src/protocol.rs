@@ -171,6 +171,24 @@ pub trait Payload: Serialize + DeserializeOwned {
     fn numbers(&self) -> Vec<(&'static str, f64)>;
 }
 
+/// `Payload` of a sample struct with `seq` and `t`; the closure lists its numbers by name.
+macro_rules! payload {
+    ($ty:ty, |$p:ident| $numbers:block) => {
+        impl Payload for $ty {
+            fn seq(&self) -> u64 {
+                self.seq
+            }
+            fn time(&self) -> f64 {
+                self.t
+            }
+            fn numbers(&self) -> Vec<(&'static str, f64)> {
+                let $p = self;
+                $numbers
+            }
+        }
+    };
+}
+
 fn named<const N: usize>(
     name: &'static [&'static str; N],
     x: &[f64; N],
@@ -178,84 +196,39 @@ fn named<const N: usize>(
     name.iter().copied().zip(x.iter().copied()).collect()
 }
 
-impl Payload for TendonSample {
-    fn seq(&self) -> u64 {
-        self.seq
-    }
-    fn time(&self) -> f64 {
-        self.t
-    }
-    fn numbers(&self) -> Vec<(&'static str, f64)> {
-        let mut v = vec![("t", self.t)];
-        v.extend(named(&["h[0]", "h[1]", "h[2]", "h[3]"], &self.h));
-        v
-    }
-}
+payload!(TendonSample, |p| {
+    let mut v = vec![("t", p.t)];
+    v.extend(named(&["h[0]", "h[1]", "h[2]", "h[3]"], &p.h));
+    v
+});
 
-impl Payload for JointSample {
-    fn seq(&self) -> u64 {
-        self.seq
-    }
-    fn time(&self) -> f64 {
-        self.t
-    }
-    fn numbers(&self) -> Vec<(&'static str, f64)> {
-        let mut v = vec![("t", self.t)];
-        v.extend(named(&["q[0]", "q[1]", "q[2]", "q[3]"], &self.q));
-        v.extend(named(&["theta[0]", "theta[1]", "theta[2]"], &self.theta));
-        v
-    }
-}
+payload!(JointSample, |p| {
+    let mut v = vec![("t", p.t)];
+    v.extend(named(&["q[0]", "q[1]", "q[2]", "q[3]"], &p.q));
+    v.extend(named(&["theta[0]", "theta[1]", "theta[2]"], &p.theta));
+    v
+});
 
-impl Payload for TwinState {
-    fn seq(&self) -> u64 {
-        self.seq
-    }
-    fn time(&self) -> f64 {
-        self.t
-    }
-    fn numbers(&self) -> Vec<(&'static str, f64)> {
-        let mut v = vec![("t", self.t)];
-        v.extend(named(&["theta[0]", "theta[1]", "theta[2]"], &self.theta));
-        v.extend(named(&["omega[0]", "omega[1]", "omega[2]"], &self.omega));
-        v.extend(named(&["q[0]", "q[1]", "q[2]", "q[3]"], &self.q));
-        v.extend(named(
-            &["tension[0]", "tension[1]", "tension[2]", "tension[3]"],
-            &self.tension,
-        ));
-        v.extend(named(&["L[0]", "L[1]", "L[2]", "L[3]"], &self.arc_length));
-        v
-    }
-}
+payload!(TwinState, |p| {
+    let mut v = vec![("t", p.t)];
+    v.extend(named(&["theta[0]", "theta[1]", "theta[2]"], &p.theta));
+    v.extend(named(&["omega[0]", "omega[1]", "omega[2]"], &p.omega));
+    v.extend(named(&["q[0]", "q[1]", "q[2]", "q[3]"], &p.q));
+    v.extend(named(
+        &["tension[0]", "tension[1]", "tension[2]", "tension[3]"],
+        &p.tension,
+    ));
+    v.extend(named(&["L[0]", "L[1]", "L[2]", "L[3]"], &p.arc_length));
+    v
+});
 
-impl Payload for Residual {
-    fn seq(&self) -> u64 {
-        self.seq
-    }
-    fn time(&self) -> f64 {
-        self.t
-    }
-    fn numbers(&self) -> Vec<(&'static str, f64)> {
-        let mut v = vec![("t", self.t), ("angle", self.angle)];
-        v.extend(named(
-            &["dtheta[0]", "dtheta[1]", "dtheta[2]"],
-            &self.dtheta,
-        ));
-        v
-    }
-}
+payload!(Residual, |p| {
+    let mut v = vec![("t", p.t), ("angle", p.angle)];
+    v.extend(named(&["dtheta[0]", "dtheta[1]", "dtheta[2]"], &p.dtheta));
+    v
+});
 
-impl Payload for Fault {
-    fn seq(&self) -> u64 {
-        self.seq
-    }
-    fn time(&self) -> f64 {
-        self.t
-    }
-    fn numbers(&self) -> Vec<(&'static str, f64)> {
-        vec![("t", self.t)]
-    }
-}
+payload!(Fault, |p| { vec![("t", p.t)] });
 
 fn check_finite<T: Payload>(key: &str, p: &T) -> Result<(), Malformed> {
     for (name, x) in p.numbers() {
