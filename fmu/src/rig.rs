@@ -17,7 +17,7 @@
 //! (fmu/build.rs): an importer's dlclose leaves it mapped instead of unmapping running code.
 
 use crate::instance::{FmuError, FmuResult};
-use tendon_joint::{Inputs, Model, State};
+use tendon_joint::{Inputs, Model, Outputs, State};
 
 /// The bridge mode, from the `zenoh_mode` parameter.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -260,7 +260,7 @@ mod live {
 
         /// The rig's latest measurements.
         pub fn measured(&self) -> Measured {
-            let j = self.joint_latest();
+            let j = self.joint.latest();
             let t = self.tendon.latest();
             let newest = [j.as_ref().map(|x| x.1), t.as_ref().map(|x| x.1)]
                 .into_iter()
@@ -281,10 +281,6 @@ mod live {
                 age: newest.elapsed().as_secs_f64(),
                 alive: self.alive.as_ref().map(|a| a.alive()).unwrap_or(false),
             }
-        }
-
-        fn joint_latest(&self) -> Option<(JointSample, Instant)> {
-            self.joint.latest()
         }
 
         /// One doStep from t by dt.
@@ -352,7 +348,7 @@ mod live {
             inputs: &Inputs,
             to: f64,
             step: Option<(f64, f64)>,
-        ) -> FmuResult {
+        ) -> FmuResult<Outputs> {
             let d = match step {
                 Some((t, dt)) if sim.time == t => dt,
                 _ => to - sim.time,
@@ -370,7 +366,7 @@ mod live {
                 self.history.pop_front();
             }
             self.history.push_back((sim.time, o.theta, o.q));
-            Ok(())
+            Ok(o)
         }
 
         fn publish_residual(&mut self, j: &JointSample, theta: [f64; 3], q: [f64; 4]) -> FmuResult {
@@ -439,12 +435,11 @@ mod live {
             dt: f64,
         ) -> FmuResult {
             let to = t + dt;
-            self.advance(model, sim, inputs, to, Some((t, dt)))?;
-            self.publish_state(model, sim, inputs)
+            let o = self.advance(model, sim, inputs, to, Some((t, dt)))?;
+            self.publish_state(sim, &o)
         }
 
-        fn publish_state(&mut self, model: &Model, sim: &State, inputs: &Inputs) -> FmuResult {
-            let o = model.outputs(sim, inputs);
+        fn publish_state(&mut self, sim: &State, o: &Outputs) -> FmuResult {
             let t = self.rig_time(sim.time);
             let omega = [o.omega[0], o.omega[1], o.omega[2]];
             let tension: [f64; 4] = std::array::from_fn(|k| o.tensions[k]);
@@ -530,8 +525,8 @@ mod live {
                 self.hold = Some(s);
             }
             self.compare_joints_until(model, sim, inputs, end, (t, dt))?;
-            self.advance(model, sim, inputs, end, Some((t, dt)))?;
-            self.publish_state(model, sim, inputs)
+            let o = self.advance(model, sim, inputs, end, Some((t, dt)))?;
+            self.publish_state(sim, &o)
         }
 
         /// Residuals for the pending joint samples at FMU times up to `until`: at the sample's
@@ -555,8 +550,7 @@ mod live {
                     // at the step's end: integrate exactly the step, as without the split
                     let end = step.0 + step.1;
                     let whole = ((at - end).abs() <= TIME_EPS).then_some(step);
-                    self.advance(model, sim, inputs, at, whole)?;
-                    let o = model.outputs(sim, inputs);
+                    let o = self.advance(model, sim, inputs, at, whole)?;
                     self.publish_residual(&j, o.theta, o.q)?;
                 } else if let Some((theta, q)) = self.prediction_near(at) {
                     self.publish_residual(&j, theta, q)?;
