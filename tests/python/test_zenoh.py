@@ -257,7 +257,8 @@ def test_malformed_measurements_crash_nobody(version):
 
         g = threading.Thread(target=garbage, daemon=True)
         g.start()
-        res = drive(version, port, 300)
+        # paced to the wall clock: valid samples (every 2 ms) surely arrive within the 0.3 s run
+        res = drive(version, port, 300, extra={"realtime": True})
         stop.set()
         g.join(5)
     finally:
