@@ -187,9 +187,10 @@ pub const STICK_SCAN: f64 = 1e-3;
 /// Bisection steps for the breakaway direction with an anisotropic inertia.
 const BREAKAWAY_ITERATIONS: usize = 60;
 
-/// A sliding step that the error control would shorten below this (s) ends the slide when the
-/// stick condition holds there (the velocity is then tiny; see [`Model::step`] with friction).
-pub const STICK_SNAP_STEP: f64 = 1e-7;
+/// While sliding, a step of length h is taken with RODAS4 instead of DOPRI5 when
+/// `h mu_k r N |J^-1| > FRICTION_STIFF |omega|`: DOPRI5's stability interval on the negative real
+/// axis ends near 3.3, so beyond it the friction's stiffness, not the accuracy, would set the step.
+pub const FRICTION_STIFF: f64 = 1.0;
 
 /// Maximum accepted + rejected internal steps in one call of [`Model::step`].
 pub const MAX_INTERNAL_STEPS: u32 = 10_000_000;
@@ -476,6 +477,20 @@ impl Model {
     /// `dphi = 2 vec(dq * conj(q)) / |q|^2` (the rotation ignores |q|); everything else analytically
     /// (dq/dq = 0.5 L(omega), dq/domega, damping and the gyroscopic term).
     fn jacobian(&self, y: &Y, f0: &Y, drives: &Drives, tau_ext: &Vec3) -> [[f64; 7]; 7] {
+        self.jacobian_of(y, f0, |yp| self.rhs(yp, drives, tau_ext), None)
+    }
+
+    /// The Jacobian of a right-hand side `f` that differs from [`Model::rhs`] only by a torque
+    /// depending on q (differenced through `f`) and, optionally, `dtau_domega`, the derivative of
+    /// that torque by omega (N.m.s, F), added to the analytic damping and gyroscopic terms.
+    #[inline(always)]
+    fn jacobian_of<F: Fn(&Y) -> Y>(
+        &self,
+        y: &Y,
+        f0: &Y,
+        f: F,
+        dtau_domega: Option<Mat3>,
+    ) -> [[f64; 7]; 7] {
         let mut jac = [[0.0; 7]; 7];
         let (w, qv) = (y[0], Vec3::new(y[1], y[2], y[3]));
         let mut g = Mat3::zeros(); // d(domega)/dphi, phi a small rotation in F
@@ -493,7 +508,7 @@ impl Model {
                 y[5],
                 y[6],
             ];
-            let fp = self.rhs(&yp, drives, tau_ext);
+            let fp = f(&yp);
             for i in 0..3 {
                 g[(i, j)] = (fp[4 + i] - f0[4 + i]) / SQRT_EPS;
             }
@@ -533,6 +548,9 @@ impl Model {
         let mut dtau = -Mat3::from_diagonal(&p.damping);
         if p.gyroscopic {
             dtau -= omega.cross_matrix() * jf - (jf * omega).cross_matrix();
+        }
+        if let Some(extra) = dtau_domega {
+            dtau += extra;
         }
         let dw = jf_inv * dtau;
         for j in 0..3 {
@@ -586,23 +604,28 @@ impl Model {
                     let f0 = self.rhs(&y, drives, tau);
                     let jac = self.jacobian(&y, &f0, drives, tau);
                     rep.evaluations += 4;
-                    let mut ft = [0.0; 7];
-                    if E::VARYING {
-                        // df/dt by a forward difference in time (the signal moves the drives)
-                        let d = ((tt + 1e-6) - tt).max(f64::MIN_POSITIVE);
-                        e.set(self, tt + d, drives, tau);
-                        let fp = self.rhs(&y, drives, tau);
-                        rep.evaluations += 1;
-                        for i in 0..7 {
-                            ft[i] = (fp[i] - f0[i]) / d;
-                        }
-                    }
+                    let f = |y: &Y, d: &Drives, tq: &Vec3| self.rhs(y, d, tq);
+                    let ft = self.time_derivative(&f, e, tt, &y, &f0, drives, tau, &mut rep);
                     let p = (jac, f0, ft);
                     point = Some(p);
                     p
                 }
             };
-            let step = self.rodas_step(e, t0 + t, &y, &f0, &jac, &ft, hs, drives, tau, &tol);
+            let f = |y: &Y, d: &Drives, tq: &Vec3| self.rhs(y, d, tq);
+            let step = self.rodas_step(
+                &f,
+                None,
+                e,
+                t0 + t,
+                &y,
+                &f0,
+                &jac,
+                &ft,
+                hs,
+                drives,
+                tau,
+                &tol,
+            );
             rep.evaluations += 5;
             match step {
                 Some((y_new, err)) if err <= 1.0 => {
@@ -643,11 +666,41 @@ impl Model {
         Ok((y, proposal, rep))
     }
 
+    /// `df/dt` at `y` and absolute time `tt` (with `f0 = f(y)` there), by a forward difference in
+    /// time: the signal moves the drives. Zero for held inputs.
+    #[allow(clippy::too_many_arguments)]
+    fn time_derivative<E: Excite, F: Fn(&Y, &Drives, &Vec3) -> Y>(
+        &self,
+        rhs: &F,
+        e: &E,
+        tt: f64,
+        y: &Y,
+        f0: &Y,
+        drives: &mut Drives,
+        tau: &mut Vec3,
+        rep: &mut StepReport,
+    ) -> Y {
+        let mut ft = [0.0; 7];
+        if E::VARYING {
+            let d = ((tt + 1e-6) - tt).max(f64::MIN_POSITIVE);
+            e.set(self, tt + d, drives, tau);
+            let fp = rhs(y, drives, tau);
+            rep.evaluations += 1;
+            for i in 0..7 {
+                ft[i] = (fp[i] - f0[i]) / d;
+            }
+            e.set(self, tt, drives, tau);
+        }
+        ft
+    }
+
     /// One RODAS4 step of size `h` from `y` at absolute time `t`: the new state and the scaled RMS
     /// norm of the embedded error; `None` when `I/(h gamma) - J` is singular.
     #[allow(clippy::too_many_arguments, clippy::excessive_precision)]
-    fn rodas_step<E: Excite>(
+    fn rodas_step<E: Excite, F: Fn(&Y, &Drives, &Vec3) -> Y>(
         &self,
+        rhs: &F,
+        filter: Option<&Mat3>,
         e: &E,
         t: f64,
         y: &Y,
@@ -705,36 +758,52 @@ impl Model {
         let u1 = lu.solve(comb7(|i| f0[i] + h * D[0] * ft[i]));
         let y2 = comb7(|i| y[i] + A21 * u1[i]);
         at(C[0], drives, tau_ext);
-        let f = self.rhs(&y2, drives, tau_ext);
+        let f = rhs(&y2, drives, tau_ext);
         let u2 = lu.solve(comb7(|i| f[i] + hi * C21 * u1[i] + h * D[1] * ft[i]));
         let y3 = comb7(|i| y[i] + A31 * u1[i] + A32 * u2[i]);
         at(C[1], drives, tau_ext);
-        let f = self.rhs(&y3, drives, tau_ext);
+        let f = rhs(&y3, drives, tau_ext);
         let u3 = lu.solve(comb7(|i| {
             f[i] + hi * (C31 * u1[i] + C32 * u2[i]) + h * D[2] * ft[i]
         }));
         let y4 = comb7(|i| y[i] + A41 * u1[i] + A42 * u2[i] + A43 * u3[i]);
         at(C[2], drives, tau_ext);
-        let f = self.rhs(&y4, drives, tau_ext);
+        let f = rhs(&y4, drives, tau_ext);
         let u4 = lu.solve(comb7(|i| {
             f[i] + hi * (C41 * u1[i] + C42 * u2[i] + C43 * u3[i]) + h * D[3] * ft[i]
         }));
         let y5 = comb7(|i| y[i] + A51 * u1[i] + A52 * u2[i] + A53 * u3[i] + A54 * u4[i]);
         at(1.0, drives, tau_ext);
-        let f = self.rhs(&y5, drives, tau_ext);
+        let f = rhs(&y5, drives, tau_ext);
         let u5 = lu.solve(comb7(|i| {
             f[i] + hi * (C51 * u1[i] + C52 * u2[i] + C53 * u3[i] + C54 * u4[i])
         }));
         let y6 = comb7(|i| y5[i] + u5[i]);
-        let f = self.rhs(&y6, drives, tau_ext);
+        let f = rhs(&y6, drives, tau_ext);
         let u6 = lu.solve(comb7(|i| {
             f[i] + hi * (C61 * u1[i] + C62 * u2[i] + C63 * u3[i] + C64 * u4[i] + C65 * u5[i])
         }));
         let yn = comb7(|i| y6[i] + u6[i]);
+        // with `filter = Some(S)`, S the stiff part of d(domega)/d(omega), the error estimate is
+        // (I - h gamma S)^-1 u6 on omega (Hairer & Wanner II, section IV.8, eq. 8.20, used there
+        // for RADAU5): a stiff, non-oscillating component's transient, which the method damps and
+        // the embedded solution does not, is not counted as error
+        let mut est = u6;
+        if let Some(s) = filter {
+            let m = Mat3::identity() - s * (h * GAMMA);
+            if let Some(v) = m
+                .try_inverse()
+                .map(|mi| mi * Vec3::new(u6[4], u6[5], u6[6]))
+            {
+                est[4] = v.x;
+                est[5] = v.y;
+                est[6] = v.z;
+            }
+        }
         let mut acc = 0.0;
         for i in 0..7 {
             let sc = tol.atol + tol.rtol * y[i].abs().max(yn[i].abs());
-            acc += (u6[i] / sc) * (u6[i] / sc);
+            acc += (est[i] / sc) * (est[i] / sc);
         }
         let err = (acc / 7.0).sqrt();
         if yn.iter().all(|v| v.is_finite()) {
@@ -799,6 +868,38 @@ impl Model {
                 }
             })
             .collect())
+    }
+
+    /// The Jacobian of [`Model::rhs_friction`] at a sliding state y (`k = f(y)`, `d0 =
+    /// omega/|omega|`), and its stiff part `S = J_F^-1 d(tau_f)/d(omega)` (1/s), with
+    /// `d(tau_f)/d(omega) = -(mu_k r N / |omega|) (I - d0 d0^T)`; N's dependence on the pose is
+    /// differenced through f.
+    fn friction_jacobian(
+        &self,
+        y: &Y,
+        k: &Y,
+        d0: &Vec3,
+        drives: &Drives,
+        tau_ext: &Vec3,
+    ) -> ([[f64; 7]; 7], Mat3) {
+        let speed = Vec3::new(y[4], y[5], y[6]).norm();
+        let dtau =
+            (Mat3::identity() - d0 * d0.transpose()) * (-self.kinetic_friction(y, drives) / speed);
+        let jac = self.jacobian_of(
+            y,
+            k,
+            |yp| self.rhs_friction(yp, drives, tau_ext, d0),
+            Some(dtau),
+        );
+        let rm = rotation_matrix(y);
+        (jac, rm * self.inertia_inv * rm.transpose() * dtau)
+    }
+
+    /// The kinetic friction torque's magnitude `mu_k r N` (N.m) at `y`.
+    #[inline(always)]
+    fn kinetic_friction(&self, y: &Y, drives: &Drives) -> f64 {
+        let (_, force) = self.tendon_torque_force(&rotation_matrix(y), drives);
+        self.params.friction.mu_kinetic * self.params.layout.radius() * force.norm()
     }
 
     /// The static friction bound `mu_s r N` (N.m) at orientation q and inputs (0 without friction).
@@ -901,21 +1002,29 @@ impl Model {
     }
 
     /// The integrator with ball-socket dry friction ([`Friction`](crate::model::Friction), contract
-    /// section 3 `tau_f`; paper section III.A): DOPRI5 (whatever [`crate::Tolerance::method`] says)
-    /// with event location, a documented choice: the stick/slip switches are events, and between
-    /// them the sliding dynamics are smooth.
+    /// section 3 `tau_f`; paper section III.A), whatever [`crate::Tolerance::method`] says, with
+    /// event location, a documented choice: the stick/slip switches are events, and between them
+    /// the sliding dynamics are smooth.
     ///
-    /// The mode is read from the state: `omega == 0` exactly is stuck. While stuck, q and omega stay
-    /// exactly as they are as long as `|tau_o| <= mu_s r N` (`tau_o = A t + tau_ext + tau_g`, the torque of everything but friction at rest); with held
-    /// inputs that holds for the whole call, with a signal the condition is checked every
-    /// [`STICK_SCAN`] and the breakaway time bisected. On breakaway the joint slides along
-    /// `tau_o / |tau_o|`. While sliding, a step whose end velocity no longer points along the
-    /// step's starting direction (`omega . d0 <= 0`) contains the stop: the step length where
-    /// `omega . d0 = 0` is found by the Illinois method, the state there is taken with omega set to
-    /// exactly 0 (which only removes kinetic energy), and the stick test decides what follows.
-    /// Near a stop the 3-D friction direction `omega/|omega|` turns ever faster; when the error
-    /// control asks for a step below [`STICK_SNAP_STEP`] and the stick condition holds, omega is
-    /// set to 0 there too.
+    /// The mode is read from the state: `omega == 0` exactly is stuck. While stuck, q and omega
+    /// stay exactly as they are as long as `|tau_o| <= mu_s r N` (`tau_o = A t + tau_ext + tau_g`,
+    /// the torque of everything but friction at rest); with held inputs that holds for the whole
+    /// call, with a signal the condition is checked every [`STICK_SCAN`] and the breakaway time
+    /// bisected. On breakaway the joint slides along the direction in which omega grows. While
+    /// sliding, a step whose end velocity no longer points along the step's starting direction
+    /// (`omega . d0 <= 0`) contains the stop: the step length where `omega . d0 = 0` is found by
+    /// the Illinois method (re-taking the step from its start with the same method), the state
+    /// there is taken with omega set to exactly 0 (which only removes kinetic energy), and the
+    /// stick test decides what follows.
+    ///
+    /// Sliding makes the equations stiff: omega's components across its direction relax at about
+    /// `lambda = mu_k r N / (J |omega|)` (the friction torque `-mu_k r N omega/|omega|` turns omega
+    /// towards the driving torque), which grows without bound as the joint slows and would hold
+    /// DOPRI5 to steps of about `3.3 / lambda`. Where `h lambda` exceeds [`FRICTION_STIFF`], the
+    /// step is taken by RODAS4 with the friction's `d(tau_f)/d(omega) = -(mu_k r N / |omega|)
+    /// (I - d d^T)` in its Jacobian (q differenced through the friction right-hand side, which
+    /// carries N's dependence on the pose), and its error estimate filtered on omega by
+    /// `(I - h gamma S)^-1` (S the friction's part of `d(domega)/d(omega)`); elsewhere by DOPRI5.
     #[allow(clippy::too_many_arguments)]
     fn integrate_friction<E: Excite>(
         &self,
@@ -936,6 +1045,12 @@ impl Model {
         // the derivative at y, the sliding direction it was evaluated with, and whether the
         // step starts from rest
         let mut k1: Option<(Y, Vec3, bool)> = None;
+        // the RODAS4 Jacobian and df/dt at the current point, while the friction is stiff there
+        let mut point: Option<([[f64; 7]; 7], Y, Mat3)> = None;
+        let mut fk_est: Option<f64> = None;
+        // the first accepted step, when the call's first attempt was rejected
+        let mut first: Option<f64> = None;
+        let mut attempts = 0u32;
         while t < dt {
             let (k, d0, from_rest) = match k1 {
                 Some(k) => k,
@@ -1005,45 +1120,90 @@ impl Model {
             let last = h >= remaining * (1.0 - 1e-12);
             let hs = if last { remaining } else { h };
             let f = |y: &Y, d: &Drives, tq: &Vec3| self.rhs_friction(y, d, tq, &d0);
-            let (y_new, k7, err) = self.dopri_step(&f, e, t0 + t, &y, &k, hs, drives, tau, &tol);
-            rep.evaluations += 6;
-            if !err.is_finite() {
-                return Err(StepError::StepTooSmall {
-                    time: t0 + t,
-                    step: hs,
+            // Sliding slowly, omega's components across d0 relax at a rate of about
+            // lambda = mu_k r N / (J |omega|), which grows without bound as the joint slows and
+            // would hold DOPRI5 to steps of about 3.3 / lambda: take a RODAS4 step with the
+            // friction in its Jacobian where h lambda exceeds [`FRICTION_STIFF`].
+            if point.is_none() && !from_rest {
+                let speed = Vec3::new(y[4], y[5], y[6]).norm();
+                // N changes little within a call: the test uses the first value of the call
+                let fk_call = *fk_est.get_or_insert_with(|| {
+                    rep.evaluations += 1;
+                    self.kinetic_friction(&y, drives)
                 });
+                if fk_call * self.inertia_inv.norm() * hs > FRICTION_STIFF * speed {
+                    let (jac, stiff_part) = self.friction_jacobian(&y, &k, &d0, drives, tau);
+                    rep.evaluations += 4;
+                    let ft = self.time_derivative(&f, e, t0 + t, &y, &k, drives, tau, &mut rep);
+                    point = Some((jac, ft, stiff_part));
+                }
             }
+            let (y_new, k7, err) = match &point {
+                Some((jac, ft, stiff_part)) => {
+                    let step = self.rodas_step(
+                        &f,
+                        Some(stiff_part),
+                        e,
+                        t0 + t,
+                        &y,
+                        &k,
+                        jac,
+                        ft,
+                        hs,
+                        drives,
+                        tau,
+                        &tol,
+                    );
+                    rep.evaluations += 5;
+                    match step {
+                        Some((yn, err)) => (yn, None, err),
+                        None => (y, None, f64::INFINITY),
+                    }
+                }
+                None => {
+                    let (yn, k7, err) =
+                        self.dopri_step(&f, e, t0 + t, &y, &k, hs, drives, tau, &tol);
+                    rep.evaluations += 6;
+                    if !err.is_finite() {
+                        return Err(StepError::StepTooSmall {
+                            time: t0 + t,
+                            step: hs,
+                        });
+                    }
+                    (yn, Some(k7), err)
+                }
+            };
+            let stiff = point.is_some();
             let g1 = d0.dot(&Vec3::new(y_new[4], y_new[5], y_new[6]));
+            attempts += 1;
+            if err <= 1.0 && attempts > 1 && first.is_none() {
+                first = Some(hs);
+            }
             if err <= 1.0 && g1 > 0.0 {
-                let fac = (0.9 * err.max(1e-10).powf(-0.7 / 5.0) * err_prev.powf(0.4 / 5.0))
-                    .clamp(0.2, 5.0);
+                let fac = if stiff {
+                    (0.9 * err.max(1e-10).powf(-0.25)).clamp(0.2, 6.0)
+                } else {
+                    (0.9 * err.max(1e-10).powf(-0.7 / 5.0) * err_prev.powf(0.4 / 5.0))
+                        .clamp(0.2, 5.0)
+                };
                 err_prev = err.max(1e-4);
                 proposal = hs * fac;
                 t = if last { dt } else { t + hs };
                 y = y_new;
+                point = None;
                 let omega = Vec3::new(y[4], y[5], y[6]);
-                // FSAL: k7 used omega/|omega| (it points along d0), the next step's direction
-                k1 = Some((k7, omega / omega.norm(), false));
+                // FSAL after DOPRI5: k7 used omega/|omega| (it points along d0), the next step's
+                // direction
+                k1 = k7.map(|k7| (k7, omega / omega.norm(), false));
                 rep.accepted += 1;
                 if last && hs < h {
                     proposal = proposal.max(h);
                 }
                 h = proposal;
-                if hs < STICK_SNAP_STEP && !last {
-                    // see the rejection branch: a creeping slide where the stick condition holds
-                    // is a stop
-                    rep.evaluations += 1;
-                    if self.breakaway(&y, drives, tau).is_none() {
-                        y[4] = 0.0;
-                        y[5] = 0.0;
-                        y[6] = 0.0;
-                        k1 = None;
-                        h = h.max(STICK_SNAP_STEP);
-                    }
-                }
             } else if err <= 1.0 && !from_rest {
                 // the velocity reached zero within the step: locate the stop (Illinois on
-                // g(s) = omega(s) . d0, g(0) = |omega_0| > 0 >= g(hs))
+                // g(s) = omega(s) . d0, g(0) = |omega_0| > 0 >= g(hs)), re-taking the step from y
+                // with the same method
                 let (mut a, mut ga) = (0.0, d0.dot(&Vec3::new(y[4], y[5], y[6])));
                 let (mut b, mut gb, mut yb) = (hs, g1, y_new);
                 let mut side = 0;
@@ -1055,8 +1215,33 @@ impl Model {
                     if !(s > a && s < b) {
                         s = 0.5 * (a + b);
                     }
-                    let (ys, _, _) = self.dopri_step(&f, e, t0 + t, &y, &k, s, drives, tau, &tol);
-                    rep.evaluations += 6;
+                    let ys = match &point {
+                        Some((jac, ft, stiff_part)) => {
+                            rep.evaluations += 5;
+                            match self.rodas_step(
+                                &f,
+                                Some(stiff_part),
+                                e,
+                                t0 + t,
+                                &y,
+                                &k,
+                                jac,
+                                ft,
+                                s,
+                                drives,
+                                tau,
+                                &tol,
+                            ) {
+                                Some((ys, _)) => ys,
+                                None => break,
+                            }
+                        }
+                        None => {
+                            rep.evaluations += 6;
+                            self.dopri_step(&f, e, t0 + t, &y, &k, s, drives, tau, &tol)
+                                .0
+                        }
+                    };
                     let gs = d0.dot(&Vec3::new(ys[4], ys[5], ys[6]));
                     if gs > 0.0 {
                         a = s;
@@ -1081,6 +1266,7 @@ impl Model {
                 y[6] = 0.0;
                 t = if last && b == hs { dt } else { t + b };
                 k1 = None;
+                point = None;
                 rep.accepted += 1;
             } else {
                 // error too large, or a start from rest that turned back within the step
@@ -1090,23 +1276,16 @@ impl Model {
                 }
                 let fac = if err <= 1.0 {
                     0.5
+                } else if stiff {
+                    if err.is_finite() {
+                        (0.9 * err.powf(-0.25)).clamp(0.1, 0.5)
+                    } else {
+                        0.1
+                    }
                 } else {
                     (0.9 * err.powf(-0.2)).clamp(0.1, 1.0)
                 };
                 h = hs * fac;
-                if h < STICK_SNAP_STEP && !from_rest {
-                    // creeping at a tiny velocity, where the friction direction omega/|omega|
-                    // turns on a time scale |omega| J / (mu_k r N) far below any useful step: if
-                    // the stick condition holds here, this is the stop
-                    rep.evaluations += 1;
-                    if self.breakaway(&y, drives, tau).is_none() {
-                        y[4] = 0.0;
-                        y[5] = 0.0;
-                        y[6] = 0.0;
-                        k1 = None;
-                        h = proposal.max(STICK_SNAP_STEP);
-                    }
-                }
             }
             if rep.accepted + rep.rejected > MAX_INTERNAL_STEPS
                 || h < 1e-14 * (1.0 + (t0 + t).abs())
@@ -1117,6 +1296,9 @@ impl Model {
                 });
             }
         }
+        // the next call starts where this one's first step was accepted: with held inputs it begins
+        // with the same kind of jump
+        let proposal = first.map_or(proposal, |f| proposal.min(2.0 * f));
         Ok((y, proposal, rep))
     }
 
@@ -1564,6 +1746,49 @@ mod tests {
     }
 
     #[test]
+    fn friction_jacobian_matches_central_differences() {
+        let m = Model::new(Params {
+            friction: crate::Friction {
+                mu_static: 0.6,
+                mu_kinetic: 0.5,
+            },
+            ..Params::prototype()
+        })
+        .unwrap();
+        let (s, inputs) = slack_case(&m);
+        let mut inputs = inputs;
+        inputs.h[0] += 1e-3;
+        let drives = m.drives(&inputs).unwrap();
+        let mut y = pack(&s);
+        // sliding slowly, where the friction direction is stiffest
+        y[4..].copy_from_slice(&[0.002, -0.01, 0.004]);
+        let d0 = Vec3::new(y[4], y[5], y[6]).normalize();
+        let f = |y: &Y| m.rhs_friction(y, &drives, &inputs.tau_ext, &d0);
+        let (jac, stiff) = m.friction_jacobian(&y, &f(&y), &d0, &drives, &inputs.tau_ext);
+        assert!(
+            stiff.norm() > 1e4,
+            "the friction is stiff here: |S| = {}",
+            stiff.norm()
+        );
+        for j in 0..7 {
+            let d = if j < 4 { 1e-6 } else { 1e-7 };
+            let (mut yp, mut ym) = (y, y);
+            yp[j] += d;
+            ym[j] -= d;
+            let (fp, fm) = (f(&yp), f(&ym));
+            for i in 0..7 {
+                let fd = (fp[i] - fm[i]) / (2.0 * d);
+                let scale = if i < 4 { 1.0 } else { 1e4 };
+                assert!(
+                    (jac[i][j] - fd).abs() <= 1e-4 * (fd.abs() + scale),
+                    "J[{i}][{j}] = {} vs {fd}",
+                    jac[i][j]
+                );
+            }
+        }
+    }
+
+    #[test]
     fn rodas_matches_dopri_reference_through_slack_transitions() {
         let reference = model(Method::Dopri5, 1e-12, 1e-14);
         let (s0, inputs) = slack_case(&reference);
@@ -1631,6 +1856,8 @@ mod tests {
         for h in [1e-4, 5e-5, 2.5e-5] {
             let (y, _) = m
                 .rodas_step(
+                    &|y: &Y, d: &Drives, t: &Vec3| m.rhs(y, d, t),
+                    None,
                     &Held,
                     0.0,
                     &y0,

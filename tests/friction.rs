@@ -329,20 +329,28 @@ fn frictionless_default_is_bit_identical_to_before() {
 #[test]
 fn fig4_with_friction_converges_to_a_tight_reference() {
     // equal accuracy at the default tolerance: the frictionless run is within 3e-7 rad of its
-    // rtol = 1e-9 reference on this case (measured), and the run with friction must be as close
+    // rtol = 1e-9 reference on this case (measured, `cargo bench --bench friction`), and the runs
+    // with friction must be as close; mu 0.6/0.5 slides slowly for long stretches, where the
+    // friction is stiffest (a rule that stopped the joint when the steps got short once stopped
+    // the rtol 1e-9 run at 0.14 rad/s and put the two 7e-3 rad apart)
     let sc = Scenario {
         duration: 3.0,
         t_min: 0.0,
         ..Scenario::paper_sine()
     };
-    let reference = run(&fmodel(0.3, 0.25, 1e-9), &sc, |_| {}).unwrap();
-    let out = run(&fmodel(0.3, 0.25, 1e-4), &sc, |_| {}).unwrap();
-    let err = out
-        .iter()
-        .zip(&reference)
-        .map(|(a, b)| (a.theta[0] - b.theta[0]).abs())
-        .fold(0.0, f64::max);
-    assert!(err < 1e-6, "max |theta1 - reference| = {err:e} rad");
+    for (mu_s, mu_k) in [(0.3, 0.25), (0.6, 0.5)] {
+        let reference = run(&fmodel(mu_s, mu_k, 1e-9), &sc, |_| {}).unwrap();
+        let out = run(&fmodel(mu_s, mu_k, 1e-4), &sc, |_| {}).unwrap();
+        let err = out
+            .iter()
+            .zip(&reference)
+            .map(|(a, b)| (a.theta[0] - b.theta[0]).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            err < 1e-6,
+            "mu {mu_s}/{mu_k}: max |theta1 - reference| = {err:e} rad"
+        );
+    }
 }
 
 /// A ramp of external torque along `dir` reaching `bound` at `t_break`, tendons held.
