@@ -17,7 +17,7 @@
 //! (fmu/build.rs): an importer's dlclose leaves it mapped instead of unmapping running code.
 
 use crate::instance::{FmuError, FmuResult};
-use tendon_joint::{Inputs, Model, Outputs, State};
+use tendon_joint::{Inputs, Model, State};
 
 /// The bridge mode, from the `zenoh_mode` parameter.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -103,6 +103,7 @@ mod live {
     use super::*;
     use std::collections::VecDeque;
     use std::time::{Duration, Instant};
+    use tendon_joint::Outputs;
     use tendon_joint_bridge::link::{close, declare_token, parse_endpoints};
     use tendon_joint_bridge::protocol::rotation_angle;
     use tendon_joint_bridge::zenoh::{self, Wait};
