@@ -878,13 +878,13 @@ impl Model {
         &self,
         y: &Y,
         k: &Y,
+        fk: f64,
         d0: &Vec3,
         drives: &Drives,
         tau_ext: &Vec3,
     ) -> ([[f64; 7]; 7], Mat3) {
         let speed = Vec3::new(y[4], y[5], y[6]).norm();
-        let dtau =
-            (Mat3::identity() - d0 * d0.transpose()) * (-self.kinetic_friction(y, drives) / speed);
+        let dtau = (Mat3::identity() - d0 * d0.transpose()) * (-fk / speed);
         let jac = self.jacobian_of(
             y,
             k,
@@ -968,6 +968,12 @@ impl Model {
     /// that the deceleration continues smoothly past the stop, which the integrator then locates.
     #[inline(always)]
     fn rhs_friction(&self, y: &Y, drives: &Drives, tau_ext: &Vec3, d0: &Vec3) -> Y {
+        self.rhs_friction_fk(y, drives, tau_ext, d0).0
+    }
+
+    /// [`Model::rhs_friction`] and the kinetic friction torque's magnitude `mu_k r N` (N.m).
+    #[inline(always)]
+    fn rhs_friction_fk(&self, y: &Y, drives: &Drives, tau_ext: &Vec3, d0: &Vec3) -> (Y, f64) {
         let p = &self.params;
         let rm = rotation_matrix(y);
         let omega = Vec3::new(y[4], y[5], y[6]);
@@ -986,19 +992,23 @@ impl Model {
         } else {
             *d0
         };
-        tau -= dir * (p.friction.mu_kinetic * p.layout.radius() * force.norm());
+        let fk = p.friction.mu_kinetic * p.layout.radius() * force.norm();
+        tau -= dir * fk;
         let domega = rm * (self.inertia_inv * (rm.transpose() * tau));
         let (w, qx, qy, qz) = (y[0], y[1], y[2], y[3]);
         let (ox, oy, oz) = (0.5 * omega.x, 0.5 * omega.y, 0.5 * omega.z);
-        [
-            -(ox * qx + oy * qy + oz * qz),
-            w * ox + (oy * qz - oz * qy),
-            w * oy + (oz * qx - ox * qz),
-            w * oz + (ox * qy - oy * qx),
-            domega.x,
-            domega.y,
-            domega.z,
-        ]
+        (
+            [
+                -(ox * qx + oy * qy + oz * qz),
+                w * ox + (oy * qz - oz * qy),
+                w * oy + (oz * qx - ox * qz),
+                w * oz + (ox * qy - oy * qx),
+                domega.x,
+                domega.y,
+                domega.z,
+            ],
+            fk,
+        )
     }
 
     /// The integrator with ball-socket dry friction ([`Friction`](crate::model::Friction), contract
@@ -1048,6 +1058,8 @@ impl Model {
         // the RODAS4 Jacobian and df/dt at the current point, while the friction is stiff there
         let mut point: Option<([[f64; 7]; 7], Y, Mat3)> = None;
         let mut fk_est: Option<f64> = None;
+        // mu_k r N at y, when the last evaluation there gave it
+        let mut fk_here: Option<f64> = None;
         // the first accepted step, when the call's first attempt was rejected
         let mut first: Option<f64> = None;
         let mut attempts = 0u32;
@@ -1105,8 +1117,9 @@ impl Model {
                             }
                         }
                     };
-                    let k = self.rhs_friction(&y, drives, tau, &d0);
+                    let (k, fk) = self.rhs_friction_fk(&y, drives, tau, &d0);
                     rep.evaluations += 1;
+                    fk_here = Some(fk);
                     let k = (k, d0, from_rest);
                     k1 = Some(k);
                     k
@@ -1128,12 +1141,18 @@ impl Model {
                 let speed = Vec3::new(y[4], y[5], y[6]).norm();
                 // N changes little within a call: the test uses the first value of the call
                 let fk_call = *fk_est.get_or_insert_with(|| {
-                    rep.evaluations += 1;
-                    self.kinetic_friction(&y, drives)
+                    *fk_here.get_or_insert_with(|| {
+                        rep.evaluations += 1;
+                        self.kinetic_friction(&y, drives)
+                    })
                 });
                 if fk_call * self.inertia_inv.norm() * hs > FRICTION_STIFF * speed {
-                    let (jac, stiff_part) = self.friction_jacobian(&y, &k, &d0, drives, tau);
-                    rep.evaluations += 4;
+                    let fk = *fk_here.get_or_insert_with(|| {
+                        rep.evaluations += 1;
+                        self.kinetic_friction(&y, drives)
+                    });
+                    let (jac, stiff_part) = self.friction_jacobian(&y, &k, fk, &d0, drives, tau);
+                    rep.evaluations += 3;
                     let ft = self.time_derivative(&f, e, t0 + t, &y, &k, drives, tau, &mut rep);
                     point = Some((jac, ft, stiff_part));
                 }
@@ -1195,6 +1214,7 @@ impl Model {
                 // FSAL after DOPRI5: k7 used omega/|omega| (it points along d0), the next step's
                 // direction
                 k1 = k7.map(|k7| (k7, omega / omega.norm(), false));
+                fk_here = None;
                 rep.accepted += 1;
                 if last && hs < h {
                     proposal = proposal.max(h);
@@ -1764,7 +1784,10 @@ mod tests {
         y[4..].copy_from_slice(&[0.002, -0.01, 0.004]);
         let d0 = Vec3::new(y[4], y[5], y[6]).normalize();
         let f = |y: &Y| m.rhs_friction(y, &drives, &inputs.tau_ext, &d0);
-        let (jac, stiff) = m.friction_jacobian(&y, &f(&y), &d0, &drives, &inputs.tau_ext);
+        let (k, fk) = m.rhs_friction_fk(&y, &drives, &inputs.tau_ext, &d0);
+        assert_eq!(k, f(&y));
+        assert_eq!(fk, m.kinetic_friction(&y, &drives));
+        let (jac, stiff) = m.friction_jacobian(&y, &k, fk, &d0, &drives, &inputs.tau_ext);
         assert!(
             stiff.norm() > 1e4,
             "the friction is stiff here: |S| = {}",
