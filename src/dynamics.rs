@@ -491,7 +491,6 @@ impl Model {
         f: F,
         dtau_domega: Option<Mat3>,
     ) -> [[f64; 7]; 7] {
-        let mut jac = [[0.0; 7]; 7];
         let (w, qv) = (y[0], Vec3::new(y[1], y[2], y[3]));
         let mut g = Mat3::zeros(); // d(domega)/dphi, phi a small rotation in F
         for j in 0..3 {
@@ -513,6 +512,16 @@ impl Model {
                 g[(i, j)] = (fp[4 + i] - f0[4 + i]) / SQRT_EPS;
             }
         }
+        self.jacobian_with(y, &g, dtau_domega)
+    }
+
+    /// The Jacobian from `g = d(domega)/d(phi)` (1/s^2, phi a small rotation in F, left
+    /// multiplied): mapped to q, plus the analytic q and omega parts (and `dtau_domega`, see
+    /// [`Model::jacobian_of`]).
+    #[inline(always)]
+    fn jacobian_with(&self, y: &Y, g: &Mat3, dtau_domega: Option<Mat3>) -> [[f64; 7]; 7] {
+        let mut jac = [[0.0; 7]; 7];
+        let (w, qv) = (y[0], Vec3::new(y[1], y[2], y[3]));
         // dphi/dq (3x4): columns -qv (for q_w) and w e_i + qv x e_i (for q_i), times 2/|q|^2
         let s2 = 2.0 / (w * w + qv.norm_squared());
         let mut pm = nalgebra::Matrix3x4::<f64>::zeros();
@@ -870,14 +879,13 @@ impl Model {
             .collect())
     }
 
-    /// The Jacobian of [`Model::rhs_friction`] at a sliding state y (`k = f(y)`, `d0 =
-    /// omega/|omega|`), and its stiff part `S = J_F^-1 d(tau_f)/d(omega)` (1/s), with
-    /// `d(tau_f)/d(omega) = -(mu_k r N / |omega|) (I - d0 d0^T)`; N's dependence on the pose is
-    /// differenced through f.
+    /// The Jacobian of [`Model::rhs_friction`] at a sliding state y (`d0 = omega/|omega|`, `fk =
+    /// mu_k r N` there), and its stiff part `S = J_F^-1 d(tau_f)/d(omega)` (1/s), with
+    /// `d(tau_f)/d(omega) = -(fk / |omega|) (I - d0 d0^T)`; the pose derivatives (N's among them)
+    /// analytically ([`Model::friction_dphi`]), at the cost of about one evaluation.
     fn friction_jacobian(
         &self,
         y: &Y,
-        k: &Y,
         fk: f64,
         d0: &Vec3,
         drives: &Drives,
@@ -885,14 +893,69 @@ impl Model {
     ) -> ([[f64; 7]; 7], Mat3) {
         let speed = Vec3::new(y[4], y[5], y[6]).norm();
         let dtau = (Mat3::identity() - d0 * d0.transpose()) * (-fk / speed);
-        let jac = self.jacobian_of(
-            y,
-            k,
-            |yp| self.rhs_friction(yp, drives, tau_ext, d0),
-            Some(dtau),
-        );
+        let g = self.friction_dphi(y, drives, tau_ext, d0);
+        let jac = self.jacobian_with(y, &g, Some(dtau));
         let rm = rotation_matrix(y);
         (jac, rm * self.inertia_inv * rm.transpose() * dtau)
+    }
+
+    /// `g = d(domega)/d(phi)` of [`Model::rhs_friction`] at a sliding state (`dir = d0 =
+    /// omega/|omega|`), analytically, for a small rotation phi in F (`R -> (I + [phi]x) R`).
+    /// Per taut tendon (`a = R i_n`, `w = a x o_n`, `c = a . o_n`, `t_n = k_n s_n`): `dw = (a o^T -
+    /// c I) phi`, `d|w| = -c w^T phi / |w|`, `dl = -r w^T phi / |w|` (so `dt = k dl`), which give
+    /// the derivatives of `tau_n = r t_n w / |w|` and of the pull `F_n = t_n (w x o) / (|w| r)`;
+    /// gravity `d((R c) x W) = [W]x [R c]x phi`, the gyroscopic term through
+    /// `d(J_F omega) = (-[J_F omega]x + J_F [omega]x) phi`, the friction `-mu_k r |F| d0` through
+    /// `d|F| = F^T dF / |F|`, and `d(J_F^-1 x) = (-[J_F^-1 x]x + J_F^-1 [x]x) phi`.
+    fn friction_dphi(&self, y: &Y, drives: &Drives, tau_ext: &Vec3, d0: &Vec3) -> Mat3 {
+        let p = &self.params;
+        let layout = &p.layout;
+        let r = layout.radius();
+        let rm = rotation_matrix(y);
+        let omega = Vec3::new(y[4], y[5], y[6]);
+        let mut tau = *tau_ext - p.damping.component_mul(&omega);
+        let (mut force, mut dtau, mut dforce) = (Vec3::zeros(), Mat3::zeros(), Mat3::zeros());
+        for ((o, i), d) in layout.origins().iter().zip(layout.insertions()).zip(drives) {
+            let a = rm * i;
+            let w = a.cross(o);
+            let wn = w.norm();
+            let c = a.dot(o);
+            let s = stretch(d.h, d.l0, r * wn.atan2(c));
+            if !(s > 0.0 && wn > 0.0) {
+                continue;
+            }
+            let t = d.k * s;
+            let wh = w / wn;
+            let dw = a * o.transpose() - Mat3::identity() * c;
+            let dt = wh.transpose() * (-d.k * r); // 1x3
+            tau += w * (r * t / wn);
+            // d(tau_n) = (r/|w|) (w dt + t (dw - w^ d|w|)), d|w| = -c w^T / |w|
+            dtau += (w * dt + (dw + wh * wh.transpose() * c) * t) * (r / wn);
+            let v = w.cross(o);
+            force += v * (t / (wn * r));
+            // dv = -[o]x dw; d(F_n) = (v dt + t dv - t v d|w| / |w|) / (|w| r)
+            let dv = -(o.cross_matrix() * dw);
+            dforce += (v * dt + dv * t + v * wh.transpose() * (t * c / wn)) / (wn * r);
+        }
+        if p.link_mass != 0.0 {
+            let rc = rm * p.com;
+            tau += rc.cross(&self.weight);
+            dtau += self.weight.cross_matrix() * rc.cross_matrix();
+        }
+        let jf = rm * p.inertia * rm.transpose();
+        if p.gyroscopic {
+            let jw = jf * omega;
+            tau -= omega.cross(&jw);
+            dtau -= omega.cross_matrix() * (-jw.cross_matrix() + jf * omega.cross_matrix());
+        }
+        let fnorm = force.norm();
+        let fk = p.friction.mu_kinetic * r * fnorm;
+        tau -= d0 * fk;
+        if fnorm > 0.0 {
+            dtau -= d0 * ((force / fnorm).transpose() * dforce) * (p.friction.mu_kinetic * r);
+        }
+        let jinv = rm * self.inertia_inv * rm.transpose();
+        -(jinv * tau).cross_matrix() + jinv * tau.cross_matrix() + jinv * dtau
     }
 
     /// The kinetic friction torque's magnitude `mu_k r N` (N.m) at `y`.
@@ -1032,8 +1095,8 @@ impl Model {
     /// towards the driving torque), which grows without bound as the joint slows and would hold
     /// DOPRI5 to steps of about `3.3 / lambda`. Where `h lambda` exceeds [`FRICTION_STIFF`], the
     /// step is taken by RODAS4 with the friction's `d(tau_f)/d(omega) = -(mu_k r N / |omega|)
-    /// (I - d d^T)` in its Jacobian (q differenced through the friction right-hand side, which
-    /// carries N's dependence on the pose), and its error estimate filtered on omega by
+    /// (I - d d^T)` in its Jacobian (the pose derivatives, N's among them, analytic:
+    /// [`Model::friction_dphi`]), and its error estimate filtered on omega by
     /// `(I - h gamma S)^-1` (S the friction's part of `d(domega)/d(omega)`); elsewhere by DOPRI5.
     #[allow(clippy::too_many_arguments)]
     fn integrate_friction<E: Excite>(
@@ -1151,8 +1214,8 @@ impl Model {
                         rep.evaluations += 1;
                         self.kinetic_friction(&y, drives)
                     });
-                    let (jac, stiff_part) = self.friction_jacobian(&y, &k, fk, &d0, drives, tau);
-                    rep.evaluations += 3;
+                    let (jac, stiff_part) = self.friction_jacobian(&y, fk, &d0, drives, tau);
+                    rep.evaluations += 1;
                     let ft = self.time_derivative(&f, e, t0 + t, &y, &k, drives, tau, &mut rep);
                     point = Some((jac, ft, stiff_part));
                 }
@@ -1787,7 +1850,7 @@ mod tests {
         let (k, fk) = m.rhs_friction_fk(&y, &drives, &inputs.tau_ext, &d0);
         assert_eq!(k, f(&y));
         assert_eq!(fk, m.kinetic_friction(&y, &drives));
-        let (jac, stiff) = m.friction_jacobian(&y, &k, fk, &d0, &drives, &inputs.tau_ext);
+        let (jac, stiff) = m.friction_jacobian(&y, fk, &d0, &drives, &inputs.tau_ext);
         assert!(
             stiff.norm() > 1e4,
             "the friction is stiff here: |S| = {}",
