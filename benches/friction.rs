@@ -3,13 +3,17 @@
 //! (theta1 = 20 deg sin(2 pi 0.5 t), open loop, no pretension, 1 ms held commands, 3 s) with and
 //! without friction, at the same tolerance (the default rtol = 1e-4, atol = 1e-6).
 //!
-//! "At equal accuracy": before timing, each case's largest rotation error against its own
-//! reference run (rtol 1e-9, atol 1e-11) is printed with the right-hand-side evaluations, so the
-//! timings can be compared where the errors are comparable.
+//! "At equal accuracy": each case's largest rotation error against its own reference run
+//! (rtol 1e-9, atol 1e-11) is measured first. The group "default tolerance" times every case at
+//! rtol 1e-4; the group "equal accuracy" times each friction case at the loosest tolerance of a
+//! fixed ladder (rtol 1e-4, 2e-4, 3e-4, 5e-4, 1e-3, atol = rtol / 100 as in the default) up to
+//! which every rung's error is no larger than the frictionless run's at the default tolerance (the
+//! bench climbs the ladder, prints every rung it tries and stops at the first less accurate one).
 //!
 //! Run: `cargo bench --bench friction`
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use nalgebra::UnitQuaternion;
 use tendon_joint::model::Friction;
 use tendon_joint::scenario::{commands, replay, Scenario};
 use tendon_joint::{Inputs, Model, Params, Tolerance};
@@ -45,41 +49,80 @@ fn evaluations(m: &Model, sc: &Scenario, cmds: &[Vec<f64>]) -> u64 {
     n
 }
 
+/// The largest rotation error (rad) of a run against its rtol 1e-9 reference.
+fn error(mu_s: f64, mu_k: f64, rtol: f64, sc: &Scenario, reference: &[UnitQuaternion<f64>]) -> f64 {
+    let m = model(mu_s, mu_k, tolerance(rtol));
+    let cmds = commands(&m, sc).unwrap();
+    replay(&m, sc, &cmds)
+        .unwrap()
+        .iter()
+        .zip(reference)
+        .map(|(a, b)| a.angle_to(b))
+        .fold(0.0, f64::max)
+}
+
+fn tolerance(rtol: f64) -> Tolerance {
+    Tolerance {
+        rtol,
+        atol: rtol / 100.0,
+        ..Default::default()
+    }
+}
+
+const LADDER: [f64; 5] = [1e-4, 2e-4, 3e-4, 5e-4, 1e-3];
+
 fn fig4(c: &mut Criterion) {
     let sc = Scenario {
         duration: 3.0,
         t_min: 0.0,
         ..Scenario::paper_sine()
     };
-    let tight = Tolerance {
-        rtol: 1e-9,
-        atol: 1e-11,
-        ..Default::default()
-    };
-    println!(
-        "accuracy at the default tolerance (max rotation error vs rtol 1e-9, over 3000 steps):"
-    );
+    assert_eq!(tolerance(1e-4), Tolerance::default());
+    println!("max rotation error vs rtol 1e-9 over 3000 steps, evaluations:");
+    let mut chosen = Vec::new();
+    let mut target = 0.0;
     for (name, mu_s, mu_k) in CASES {
-        let m = model(mu_s, mu_k, Tolerance::default());
-        let cmds = commands(&m, &sc).unwrap();
-        let run = replay(&m, &sc, &cmds).unwrap();
-        let reference = replay(&model(mu_s, mu_k, tight), &sc, &cmds).unwrap();
-        let err = run
-            .iter()
-            .zip(&reference)
-            .map(|(a, b)| a.angle_to(b))
-            .fold(0.0, f64::max);
-        println!(
-            "  {name:30} error {err:.2e} rad, {} evaluations",
-            evaluations(&m, &sc, &cmds)
-        );
+        let tight = model(mu_s, mu_k, tolerance(1e-9));
+        let reference = replay(&tight, &sc, &commands(&tight, &sc).unwrap()).unwrap();
+        let mut pick = None;
+        for rtol in LADDER {
+            let err = error(mu_s, mu_k, rtol, &sc, &reference);
+            let m = model(mu_s, mu_k, tolerance(rtol));
+            let ev = evaluations(&m, &sc, &commands(&m, &sc).unwrap());
+            println!("  {name:30} rtol {rtol:.0e}: error {err:.2e} rad, {ev} evaluations");
+            if rtol == 1e-4 && mu_s == 0.0 {
+                target = err;
+            }
+            if mu_s == 0.0 {
+                break;
+            }
+            if err > target {
+                // the first rung less accurate than the frictionless run ends the climb
+                break;
+            }
+            pick = Some(rtol);
+        }
+        chosen.push(pick);
     }
-    let mut g = c.benchmark_group("fig4 open-loop sine, 3 s");
+    let mut g = c.benchmark_group("fig4 open-loop sine, 3 s, default tolerance");
     g.sample_size(10);
     for (name, mu_s, mu_k) in CASES {
         let m = model(mu_s, mu_k, Tolerance::default());
         let cmds = commands(&m, &sc).unwrap();
         g.bench_function(name, |b| b.iter(|| replay(&m, &sc, &cmds).unwrap()));
+    }
+    g.finish();
+    let mut g = c.benchmark_group("fig4 open-loop sine, 3 s, equal accuracy");
+    g.sample_size(10);
+    for ((name, mu_s, mu_k), pick) in CASES.iter().zip(&chosen).skip(1) {
+        let Some(rtol) = pick else {
+            println!("{name}: no rung of the ladder is as accurate as the frictionless run");
+            continue;
+        };
+        let m = model(*mu_s, *mu_k, tolerance(*rtol));
+        let cmds = commands(&m, &sc).unwrap();
+        let label = format!("{name} at rtol {rtol:.0e}");
+        g.bench_function(label, |b| b.iter(|| replay(&m, &sc, &cmds).unwrap()));
     }
     g.finish();
 }
