@@ -1220,7 +1220,9 @@ impl Model {
                     point = Some((jac, ft, stiff_part));
                 }
             }
-            let (y_new, k7, err) = match &point {
+            // one attempt of length s from y by the method chosen: the end state, the FSAL
+            // derivative (DOPRI5) and the error norm (infinite where RODAS4's matrix is singular)
+            let attempt = |s: f64, drives: &mut Drives, tau: &mut Vec3| match &point {
                 Some((jac, ft, stiff_part)) => {
                     let step = self.rodas_step(
                         &f,
@@ -1231,30 +1233,27 @@ impl Model {
                         &k,
                         jac,
                         ft,
-                        hs,
+                        s,
                         drives,
                         tau,
                         &tol,
                     );
-                    rep.evaluations += 5;
-                    match step {
-                        Some((yn, err)) => (yn, None, err),
-                        None => (y, None, f64::INFINITY),
-                    }
+                    (step.unwrap_or((y, f64::INFINITY)), None, 5)
                 }
                 None => {
                     let (yn, k7, err) =
-                        self.dopri_step(&f, e, t0 + t, &y, &k, hs, drives, tau, &tol);
-                    rep.evaluations += 6;
-                    if !err.is_finite() {
-                        return Err(StepError::StepTooSmall {
-                            time: t0 + t,
-                            step: hs,
-                        });
-                    }
-                    (yn, Some(k7), err)
+                        self.dopri_step(&f, e, t0 + t, &y, &k, s, drives, tau, &tol);
+                    ((yn, err), Some(k7), 6)
                 }
             };
+            let ((y_new, err), k7, n) = attempt(hs, drives, tau);
+            rep.evaluations += n;
+            if !err.is_finite() && point.is_none() {
+                return Err(StepError::StepTooSmall {
+                    time: t0 + t,
+                    step: hs,
+                });
+            }
             let stiff = point.is_some();
             let g1 = d0.dot(&Vec3::new(y_new[4], y_new[5], y_new[6]));
             attempts += 1;
@@ -1298,33 +1297,11 @@ impl Model {
                     if !(s > a && s < b) {
                         s = 0.5 * (a + b);
                     }
-                    let ys = match &point {
-                        Some((jac, ft, stiff_part)) => {
-                            rep.evaluations += 5;
-                            match self.rodas_step(
-                                &f,
-                                Some(stiff_part),
-                                e,
-                                t0 + t,
-                                &y,
-                                &k,
-                                jac,
-                                ft,
-                                s,
-                                drives,
-                                tau,
-                                &tol,
-                            ) {
-                                Some((ys, _)) => ys,
-                                None => break,
-                            }
-                        }
-                        None => {
-                            rep.evaluations += 6;
-                            self.dopri_step(&f, e, t0 + t, &y, &k, s, drives, tau, &tol)
-                                .0
-                        }
-                    };
+                    let ((ys, err_s), _, n) = attempt(s, drives, tau);
+                    rep.evaluations += n;
+                    if point.is_some() && !err_s.is_finite() {
+                        break;
+                    }
                     let gs = d0.dot(&Vec3::new(ys[4], ys[5], ys[6]));
                     if gs > 0.0 {
                         a = s;
