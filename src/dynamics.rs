@@ -282,7 +282,15 @@ impl Model {
         let p = &self.params;
         let rm = rotation_matrix(y);
         let omega = Vec3::new(y[4], y[5], y[6]);
-        let mut tau = self.tendon_torque(&rm, drives) + tau_ext - p.damping.component_mul(&omega);
+        let tau = self.tendon_torque(&rm, drives) + tau_ext - p.damping.component_mul(&omega);
+        self.derivative(y, &rm, &omega, self.with_body_torques(tau, &rm, &omega))
+    }
+
+    /// `tau` plus the link's weight `(R c) x W` and minus the gyroscopic torque
+    /// `omega x (J_F omega)` (N.m, F).
+    #[inline(always)]
+    fn with_body_torques(&self, mut tau: Vec3, rm: &Mat3, omega: &Vec3) -> Vec3 {
+        let p = &self.params;
         if p.link_mass != 0.0 {
             tau += (rm * p.com).cross(&self.weight);
         }
@@ -290,8 +298,14 @@ impl Model {
             let jw = rm * (p.inertia * (rm.transpose() * omega));
             tau -= omega.cross(&jw);
         }
+        tau
+    }
+
+    /// `dy/dt` from the total torque `tau` (N.m, F): `domega = J_F^-1 tau` (eq. 7) and
+    /// `dq/dt = 0.5 (0, omega) * q` (omega in F: left multiplication).
+    #[inline(always)]
+    fn derivative(&self, y: &Y, rm: &Mat3, omega: &Vec3, tau: Vec3) -> Y {
         let domega = rm * (self.inertia_inv * (rm.transpose() * tau));
-        // dq/dt = 0.5 (0, omega) * q  (omega in F: left multiplication)
         let (w, qx, qy, qz) = (y[0], y[1], y[2], y[3]);
         let (ox, oy, oz) = (0.5 * omega.x, 0.5 * omega.y, 0.5 * omega.z);
         [
@@ -477,20 +491,6 @@ impl Model {
     /// `dphi = 2 vec(dq * conj(q)) / |q|^2` (the rotation ignores |q|); everything else analytically
     /// (dq/dq = 0.5 L(omega), dq/domega, damping and the gyroscopic term).
     fn jacobian(&self, y: &Y, f0: &Y, drives: &Drives, tau_ext: &Vec3) -> [[f64; 7]; 7] {
-        self.jacobian_of(y, f0, |yp| self.rhs(yp, drives, tau_ext), None)
-    }
-
-    /// The Jacobian of a right-hand side `f` that differs from [`Model::rhs`] only by a torque
-    /// depending on q (differenced through `f`) and, optionally, `dtau_domega`, the derivative of
-    /// that torque by omega (N.m.s, F), added to the analytic damping and gyroscopic terms.
-    #[inline(always)]
-    fn jacobian_of<F: Fn(&Y) -> Y>(
-        &self,
-        y: &Y,
-        f0: &Y,
-        f: F,
-        dtau_domega: Option<Mat3>,
-    ) -> [[f64; 7]; 7] {
         let (w, qv) = (y[0], Vec3::new(y[1], y[2], y[3]));
         let mut g = Mat3::zeros(); // d(domega)/dphi, phi a small rotation in F
         for j in 0..3 {
@@ -507,17 +507,17 @@ impl Model {
                 y[5],
                 y[6],
             ];
-            let fp = f(&yp);
+            let fp = self.rhs(&yp, drives, tau_ext);
             for i in 0..3 {
                 g[(i, j)] = (fp[4 + i] - f0[4 + i]) / SQRT_EPS;
             }
         }
-        self.jacobian_with(y, &g, dtau_domega)
+        self.jacobian_with(y, &g, None)
     }
 
     /// The Jacobian from `g = d(domega)/d(phi)` (1/s^2, phi a small rotation in F, left
-    /// multiplied): mapped to q, plus the analytic q and omega parts (and `dtau_domega`, see
-    /// [`Model::jacobian_of`]).
+    /// multiplied): mapped to q, plus the analytic q and omega parts, and `dtau_domega`, a further
+    /// `d tau/d omega` (N.m.s, F) such as the friction's, added to damping and the gyroscopic term.
     #[inline(always)]
     fn jacobian_with(&self, y: &Y, g: &Mat3, dtau_domega: Option<Mat3>) -> [[f64; 7]; 7] {
         let mut jac = [[0.0; 7]; 7];
@@ -879,21 +879,14 @@ impl Model {
             .collect())
     }
 
-    /// The Jacobian of [`Model::rhs_friction`] at a sliding state y (`d0 = omega/|omega|`, `fk =
-    /// mu_k r N` there), and its stiff part `S = J_F^-1 d(tau_f)/d(omega)` (1/s), with
-    /// `d(tau_f)/d(omega) = -(fk / |omega|) (I - d0 d0^T)`; the pose derivatives (N's among them)
-    /// analytically ([`Model::friction_dphi`]), at the cost of about one evaluation.
-    fn friction_jacobian(
-        &self,
-        y: &Y,
-        fk: f64,
-        d0: &Vec3,
-        drives: &Drives,
-        tau_ext: &Vec3,
-    ) -> ([[f64; 7]; 7], Mat3) {
+    /// The Jacobian of [`Model::rhs_friction`] at a sliding state y (`k = f(y)`, `d0 =
+    /// omega/|omega|`), and its stiff part `S = J_F^-1 d(tau_f)/d(omega)` (1/s), with
+    /// `d(tau_f)/d(omega) = -(mu_k r N / |omega|) (I - d0 d0^T)`; the pose derivatives (N's among
+    /// them) analytically ([`Model::friction_dphi`]), at the cost of about one evaluation.
+    fn friction_jacobian(&self, y: &Y, k: &Y, d0: &Vec3, drives: &Drives) -> ([[f64; 7]; 7], Mat3) {
         let speed = Vec3::new(y[4], y[5], y[6]).norm();
+        let (g, fk) = self.friction_dphi(y, k, drives, d0);
         let dtau = (Mat3::identity() - d0 * d0.transpose()) * (-fk / speed);
-        let g = self.friction_dphi(y, drives, tau_ext, d0);
         let jac = self.jacobian_with(y, &g, Some(dtau));
         let rm = rotation_matrix(y);
         (jac, rm * self.inertia_inv * rm.transpose() * dtau)
@@ -906,14 +899,15 @@ impl Model {
     /// the derivatives of `tau_n = r t_n w / |w|` and of the pull `F_n = t_n (w x o) / (|w| r)`;
     /// gravity `d((R c) x W) = [W]x [R c]x phi`, the gyroscopic term through
     /// `d(J_F omega) = (-[J_F omega]x + J_F [omega]x) phi`, the friction `-mu_k r |F| d0` through
-    /// `d|F| = F^T dF / |F|`, and `d(J_F^-1 x) = (-[J_F^-1 x]x + J_F^-1 [x]x) phi`.
-    fn friction_dphi(&self, y: &Y, drives: &Drives, tau_ext: &Vec3, d0: &Vec3) -> Mat3 {
+    /// `d|F| = F^T dF / |F|`, and `d(J_F^-1 x) = (-[J_F^-1 x]x + J_F^-1 [x]x) phi` with the total
+    /// torque `x = J_F domega` from `k = f(y)`. Also returns
+    /// `mu_k r |F|` (N.m).
+    fn friction_dphi(&self, y: &Y, k: &Y, drives: &Drives, d0: &Vec3) -> (Mat3, f64) {
         let p = &self.params;
         let layout = &p.layout;
         let r = layout.radius();
         let rm = rotation_matrix(y);
         let omega = Vec3::new(y[4], y[5], y[6]);
-        let mut tau = *tau_ext - p.damping.component_mul(&omega);
         let (mut force, mut dtau, mut dforce) = (Vec3::zeros(), Mat3::zeros(), Mat3::zeros());
         for ((o, i), d) in layout.origins().iter().zip(layout.insertions()).zip(drives) {
             let a = rm * i;
@@ -928,8 +922,7 @@ impl Model {
             let wh = w / wn;
             let dw = a * o.transpose() - Mat3::identity() * c;
             let dt = wh.transpose() * (-d.k * r); // 1x3
-            tau += w * (r * t / wn);
-            // d(tau_n) = (r/|w|) (w dt + t (dw - w^ d|w|)), d|w| = -c w^T / |w|
+                                                  // d(tau_n) = (r/|w|) (w dt + t (dw - w^ d|w|)), d|w| = -c w^T / |w|
             dtau += (w * dt + (dw + wh * wh.transpose() * c) * t) * (r / wn);
             let v = w.cross(o);
             force += v * (t / (wn * r));
@@ -939,30 +932,26 @@ impl Model {
         }
         if p.link_mass != 0.0 {
             let rc = rm * p.com;
-            tau += rc.cross(&self.weight);
             dtau += self.weight.cross_matrix() * rc.cross_matrix();
         }
         let jf = rm * p.inertia * rm.transpose();
         if p.gyroscopic {
             let jw = jf * omega;
-            tau -= omega.cross(&jw);
             dtau -= omega.cross_matrix() * (-jw.cross_matrix() + jf * omega.cross_matrix());
         }
         let fnorm = force.norm();
         let fk = p.friction.mu_kinetic * r * fnorm;
-        tau -= d0 * fk;
         if fnorm > 0.0 {
             dtau -= d0 * ((force / fnorm).transpose() * dforce) * (p.friction.mu_kinetic * r);
         }
+        // the total torque from k = f(y): domega = J_F^-1 tau
+        let domega = Vec3::new(k[4], k[5], k[6]);
+        let tau = jf * domega;
         let jinv = rm * self.inertia_inv * rm.transpose();
-        -(jinv * tau).cross_matrix() + jinv * tau.cross_matrix() + jinv * dtau
-    }
-
-    /// The kinetic friction torque's magnitude `mu_k r N` (N.m) at `y`.
-    #[inline(always)]
-    fn kinetic_friction(&self, y: &Y, drives: &Drives) -> f64 {
-        let (_, force) = self.tendon_torque_force(&rotation_matrix(y), drives);
-        self.params.friction.mu_kinetic * self.params.layout.radius() * force.norm()
+        (
+            -domega.cross_matrix() + jinv * tau.cross_matrix() + jinv * dtau,
+            fk,
+        )
     }
 
     /// The static friction bound `mu_s r N` (N.m) at orientation q and inputs (0 without friction).
@@ -1041,14 +1030,8 @@ impl Model {
         let rm = rotation_matrix(y);
         let omega = Vec3::new(y[4], y[5], y[6]);
         let (tt, force) = self.tendon_torque_force(&rm, drives);
-        let mut tau = tt + tau_ext - p.damping.component_mul(&omega);
-        if p.link_mass != 0.0 {
-            tau += (rm * p.com).cross(&self.weight);
-        }
-        if p.gyroscopic {
-            let jw = rm * (p.inertia * (rm.transpose() * omega));
-            tau -= omega.cross(&jw);
-        }
+        let mut tau =
+            self.with_body_torques(tt + tau_ext - p.damping.component_mul(&omega), &rm, &omega);
         let on = omega.norm();
         let dir = if on > 0.0 && omega.dot(d0) > 0.0 {
             omega / on
@@ -1057,21 +1040,7 @@ impl Model {
         };
         let fk = p.friction.mu_kinetic * p.layout.radius() * force.norm();
         tau -= dir * fk;
-        let domega = rm * (self.inertia_inv * (rm.transpose() * tau));
-        let (w, qx, qy, qz) = (y[0], y[1], y[2], y[3]);
-        let (ox, oy, oz) = (0.5 * omega.x, 0.5 * omega.y, 0.5 * omega.z);
-        (
-            [
-                -(ox * qx + oy * qy + oz * qz),
-                w * ox + (oy * qz - oz * qy),
-                w * oy + (oz * qx - ox * qz),
-                w * oz + (ox * qy - oy * qx),
-                domega.x,
-                domega.y,
-                domega.z,
-            ],
-            fk,
-        )
+        (self.derivative(y, &rm, &omega, tau), fk)
     }
 
     /// The integrator with ball-socket dry friction ([`Friction`](crate::model::Friction), contract
@@ -1120,9 +1089,8 @@ impl Model {
         let mut k1: Option<(Y, Vec3, bool)> = None;
         // the RODAS4 Jacobian and df/dt at the current point, while the friction is stiff there
         let mut point: Option<([[f64; 7]; 7], Y, Mat3)> = None;
-        let mut fk_est: Option<f64> = None;
-        // mu_k r N at y, when the last evaluation there gave it
-        let mut fk_here: Option<f64> = None;
+        // mu_k r N at the call's first evaluation (N changes little within a call)
+        let mut fk_call: Option<f64> = None;
         // the first accepted step, when the call's first attempt was rejected
         let mut first: Option<f64> = None;
         let mut attempts = 0u32;
@@ -1182,7 +1150,7 @@ impl Model {
                     };
                     let (k, fk) = self.rhs_friction_fk(&y, drives, tau, &d0);
                     rep.evaluations += 1;
-                    fk_here = Some(fk);
+                    fk_call.get_or_insert(fk);
                     let k = (k, d0, from_rest);
                     k1 = Some(k);
                     k
@@ -1202,19 +1170,10 @@ impl Model {
             // friction in its Jacobian where h lambda exceeds [`FRICTION_STIFF`].
             if point.is_none() && !from_rest {
                 let speed = Vec3::new(y[4], y[5], y[6]).norm();
-                // N changes little within a call: the test uses the first value of the call
-                let fk_call = *fk_est.get_or_insert_with(|| {
-                    *fk_here.get_or_insert_with(|| {
-                        rep.evaluations += 1;
-                        self.kinetic_friction(&y, drives)
-                    })
-                });
-                if fk_call * self.inertia_inv.norm() * hs > FRICTION_STIFF * speed {
-                    let fk = *fk_here.get_or_insert_with(|| {
-                        rep.evaluations += 1;
-                        self.kinetic_friction(&y, drives)
-                    });
-                    let (jac, stiff_part) = self.friction_jacobian(&y, fk, &d0, drives, tau);
+                // every call evaluates k before its first step
+                let fk = fk_call.unwrap_or_default();
+                if fk * self.inertia_inv.norm() * hs > FRICTION_STIFF * speed {
+                    let (jac, stiff_part) = self.friction_jacobian(&y, &k, &d0, drives);
                     rep.evaluations += 1;
                     let ft = self.time_derivative(&f, e, t0 + t, &y, &k, drives, tau, &mut rep);
                     point = Some((jac, ft, stiff_part));
@@ -1276,7 +1235,6 @@ impl Model {
                 // FSAL after DOPRI5: k7 used omega/|omega| (it points along d0), the next step's
                 // direction
                 k1 = k7.map(|k7| (k7, omega / omega.norm(), false));
-                fk_here = None;
                 rep.accepted += 1;
                 if last && hs < h {
                     proposal = proposal.max(h);
@@ -1826,8 +1784,8 @@ mod tests {
         let f = |y: &Y| m.rhs_friction(y, &drives, &inputs.tau_ext, &d0);
         let (k, fk) = m.rhs_friction_fk(&y, &drives, &inputs.tau_ext, &d0);
         assert_eq!(k, f(&y));
-        assert_eq!(fk, m.kinetic_friction(&y, &drives));
-        let (jac, stiff) = m.friction_jacobian(&y, fk, &d0, &drives, &inputs.tau_ext);
+        assert_eq!(fk, m.friction_dphi(&y, &k, &drives, &d0).1);
+        let (jac, stiff) = m.friction_jacobian(&y, &k, &d0, &drives);
         assert!(
             stiff.norm() > 1e4,
             "the friction is stiff here: |S| = {}",
