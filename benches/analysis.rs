@@ -1,4 +1,4 @@
-//! Criterion benchmarks of the analysis module (issue 5): the force-closure workspace map of about
+//! Criterion benchmarks of the analysis module: the force-closure workspace map of about
 //! 1 million orientations (a 125^3 rotation-vector grid within |v| <= pi, eq. 8 at every point, all
 //! cores, plus the flood fill of the part connected to home, section II.C), and one evaluation of the
 //! layout optimizer's objective at its default grid.

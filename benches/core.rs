@@ -61,7 +61,11 @@ fn closure(c: &mut Criterion) {
     let poses: Vec<Rotation3<f64>> = (0..4096)
         .map(|k| {
             let f = |m: u32| ((k * m % 4096) as f64 / 4096.0 - 0.5) * 2.0;
-            tendon_joint::rotation::rotation_from_angles([1.05 * f(7), 1.05 * f(13), 0.7 * f(29)])
+            tendon_joint::geometry::rotation::rotation_from_angles([
+                1.05 * f(7),
+                1.05 * f(13),
+                0.7 * f(29),
+            ])
         })
         .collect();
     let mut g = c.benchmark_group("force closure (eq. 8)");

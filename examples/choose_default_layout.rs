@@ -9,12 +9,12 @@
 //!
 //! Run: `cargo run --release --example choose_default_layout`
 
-use tendon_joint::kinematics::singularity_margin;
-use tendon_joint::layout::{
+use tendon_joint::geometry::kinematics::singularity_margin;
+use tendon_joint::geometry::layout::{
     PROTOTYPE_INSERTION_POLAR_DEG, PROTOTYPE_ORIGIN_POLAR_DEG, PROTOTYPE_RADIUS,
     PROTOTYPE_TWIST_DEG,
 };
-use tendon_joint::rotation::rotation_from_angles;
+use tendon_joint::geometry::rotation::rotation_from_angles;
 use tendon_joint::statics::closure_margin;
 use tendon_joint::Layout;
 

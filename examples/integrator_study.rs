@@ -4,8 +4,8 @@
 //!
 //! `cargo run --release --example integrator_study`
 use nalgebra::UnitQuaternion;
-use tendon_joint::dynamics::Method;
 use tendon_joint::scenario::*;
+use tendon_joint::Method;
 use tendon_joint::*;
 
 struct Run {

@@ -10,7 +10,7 @@
 //! normalised form `tau_n = r t_n u_n`, `u_n = (R I_n x O_n)/|R I_n x O_n|`, the one consistent with
 //! virtual work (`tau . omega = t . dh/dt`, checked in the tests).
 
-use crate::kinematics::tendon_geometry;
+use crate::geometry::kinematics::tendon_geometry;
 use crate::{Layout, Vec3};
 use nalgebra::Rotation3;
 
@@ -68,7 +68,7 @@ pub fn tensions(
     l_route: f64,
     h: &[f64],
 ) -> Vec<f64> {
-    let l0 = crate::kinematics::rest_lengths(layout);
+    let l0 = crate::geometry::kinematics::rest_lengths(layout);
     (0..layout.len())
         .map(|n| {
             let g = tendon_geometry(layout, rot, n);

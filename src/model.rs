@@ -1,10 +1,29 @@
-//! The immutable model: the layout plus every parameter that stays fixed during a run, validated
-//! once when it is built (the split MuJoCo makes between mjModel and mjData; the mutable part is
-//! [`crate::State`]).
+//! The immutable model: the layout plus every parameter and option that stays fixed during a run,
+//! validated once when it is built (the split MuJoCo makes between mjModel and mjData; the mutable
+//! part is [`crate::dynamics::State`]). The integrator is one of the options ([`Method`], read by
+//! [`crate::integrate`]), as MuJoCo keeps it in mjOption.
 
-use crate::kinematics::rest_lengths;
-use crate::{Layout, LayoutError, Mat3, Vec3};
+use crate::geometry::kinematics::rest_lengths;
+use crate::geometry::{Layout, LayoutError};
+use crate::statics::require_closure_at_home;
+use crate::{Mat3, Vec3};
 use serde::{Deserialize, Serialize};
+
+/// The integration method ([`Tolerance::method`]); [`crate::integrate`] documents each.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Method {
+    /// The measured winner for each case (`cargo run --release --example integrator_study`):
+    /// [`Method::Rodas4`] for smooth inputs (`Model::advance`) at `rtol >= 1e-3`, where its
+    /// steps are no longer limited by the stiff modes; [`Method::Dopri5`] otherwise (held inputs
+    /// restart a tendon transient at every call, and tight tolerances limit both methods by
+    /// accuracy, where DOPRI5's cheaper steps win).
+    #[default]
+    Auto,
+    /// Rosenbrock RODAS4 (order 4(3), L-stable, stiffly accurate): steps over the stiff tendon modes.
+    Rodas4,
+    /// Explicit Dormand-Prince 5(4) with PI step control: stability-limited on stiff tendons.
+    Dopri5,
+}
 
 /// Error control of the integrator: a step is accepted when every state component's local error is
 /// below `atol + rtol * |y|` (RMS over the state; q is dimensionless, omega in rad/s).
@@ -14,10 +33,10 @@ pub struct Tolerance {
     pub rtol: f64,
     /// Absolute tolerance (on q: rad; on omega: rad/s), > 0.
     pub atol: f64,
-    /// The integration method (default [`crate::dynamics::Method::Auto`]; absent in serialised
-    /// parameters = the default).
+    /// The integration method (default [`Method::Auto`]; absent in serialised parameters = the
+    /// default).
     #[serde(default)]
-    pub method: crate::dynamics::Method,
+    pub method: Method,
 }
 
 impl Default for Tolerance {
@@ -25,7 +44,7 @@ impl Default for Tolerance {
         Tolerance {
             rtol: DEFAULT_RTOL,
             atol: DEFAULT_ATOL,
-            method: crate::dynamics::Method::default(),
+            method: Method::default(),
         }
     }
 }
@@ -195,9 +214,11 @@ fn check(name: &str, v: f64, ok: bool, reason: &str) -> Result<(), ModelError> {
 }
 
 impl Model {
-    /// Validates the parameters and builds the model. Each refusal names the parameter.
+    /// Validates the parameters and builds the model. Each refusal names the parameter. The
+    /// layout must have force closure at home (eq. 8): without it no pretension holds the ball.
     pub fn new(params: Params) -> Result<Model, ModelError> {
         let p = &params;
+        require_closure_at_home(&p.layout)?;
         check(
             "EA",
             p.ea,

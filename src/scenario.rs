@@ -1,9 +1,9 @@
 //! Scenarios: the paper's open-loop experiments driven through the model, sampled at a fixed
 //! communication step with the inputs held between samples (as an FMU importer does).
 
-use crate::kinematics::{actuator_positions, rest_lengths};
+use crate::geometry::kinematics::{actuator_positions, rest_lengths};
+use crate::geometry::rotation::{quaternion_wxyz, rotation_from_angles};
 use crate::mechanics::stretch_for_tension;
-use crate::rotation::{quaternion_wxyz, rotation_from_angles};
 use crate::statics::{min_pretension, StaticsError};
 use crate::{Inputs, Model, State, StepError, Vec3};
 use std::io::Write;

@@ -1,16 +1,15 @@
-//! Property and consistency tests of `tendon_joint::analysis` (issue 5): the workspace grid against
-//! an independent Monte-Carlo estimate, its connected component, the tilt cone, the layout optimizer
-//! and the sensitivity analysis, and the CLI's handling of bad input.
+//! Property and consistency tests of `tendon_joint::analysis`: the workspace grid against an
+//! independent Monte-Carlo estimate, its connected component, the tilt cone, the layout optimizer
+//! and the sensitivity analysis (the CLI's handling of bad input is tested in cli/tests/analysis.rs).
 
 use nalgebra::Rotation3;
-use std::process::Command;
 use tendon_joint::analysis::optimize::{evaluate, optimize, parameters, OptimizeOptions};
 use tendon_joint::analysis::sensitivity::{analyse, error_along, SensitivityOptions};
 use tendon_joint::analysis::workspace::{
     in_workspace, monte_carlo_fraction, tilt_cone, tilt_roll, ConeOptions, WorkspaceGrid,
 };
 use tendon_joint::analysis::{no_progress, SplitMix64};
-use tendon_joint::layout::Point;
+use tendon_joint::geometry::layout::Point;
 use tendon_joint::scenario::{Reference, Scenario};
 use tendon_joint::statics::force_closure;
 use tendon_joint::{Layout, Model, Vec3};
@@ -215,12 +214,12 @@ fn optimizer_refuses_bad_options() {
         ..OptimizeOptions::default()
     };
     let e = optimize(&Layout::prototype(), &bad, &no_progress).unwrap_err();
-    assert!(e.contains("--origin-polar"), "{e}");
+    assert!(e.to_string().contains("--origin-polar"), "{e}");
     let bad = OptimizeOptions {
         grid: 40,
         ..OptimizeOptions::default()
     };
-    assert!(bad.validate().unwrap_err().contains("--grid"));
+    assert!(bad.validate().unwrap_err().to_string().contains("--grid"));
 }
 
 fn short_sine() -> Scenario {
@@ -297,104 +296,13 @@ fn worst_direction_beats_axis_directions() {
     assert!(rep_half.points[rep_half.worst].max_error_rad < worst);
 }
 
-fn cli(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_tendon-joint"))
-        .args(args)
-        .output()
-        .expect("the CLI runs")
-}
-
-#[test]
-fn cli_layout_without_optimize_is_unchanged() {
-    let out = cli(&["layout", "--json"]);
-    assert!(out.status.success());
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert!(v["radius"].is_number());
-    assert_eq!(v["origins"].as_array().unwrap().len(), 4);
-    assert_eq!(v["insertions"].as_array().unwrap().len(), 4);
-    assert!(v["workspace"]["closure_margin_home"].is_number());
-}
-
-#[test]
-fn cli_workspace_json_and_bad_input() {
-    let out = cli(&["workspace", "--grid", "31", "--json"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    let f = v["feasible_fraction_so3"].as_f64().unwrap();
-    let c = v["connected_fraction_so3"].as_f64().unwrap();
-    assert!(c > 0.0 && c <= f && f < 1.0);
-    assert!(
-        out.stderr.is_empty(),
-        "no progress bar with --json or off a terminal"
-    );
-    for (args, name) in [
-        (&["workspace", "--grid", "30"][..], "--grid"),
-        (&["workspace", "--max-tilt", "0"][..], "--max-tilt"),
-        (&["workspace", "--tension", "5", "1"][..], "t_max"),
-        (&["sensitivity", "--error", "-0.001"][..], "--error"),
-        (&["sensitivity", "--error", "NaN"][..], "--error"),
-        (
-            &["layout", "optimize", "--generations", "0"][..],
-            "--generations",
-        ),
-        (
-            &["layout", "optimize", "--origin-polar", "80", "120"][..],
-            "--origin-polar",
-        ),
-        (&["layout", "optimize", "--tendons", "3"][..], "--tendons"),
-    ] {
-        let out = cli(args);
-        assert!(!out.status.success(), "{args:?} should fail");
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert!(err.contains(name), "{args:?}: {err}");
-        assert!(!err.contains("panicked"), "{args:?}: {err}");
-    }
-}
-
-#[test]
-fn cli_layout_optimize_writes_a_usable_layout() {
-    let dir = std::env::temp_dir().join(format!("tj-analysis-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let file = dir.join("best.toml");
-    let f = file.to_str().unwrap();
-    let out = cli(&[
-        "layout",
-        "optimize",
-        "--generations",
-        "4",
-        "--population",
-        "4",
-        "--grid",
-        "15",
-        "--compare-grid",
-        "21",
-        "--out",
-        f,
-        "--json",
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert!(v["best"]["objective"].as_f64().unwrap() >= v["start"]["objective"].as_f64().unwrap());
-    let out = cli(&["--layout", f, "layout", "--json"]);
-    assert!(out.status.success());
-    let _ = std::fs::remove_dir_all(&dir);
-}
-
 /// Wrench feasibility shrinks the workspace monotonically in t_max, every wrench-feasible pose has
 /// force closure, and the tensions it implies really are within the bounds and balance the load
 /// plus gravity (checked with the moment arms directly).
 #[test]
 fn tension_bounds_give_nested_workspaces() {
     use tendon_joint::analysis::workspace::TensionBounds;
-    use tendon_joint::kinematics::moment_arms;
+    use tendon_joint::geometry::kinematics::moment_arms;
     use tendon_joint::statics::min_pretension;
     let layout = Layout::prototype();
     let p = tendon_joint::Params::prototype();
@@ -443,6 +351,7 @@ fn tension_bounds_give_nested_workspaces() {
     assert!(
         WorkspaceGrid::sample(&layout, 31, PI, Some(&bad), &no_progress)
             .unwrap_err()
+            .to_string()
             .contains("t_max")
     );
 }

@@ -1,4 +1,4 @@
-//! Tests of the controllers and the tracker model (`tendon_joint::control`, issue 4).
+//! Tests of the controllers and the tracker model (`tendon_joint::control`).
 
 mod common;
 
@@ -8,11 +8,16 @@ use tendon_joint::control::{
     bounded_tensions, bounded_tensions_enumerated, run_visual_servo, ControlError, Distribution,
     LoadCompensation, OpenLoop, OpticalTracker, ServoGains, TrackerSpec, VisualServo,
 };
-use tendon_joint::kinematics::moment_arms;
-use tendon_joint::layout::{PROTOTYPE_INSERTION_POLAR_DEG, PROTOTYPE_RADIUS, PROTOTYPE_TWIST_DEG};
-use tendon_joint::rotation::{angle_between, quaternion_from_angles, rotation_from_angles};
+use tendon_joint::equilibrium::{static_forward_kinematics, FkOptions};
+use tendon_joint::geometry::kinematics::moment_arms;
+use tendon_joint::geometry::layout::{
+    PROTOTYPE_INSERTION_POLAR_DEG, PROTOTYPE_RADIUS, PROTOTYPE_TWIST_DEG,
+};
+use tendon_joint::geometry::rotation::{
+    angle_between, quaternion_from_angles, rotation_from_angles,
+};
 use tendon_joint::scenario::open_loop_command;
-use tendon_joint::statics::{min_pretension, static_forward_kinematics, FkOptions};
+use tendon_joint::statics::min_pretension;
 use tendon_joint::{Inputs, Layout, Model, Params, Vec3};
 
 fn deg(v: f64) -> f64 {
@@ -645,10 +650,14 @@ fn servo_integrator_saturates_and_gain_is_scheduled_on_its_sign() {
     let mut s = VisualServo::new(g, ol, 4).unwrap();
     let th_ref = [0.0; 3];
     let q_vis = quaternion_from_angles([deg(3.0), 0.0, 0.0]);
-    let h_ref =
-        tendon_joint::kinematics::actuator_positions(model.layout(), &Rotation3::identity());
-    let h_vis =
-        tendon_joint::kinematics::actuator_positions(model.layout(), &q_vis.to_rotation_matrix());
+    let h_ref = tendon_joint::geometry::kinematics::actuator_positions(
+        model.layout(),
+        &Rotation3::identity(),
+    );
+    let h_vis = tendon_joint::geometry::kinematics::actuator_positions(
+        model.layout(),
+        &q_vis.to_rotation_matrix(),
+    );
     let e: Vec<f64> = h_ref.iter().zip(&h_vis).map(|(a, b)| a - b).collect();
     assert!(e.iter().any(|v| *v > 0.0) && e.iter().any(|v| *v < 0.0));
     let mut integral = [0.0; 4];
@@ -952,7 +961,10 @@ fn servo_compares_a_late_frame_with_the_reference_at_its_capture_time() {
     .unwrap();
     let layout = nominal.layout();
     let h_of = |t: f64| {
-        tendon_joint::kinematics::actuator_positions(layout, &rotation_from_angles(reference(t)))
+        tendon_joint::geometry::kinematics::actuator_positions(
+            layout,
+            &rotation_from_angles(reference(t)),
+        )
     };
     let mut stale = 0.0f64;
     let mut correction = 0.0f64;

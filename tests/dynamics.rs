@@ -2,8 +2,8 @@
 //! equilibrium against static forward kinematics.
 
 use nalgebra::{Rotation3, UnitQuaternion};
+use tendon_joint::equilibrium::{static_forward_kinematics, FkOptions};
 use tendon_joint::scenario::open_loop_command;
-use tendon_joint::statics::{static_forward_kinematics, FkOptions};
 use tendon_joint::{Inputs, Model, Params, Vec3};
 
 /// Turning the whole joint (layout, inertia, centre of mass, gravity) by Q turns its motion:

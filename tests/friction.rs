@@ -2,12 +2,12 @@
 //! III.A, the plateau at each reversal in Fig. 4).
 
 use nalgebra::UnitQuaternion;
-use tendon_joint::dynamics::Method;
-use tendon_joint::kinematics::moment_arms;
+use tendon_joint::geometry::kinematics::moment_arms;
 use tendon_joint::model::Friction;
 use tendon_joint::scenario::{
     commands, open_loop_command, replay, replay_smooth, run, smooth_command, Scenario,
 };
+use tendon_joint::Method;
 use tendon_joint::{Inputs, Model, Params, State, Tolerance, Vec3};
 
 fn fmodel(mu_s: f64, mu_k: f64, rtol: f64) -> Model {

@@ -4,11 +4,11 @@ mod common;
 
 use nalgebra::Rotation3;
 use proptest::prelude::*;
-use tendon_joint::kinematics::{
+use tendon_joint::geometry::kinematics::{
     actuator_positions, arc_lengths, moment_arms, rest_lengths, tendon_jacobian,
 };
+use tendon_joint::geometry::rotation::rotation_from_angles;
 use tendon_joint::mechanics::{stiffness, stretch, tension, torque_from_tensions};
-use tendon_joint::rotation::rotation_from_angles;
 use tendon_joint::{Layout, Params, Vec3};
 
 fn angles() -> impl Strategy<Value = [f64; 3]> {

@@ -4,12 +4,12 @@
 mod common;
 
 use proptest::prelude::*;
-use tendon_joint::kinematics::moment_arms;
-use tendon_joint::rotation::{angles_from_quaternion, rotation_from_angles};
+use tendon_joint::equilibrium::{static_forward_kinematics, FkOptions};
+use tendon_joint::geometry::kinematics::moment_arms;
+use tendon_joint::geometry::rotation::{angles_from_quaternion, rotation_from_angles};
 use tendon_joint::scenario::open_loop_command;
 use tendon_joint::statics::{
-    closure_margin, force_closure, force_closure_general, min_pretension,
-    static_forward_kinematics, FkOptions, StaticsError,
+    closure_margin, force_closure, force_closure_general, min_pretension, StaticsError,
 };
 use tendon_joint::{Layout, Model, Params, Vec3};
 

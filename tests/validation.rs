@@ -1,6 +1,6 @@
 //! Bad layouts, parameters and inputs give typed errors that name the culprit.
 
-use tendon_joint::layout::{LayoutError, Point};
+use tendon_joint::geometry::layout::{LayoutError, Point};
 use tendon_joint::{Inputs, Layout, Model, ModelError, Params, StepError, Vec3};
 
 fn proto_points() -> (Vec<Vec3>, Vec<Vec3>) {
@@ -64,10 +64,19 @@ fn layout_errors_are_typed_and_named() {
         matches!(e, LayoutError::SingularAtHome { tendon: 4, .. }),
         "{e}"
     );
-    // no force closure: all insertions twisted the same way, so no tendon can roll the other way
-    let e = Layout::symmetric(r, 4, 1.8, 0.7, 0.0).unwrap_err();
-    assert_eq!(e, LayoutError::NoForceClosureAtHome);
+    // no force closure: all insertions twisted the same way, so no tendon can roll the other way.
+    // A valid geometry, but the model refuses it, and so do the layout files.
+    let twistless = Layout::symmetric(r, 4, 1.8, 0.7, 0.0).unwrap();
+    let e = Model::new(Params {
+        layout: twistless.clone(),
+        ..Params::prototype()
+    })
+    .unwrap_err();
+    assert_eq!(e, ModelError::Layout(LayoutError::NoForceClosureAtHome));
     assert!(e.to_string().contains("eq. 8"));
+    assert_eq!(e.parameter(), "O1..ON/I1..IN");
+    let e = Layout::from_toml_str(&twistless.to_toml_string()).unwrap_err();
+    assert!(e.to_string().contains("eq. 8"), "{e}");
 }
 
 #[test]

@@ -44,9 +44,9 @@ use tendon_joint::control::{
     run_visual_servo, Distribution, LoopSample, OpenLoop, OpticalTracker, ServoGains, TrackerSpec,
     VisualServo,
 };
-use tendon_joint::plot::{plot_angle_runs, AngleRun};
 use tendon_joint::scenario::{run, Reference, Scenario};
 use tendon_joint::{Friction, Model, Params};
+use tendon_joint_cli::plot::{plot_angle_runs, AngleRun};
 
 /// Amplitude of the reference sine (deg); not given by the paper.
 pub const AMPLITUDE_DEG: f64 = 20.0;
@@ -230,7 +230,7 @@ impl Experiment {
                 driven: Some(r.axis),
             })
             .collect();
-        plot_angle_runs(path, &self.title, &runs)
+        plot_angle_runs(path, &self.title, &runs).map_err(|e| e.to_string())
     }
 }
 

@@ -10,7 +10,7 @@
 //!   held by construction (reflection at the bounds);
 //! * origin 1 keeps its azimuth, so the contract's frame (section 1: the x-y plane passes through
 //!   the origin of tendon 1) is preserved;
-//! * the layout is valid ([`Layout::new`]: no singularity at home, force closure at home);
+//! * the layout is valid ([`Layout::new`]: no singularity at home) and has force closure at home;
 //! * singularity margin at home `min sin(phi_n) >= min_singularity_margin` (section II.B);
 //! * tension ratio at home `max t / min t <= max_tension_ratio` for the minimum-pretension
 //!   distribution of eqs. 9-10 without load (how unevenly the pretension loads the tendons).
@@ -31,13 +31,15 @@
 //! result on any number of cores. Plus-selection never loses the incumbent, so a feasible start is
 //! never made worse on the objective.
 
+use super::error::AnalysisError;
+use super::par::*;
+use super::par::{no_progress, Progress};
+use super::random::SplitMix64;
 use super::workspace::WorkspaceGrid;
-use super::{no_progress, Progress, SplitMix64};
-use crate::kinematics::singularity_margin;
-use crate::statics::{closure_margin, force_closure, min_pretension};
+use crate::geometry::kinematics::singularity_margin;
+use crate::statics::{closure_margin, force_closure, min_pretension, require_closure_at_home};
 use crate::{Layout, Vec3};
 use nalgebra::Rotation3;
-use rayon::prelude::*;
 use std::f64::consts::PI;
 
 /// Options of [`optimize`].
@@ -93,81 +95,102 @@ impl Default for OptimizeOptions {
 
 impl OptimizeOptions {
     /// Checks the options; the error names the offending option by its `layout optimize` flag.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), AnalysisError> {
         if self.generations == 0 || self.generations > 100_000 {
-            return Err(format!(
-                "--generations = {}: must be in 1..=100000",
-                self.generations
+            return Err(AnalysisError::option(
+                "--generations",
+                format!(
+                    "--generations = {}: must be in 1..=100000",
+                    self.generations
+                ),
             ));
         }
         if self.population == 0 || self.population > 10_000 {
-            return Err(format!(
-                "--population = {}: must be in 1..=10000",
-                self.population
+            return Err(AnalysisError::option(
+                "--population",
+                format!("--population = {}: must be in 1..=10000", self.population),
             ));
         }
         if self.grid < 9 || self.grid % 2 == 0 || self.grid > 301 {
-            return Err(format!(
-                "--grid = {}: must be odd and in 9..=301",
-                self.grid
+            return Err(AnalysisError::option(
+                "--grid",
+                format!("--grid = {}: must be odd and in 9..=301", self.grid),
             ));
         }
         if !(self.min_singularity_margin.is_finite()
             && (0.0..1.0).contains(&self.min_singularity_margin))
         {
-            return Err(format!(
-                "--min-singularity-margin = {}: must be in [0, 1)",
-                self.min_singularity_margin
+            return Err(AnalysisError::option(
+                "--min-singularity-margin",
+                format!(
+                    "--min-singularity-margin = {}: must be in [0, 1)",
+                    self.min_singularity_margin
+                ),
             ));
         }
         if !(self.max_tension_ratio.is_finite() && self.max_tension_ratio >= 1.0) {
-            return Err(format!(
-                "--max-tension-ratio = {}: must be finite and >= 1",
-                self.max_tension_ratio
+            return Err(AnalysisError::option(
+                "--max-tension-ratio",
+                format!(
+                    "--max-tension-ratio = {}: must be finite and >= 1",
+                    self.max_tension_ratio
+                ),
             ));
         }
         let (a, b) = self.origin_polar;
         if !(a.is_finite() && b.is_finite() && a > PI / 2.0 && b < PI && a < b) {
-            return Err(format!(
+            return Err(AnalysisError::option("--origin-polar", format!(
                 "--origin-polar = {:.3}..{:.3} deg: must satisfy 90 < min < max < 180 (socket side)",
                 a.to_degrees(),
                 b.to_degrees()
-            ));
+            )));
         }
         let (a, b) = self.insertion_polar;
         if !(a.is_finite() && b.is_finite() && a > 0.0 && b < PI / 2.0 && a < b) {
-            return Err(format!(
+            return Err(AnalysisError::option("--insertion-polar", format!(
                 "--insertion-polar = {:.3}..{:.3} deg: must satisfy 0 < min < max < 90 (distal side)",
                 a.to_degrees(),
                 b.to_degrees()
-            ));
+            )));
         }
         if !(self.initial_step.is_finite() && self.initial_step > 0.0 && self.initial_step < PI) {
-            return Err(format!(
-                "initial step = {} rad: must be in (0, pi)",
-                self.initial_step
+            return Err(AnalysisError::option(
+                "initial step",
+                format!(
+                    "initial step = {} rad: must be in (0, pi)",
+                    self.initial_step
+                ),
             ));
         }
         if !(self.workspace_singularity_margin.is_finite()
             && (0.0..1.0).contains(&self.workspace_singularity_margin))
         {
-            return Err(format!(
-                "--workspace-singularity-margin = {}: must be in [0, 1)",
-                self.workspace_singularity_margin
+            return Err(AnalysisError::option(
+                "--workspace-singularity-margin",
+                format!(
+                    "--workspace-singularity-margin = {}: must be in [0, 1)",
+                    self.workspace_singularity_margin
+                ),
             ));
         }
         if !(self.workspace_closure_margin.is_finite()
             && (0.0..1.0).contains(&self.workspace_closure_margin))
         {
-            return Err(format!(
-                "--workspace-closure-margin = {}: must be in [0, 1)",
-                self.workspace_closure_margin
+            return Err(AnalysisError::option(
+                "--workspace-closure-margin",
+                format!(
+                    "--workspace-closure-margin = {}: must be in [0, 1)",
+                    self.workspace_closure_margin
+                ),
             ));
         }
         if !(self.max_tilt.is_finite() && self.max_tilt > 0.0 && self.max_tilt <= PI) {
-            return Err(format!(
-                "--max-tilt = {:.3} deg: must be in (0, 180]",
-                self.max_tilt.to_degrees()
+            return Err(AnalysisError::option(
+                "--max-tilt",
+                format!(
+                    "--max-tilt = {:.3} deg: must be in (0, 180]",
+                    self.max_tilt.to_degrees()
+                ),
             ));
         }
         Ok(())
@@ -223,7 +246,9 @@ pub fn parameters(layout: &Layout) -> Vec<f64> {
 pub fn layout_from(r: f64, x: &[f64]) -> Result<Layout, crate::LayoutError> {
     let origins = x.chunks(4).map(|c| point(r, c[0], c[1])).collect();
     let insertions = x.chunks(4).map(|c| point(r, c[2], c[3])).collect();
-    Layout::new(r, origins, insertions)
+    let layout = Layout::new(r, origins, insertions)?;
+    require_closure_at_home(&layout)?;
+    Ok(layout)
 }
 
 /// Scores `layout` against the constraints and objective of `opts`.
@@ -352,7 +377,7 @@ pub fn optimize(
     start: &Layout,
     opts: &OptimizeOptions,
     progress: Progress,
-) -> Result<OptimizeResult, String> {
+) -> Result<OptimizeResult, AnalysisError> {
     opts.validate()?;
     let r = start.radius();
     let mut x = parameters(start);

@@ -12,10 +12,12 @@
 //! direction is searched for the largest error: `directions` evenly spaced directions, then a
 //! golden-section refinement around the best of them.
 
-use crate::layout::Point;
-use crate::scenario::{commands, Scenario};
+use super::error::AnalysisError;
+use super::par::*;
+use crate::geometry::layout::Point;
+use crate::model::ModelError;
+use crate::scenario::{commands, Scenario, ScenarioError};
 use crate::{Inputs, Layout, Model, Params, Vec3};
-use rayon::prelude::*;
 use std::f64::consts::PI;
 
 /// Options of [`analyse`].
@@ -47,47 +49,62 @@ impl Default for SensitivityOptions {
 
 impl SensitivityOptions {
     /// Checks the options; the error names the offending option.
-    pub fn validate(&self, layout: &Layout) -> Result<(), String> {
+    pub fn validate(&self, layout: &Layout) -> Result<(), AnalysisError> {
         if !(self.error.is_finite() && self.error >= 0.0) {
-            return Err(format!(
-                "--error = {} m: must be finite and >= 0",
-                self.error
+            return Err(AnalysisError::option(
+                "--error",
+                format!("--error = {} m: must be finite and >= 0", self.error),
             ));
         }
         if self.error >= layout.radius() {
-            return Err(format!(
-                "--error = {} m: must be smaller than the ball radius r = {} m",
-                self.error,
-                layout.radius()
+            return Err(AnalysisError::option(
+                "--error",
+                format!(
+                    "--error = {} m: must be smaller than the ball radius r = {} m",
+                    self.error,
+                    layout.radius()
+                ),
             ));
         }
         if self.directions < 3 || self.directions > 360 {
-            return Err(format!(
-                "--directions = {}: must be in 3..=360",
-                self.directions
+            return Err(AnalysisError::option(
+                "--directions",
+                format!("--directions = {}: must be in 3..=360", self.directions),
             ));
         }
         if self.refine > 60 {
-            return Err(format!("--refine = {}: must be <= 60", self.refine));
+            return Err(AnalysisError::option(
+                "--refine",
+                format!("--refine = {}: must be <= 60", self.refine),
+            ));
         }
         if !(self.t_max.is_finite() && self.t_max > 0.0) {
-            return Err(format!(
-                "--t-max = {} N: must be finite and > 0",
-                self.t_max
+            return Err(AnalysisError::option(
+                "--t-max",
+                format!("--t-max = {} N: must be finite and > 0", self.t_max),
             ));
         }
         let sc = &self.scenario;
         if !(sc.duration.is_finite() && sc.duration > 0.0 && sc.dt.is_finite() && sc.dt > 0.0) {
-            return Err(format!(
-                "--duration = {} s and --dt = {} s: must be finite and > 0",
-                sc.duration, sc.dt
+            return Err(AnalysisError::option(
+                "--duration",
+                format!(
+                    "--duration = {} s and --dt = {} s: must be finite and > 0",
+                    sc.duration, sc.dt
+                ),
             ));
         }
         if sc.duration / sc.dt > 1e7 {
-            return Err("--duration / --dt: at most 1e7 steps".into());
+            return Err(AnalysisError::option(
+                "--duration / --dt",
+                "--duration / --dt: at most 1e7 steps".into(),
+            ));
         }
         if !(sc.t_min.is_finite() && sc.t_min >= 0.0) {
-            return Err(format!("--t-min = {} N: must be finite and >= 0", sc.t_min));
+            return Err(AnalysisError::option(
+                "--t-min",
+                format!("--t-min = {} N: must be finite and >= 0", sc.t_min),
+            ));
         }
         Ok(())
     }
@@ -105,7 +122,7 @@ pub struct Run {
 }
 
 /// Runs `plant` under the precomputed `cmds` of `sc` from rest at the reference's initial pose.
-pub fn run(plant: &Model, sc: &Scenario, cmds: &[Vec<f64>]) -> Result<Run, String> {
+pub fn run(plant: &Model, sc: &Scenario, cmds: &[Vec<f64>]) -> Result<Run, ScenarioError> {
     let n = plant.n_tendons();
     let mut state = plant.initial_state(sc.reference.theta(0.0), Vec3::zeros());
     let mut inputs = Inputs::zeros(n);
@@ -118,7 +135,10 @@ pub fn run(plant: &Model, sc: &Scenario, cmds: &[Vec<f64>]) -> Result<Run, Strin
         inputs.h.copy_from_slice(h);
         plant
             .step(&mut state, sc.dt, &inputs)
-            .map_err(|e| format!("at t = {} s: {e}", k as f64 * sc.dt))?;
+            .map_err(|source| ScenarioError::Step {
+                time: k as f64 * sc.dt,
+                source,
+            })?;
         let o = plant.outputs(&state, &inputs);
         for (i, t) in o.tensions.iter().enumerate() {
             out.min_tension[i] = out.min_tension[i].min(*t);
@@ -234,12 +254,11 @@ fn angle_error(
 }
 
 /// The model of `params` with `layout` instead of its own.
-fn with_layout(params: &Params, layout: Layout) -> Result<Model, String> {
+fn with_layout(params: &Params, layout: Layout) -> Result<Model, ModelError> {
     Model::new(Params {
         layout,
         ..params.clone()
     })
-    .map_err(|e| e.to_string())
 }
 
 /// Runs the sensitivity analysis of `nominal` (controller and reference plant) under `opts`, on all
@@ -247,17 +266,20 @@ fn with_layout(params: &Params, layout: Layout) -> Result<Model, String> {
 pub fn analyse(
     nominal: &Model,
     opts: &SensitivityOptions,
-    progress: super::Progress,
-) -> Result<SensitivityReport, String> {
+    progress: super::par::Progress,
+) -> Result<SensitivityReport, AnalysisError> {
     let layout = nominal.layout();
     opts.validate(layout)?;
     let sc = &opts.scenario;
-    let cmds = commands(nominal, sc).map_err(|e| e.to_string())?;
-    let base = run(nominal, sc, &cmds).map_err(|e| format!("nominal run: {e}"))?;
+    let cmds = commands(nominal, sc)?;
+    let base =
+        run(nominal, sc, &cmds).map_err(|e| AnalysisError::from(e).context("nominal run"))?;
     progress(1);
     let reference: Vec<nalgebra::UnitQuaternion<f64>> = (0..cmds.len())
         .map(|k| {
-            crate::rotation::quaternion_from_angles(sc.reference.theta((k + 1) as f64 * sc.dt))
+            crate::geometry::rotation::quaternion_from_angles(
+                sc.reference.theta((k + 1) as f64 * sc.dt),
+            )
         })
         .collect();
     let nominal_tracking = angle_error(&base.q, &reference).0;
@@ -266,7 +288,7 @@ pub fn analyse(
     let jobs: Vec<(usize, Point)> = (0..n)
         .flat_map(|t| [(t, Point::Origin), (t, Point::Insertion)])
         .collect();
-    let results: Vec<Result<(PointSensitivity, usize), String>> = jobs
+    let results: Vec<Result<(PointSensitivity, usize), AnalysisError>> = jobs
         .par_iter()
         .map(|&(tendon, which)| {
             let p = match which {
@@ -279,12 +301,14 @@ pub fn analyse(
                 Point::Origin => "origin",
                 Point::Insertion => "insertion",
             };
-            let eval = |psi: f64| -> Result<(f64, Run), String> {
+            let context = || format!("tendon {} {name} displaced", tendon + 1);
+            let eval = |psi: f64| -> Result<(f64, Run), AnalysisError> {
                 let l = displaced(layout, tendon, which, &dir(psi), opts.error)
-                    .map_err(|e| format!("tendon {} {name} displaced: {e}", tendon + 1))?;
-                let plant = with_layout(params, l)?;
+                    .map_err(|e| AnalysisError::from(e).context(context()))?;
+                let plant = with_layout(params, l)
+                    .map_err(|e| AnalysisError::from(e).context(context()))?;
                 let r = run(&plant, sc, &cmds)
-                    .map_err(|e| format!("tendon {} {name} displaced: {e}", tendon + 1))?;
+                    .map_err(|e| AnalysisError::from(e).context(context()))?;
                 progress(1);
                 Ok((angle_error(&r.q, &base.q).0, r))
             };
@@ -424,7 +448,7 @@ pub fn error_along(
     tendon: usize,
     which: Point,
     d: &Vec3,
-) -> Result<f64, String> {
+) -> Result<f64, AnalysisError> {
     let layout = nominal.layout();
     opts.validate(layout)?;
     let p = match which {
@@ -434,13 +458,16 @@ pub fn error_along(
     let n = p.normalize();
     let t = d - n * n.dot(d);
     if t.norm() < 1e-12 {
-        return Err("direction is normal to the sphere at that point".into());
+        return Err(AnalysisError::option(
+            "direction",
+            "direction is normal to the sphere at that point".into(),
+        ));
     }
     let t = t.normalize();
     let sc = &opts.scenario;
-    let cmds = commands(nominal, sc).map_err(|e| e.to_string())?;
+    let cmds = commands(nominal, sc)?;
     let base = run(nominal, sc, &cmds)?;
-    let l = displaced(layout, tendon, which, &t, opts.error).map_err(|e| e.to_string())?;
+    let l = displaced(layout, tendon, which, &t, opts.error)?;
     let plant = with_layout(nominal.params(), l)?;
     let r = run(&plant, sc, &cmds)?;
     Ok(angle_error(&r.q, &base.q).0)

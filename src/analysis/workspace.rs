@@ -22,11 +22,12 @@
 //! `[t_min, t_max]` balance a load torque plus gravity on the link (contract section 3,
 //! `tau_g = (R c) x (m g)`).
 
-use super::Progress;
+use super::error::AnalysisError;
+use super::par::Progress;
+use super::par::*;
 use crate::statics::{force_closure, min_pretension};
 use crate::{Layout, Vec3};
 use nalgebra::{Rotation3, Unit};
-use rayon::prelude::*;
 use std::f64::consts::PI;
 
 /// Tension limits and the load they must carry (wrench feasibility).
@@ -48,14 +49,20 @@ pub struct TensionBounds {
 
 impl TensionBounds {
     /// Checks the bounds; the error names the offending argument.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), AnalysisError> {
         if !(self.t_min.is_finite() && self.t_min >= 0.0) {
-            return Err(format!("t_min = {} N must be finite and >= 0", self.t_min));
+            return Err(AnalysisError::option(
+                "t_min",
+                format!("t_min = {} N must be finite and >= 0", self.t_min),
+            ));
         }
         if !(self.t_max.is_finite() && self.t_max > self.t_min) {
-            return Err(format!(
-                "t_max = {} N must be finite and > t_min = {} N",
-                self.t_max, self.t_min
+            return Err(AnalysisError::option(
+                "t_max",
+                format!(
+                    "t_max = {} N must be finite and > t_min = {} N",
+                    self.t_max, self.t_min
+                ),
             ));
         }
         for (name, v) in [
@@ -64,13 +71,16 @@ impl TensionBounds {
             ("gravity", &self.gravity),
         ] {
             if !v.iter().all(|x| x.is_finite()) {
-                return Err(format!("{name} = {v:?} is not finite"));
+                return Err(AnalysisError::option(
+                    name,
+                    format!("{name} = {v:?} is not finite"),
+                ));
             }
         }
         if !(self.link_mass.is_finite() && self.link_mass >= 0.0) {
-            return Err(format!(
-                "link mass = {} kg must be finite and >= 0",
-                self.link_mass
+            return Err(AnalysisError::option(
+                "link mass",
+                format!("link mass = {} kg must be finite and >= 0", self.link_mass),
             ));
         }
         Ok(())
@@ -162,12 +172,18 @@ impl WorkspaceGrid {
         max_tilt: f64,
         bounds: Option<&TensionBounds>,
         progress: Progress,
-    ) -> Result<WorkspaceGrid, String> {
+    ) -> Result<WorkspaceGrid, AnalysisError> {
         if !(max_tilt.is_finite() && max_tilt > 0.0 && max_tilt <= PI) {
-            return Err(format!("max tilt = {max_tilt} rad: must be in (0, pi]"));
+            return Err(AnalysisError::option(
+                "max tilt",
+                format!("max tilt = {max_tilt} rad: must be in (0, pi]"),
+            ));
         }
         if n < 3 || n % 2 == 0 || n > 1001 {
-            return Err(format!("grid = {n}: must be odd and in 3..=1001"));
+            return Err(AnalysisError::option(
+                "grid",
+                format!("grid = {n}: must be odd and in 3..=1001"),
+            ));
         }
         if let Some(b) = bounds {
             b.validate()?;
@@ -187,12 +203,18 @@ impl WorkspaceGrid {
         max_tilt: f64,
         member: &(dyn Fn(&Rotation3<f64>) -> bool + Sync),
         progress: Progress,
-    ) -> Result<WorkspaceGrid, String> {
+    ) -> Result<WorkspaceGrid, AnalysisError> {
         if !(max_tilt.is_finite() && max_tilt > 0.0 && max_tilt <= PI) {
-            return Err(format!("max tilt = {max_tilt} rad: must be in (0, pi]"));
+            return Err(AnalysisError::option(
+                "max tilt",
+                format!("max tilt = {max_tilt} rad: must be in (0, pi]"),
+            ));
         }
         if n < 3 || n % 2 == 0 || n > 1001 {
-            return Err(format!("grid = {n}: must be odd and in 3..=1001"));
+            return Err(AnalysisError::option(
+                "grid",
+                format!("grid = {n}: must be odd and in 3..=1001"),
+            ));
         }
         let cos_max = max_tilt.cos();
         let step = 2.0 * PI / n as f64;
@@ -397,15 +419,24 @@ pub fn tilt_cone(
     layout: &Layout,
     opts: &ConeOptions,
     bounds: Option<&TensionBounds>,
-) -> Result<Option<f64>, String> {
+) -> Result<Option<f64>, AnalysisError> {
     if !(opts.roll.is_finite() && opts.roll >= 0.0 && opts.roll <= PI) {
-        return Err(format!("roll = {} rad must be in [0, pi]", opts.roll));
+        return Err(AnalysisError::option(
+            "roll",
+            format!("roll = {} rad must be in [0, pi]", opts.roll),
+        ));
     }
     if opts.roll_samples == 0 || opts.azimuths < 4 {
-        return Err("roll samples must be >= 1 and azimuths >= 4".into());
+        return Err(AnalysisError::option(
+            "roll samples / azimuths",
+            "roll samples must be >= 1 and azimuths >= 4".into(),
+        ));
     }
     if !(opts.tilt_step.is_finite() && opts.tilt_step > 1e-6) {
-        return Err(format!("tilt step = {} rad must be > 1e-6", opts.tilt_step));
+        return Err(AnalysisError::option(
+            "tilt step",
+            format!("tilt step = {} rad must be > 1e-6", opts.tilt_step),
+        ));
     }
     let rolls: Vec<f64> = if opts.roll_samples == 1 {
         vec![0.0]
@@ -425,9 +456,9 @@ pub fn tilt_cone(
         }
     }
     if !(opts.max_tilt.is_finite() && opts.max_tilt > 0.0 && opts.max_tilt <= PI) {
-        return Err(format!(
-            "max tilt = {} rad must be in (0, pi]",
-            opts.max_tilt
+        return Err(AnalysisError::option(
+            "max tilt",
+            format!("max tilt = {} rad must be in (0, pi]", opts.max_tilt),
         ));
     }
     let steps = (opts.max_tilt / opts.tilt_step + 1e-9).floor() as usize;
@@ -450,7 +481,9 @@ pub fn tilt_cone(
             }
             last
         })
-        .reduce(|| f64::INFINITY, f64::min);
+        .collect::<Vec<f64>>()
+        .into_iter()
+        .fold(f64::INFINITY, f64::min);
     Ok(Some(cone))
 }
 
@@ -480,18 +513,25 @@ pub fn tilt_maps(
     rolls_per_band: usize,
     bounds: Option<&TensionBounds>,
     progress: Progress,
-) -> Result<TiltMaps, String> {
+) -> Result<TiltMaps, AnalysisError> {
     if !(extent.is_finite() && extent > 0.0 && extent <= PI) {
-        return Err(format!("map extent = {extent} rad must be in (0, pi]"));
+        return Err(AnalysisError::option(
+            "map extent",
+            format!("map extent = {extent} rad must be in (0, pi]"),
+        ));
     }
     if !(2..=2000).contains(&cells) || rolls_per_band == 0 {
-        return Err(format!(
-            "map cells = {cells} must be in 2..=2000 and rolls per band >= 1"
+        return Err(AnalysisError::option(
+            "map cells",
+            format!("map cells = {cells} must be in 2..=2000 and rolls per band >= 1"),
         ));
     }
     for (a, b) in bands {
         if !(a.is_finite() && b.is_finite() && a <= b) {
-            return Err(format!("roll band ({a}, {b}) rad is invalid"));
+            return Err(AnalysisError::option(
+                "roll band",
+                format!("roll band ({a}, {b}) rad is invalid"),
+            ));
         }
     }
     let d = 2.0 * extent / cells as f64;
@@ -549,8 +589,9 @@ pub fn monte_carlo_fraction(
     let hits: usize = (0..chunks)
         .into_par_iter()
         .map(|c| {
-            let mut rng =
-                super::SplitMix64::new(seed ^ (c as u64).wrapping_mul(0xA076_1D64_78BD_642F));
+            let mut rng = super::random::SplitMix64::new(
+                seed ^ (c as u64).wrapping_mul(0xA076_1D64_78BD_642F),
+            );
             let m = chunk.min(samples - c * chunk);
             let mut hits = 0;
             for _ in 0..m {

@@ -1,14 +1,19 @@
 //! Closed-loop simulation of the visual servo (section II.E) around the plant: the plant is stepped
 //! by [`Model::step`] with the command held over each step, the [`OpticalTracker`] captures frames at
 //! its rate and delivers them after its latency, and the [`VisualServo`] is updated with each
-//! delivered frame against the reference at that frame's capture time (eq. 12).
+//! delivered frame against the reference at that frame's capture time (eq. 12), as its
+//! [`ServoClock`] finds it among the references of the steps so far (the servo FMU samples through
+//! the same clock).
 //!
 //! The plant and the controller are separate [`Model`]s, so that a plant with a layout error, a
 //! link mass or other differences can be driven by a controller that assumes the nominal joint.
 
-use super::{ControlError, OpticalTracker, VisualServo};
-use crate::rotation::angle_between;
-use crate::rotation::quaternion_from_angles;
+use super::error::ControlError;
+use super::servo_clock::ServoClock;
+use super::tracker::OpticalTracker;
+use super::visual_servo::VisualServo;
+use crate::geometry::rotation::angle_between;
+use crate::geometry::rotation::quaternion_from_angles;
 use crate::{Inputs, Model, StepError, Vec3};
 
 /// Why a closed-loop run stopped.
@@ -83,19 +88,20 @@ pub fn run_visual_servo(
     let mut inputs = Inputs::zeros(plant.n_tendons());
     let mut out = Vec::with_capacity(steps);
     let mut theta_meas = None;
+    let mut clock = ServoClock::new(servo.gains().sample_period, 0.0);
     for k in 0..steps {
         let t = k as f64 * dt;
         let control = |source| LoopError::Control { time: t, source };
+        let theta_ref = reference(t);
+        clock.record(t, theta_ref);
         tracker.capture(t, &state.q).map_err(control)?;
         for m in tracker.deliver(t) {
             theta_meas = Some(m.theta);
-            if servo_on {
-                servo
-                    .update(controller, reference(m.t_capture), &m.q)
-                    .map_err(control)?;
+            let reference_then = clock.frame(m.t_capture).map_err(control)?;
+            if let (true, Some(r)) = (servo_on, reference_then) {
+                servo.update(controller, r, &m.q).map_err(control)?;
             }
         }
-        let theta_ref = reference(t);
         inputs.h = servo.command(controller, theta_ref).map_err(control)?;
         let o = plant.outputs(&state, &inputs);
         out.push(LoopSample {

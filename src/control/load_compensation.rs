@@ -37,10 +37,10 @@
 //! Either distribution of [`OpenLoop`] can be used; with [`crate::control::Distribution::MinPretension`]
 //! this is exactly eq. 11.
 
+use super::error::{check_finite, ControlError};
 use super::open_loop::{Command, OpenLoop};
-use super::{check_finite, ControlError};
-use crate::kinematics::moment_arms;
-use crate::rotation::rotation_from_angles;
+use crate::geometry::kinematics::moment_arms;
+use crate::geometry::rotation::rotation_from_angles;
 use crate::Model;
 use nalgebra::DVector;
 

@@ -24,10 +24,10 @@
 //! paper's set, whose largest tension is then also the smallest possible. Where the paper's set
 //! exceeds `t_max` the bounded problem is infeasible and refused ([`ControlError::Infeasible`]).
 
-use super::{check_finite, ControlError};
-use crate::kinematics::{actuator_positions, moment_arms};
+use super::error::{check_finite, ControlError};
+use crate::geometry::kinematics::{actuator_positions, moment_arms};
+use crate::geometry::rotation::rotation_from_angles;
 use crate::mechanics::stretch_for_tension;
-use crate::rotation::rotation_from_angles;
 use crate::statics::min_pretension;
 use crate::{Layout, Model, Vec3};
 use nalgebra::{Matrix3, Matrix3xX, Rotation3, Vector3};

@@ -36,8 +36,8 @@
 //! A self-contained xoshiro256++ generator (Blackman & Vigna) seeded through SplitMix64, with
 //! Box-Muller normals: the same seed gives the same stream on every platform, with no dependency.
 
-use super::ControlError;
-use crate::rotation::{angles_from_quaternion, quaternion_from_angles};
+use super::error::ControlError;
+use crate::geometry::rotation::{angles_from_quaternion, quaternion_from_angles};
 use nalgebra::UnitQuaternion;
 use std::collections::VecDeque;
 

@@ -32,10 +32,10 @@
 //! several degrees (mean error over the last 5 s about 4.6 deg): the real joint's friction and motor
 //! loops, absent here, damp what this model does not.
 
+use super::error::{check_finite, ControlError};
 use super::open_loop::OpenLoop;
-use super::{check_finite, ControlError};
-use crate::kinematics::actuator_positions;
-use crate::rotation::rotation_from_angles;
+use crate::geometry::kinematics::actuator_positions;
+use crate::geometry::rotation::rotation_from_angles;
 use crate::{Model, Vec3};
 use nalgebra::UnitQuaternion;
 
@@ -67,7 +67,7 @@ impl ServoGains {
             ki_pos: 1.01,
             integral_min: -0.25e-3,
             integral_max: f64::INFINITY,
-            sample_period: 1.0 / super::TrackerSpec::paper().rate,
+            sample_period: 1.0 / super::tracker::TrackerSpec::paper().rate,
         }
     }
 

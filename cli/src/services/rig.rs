@@ -9,7 +9,7 @@
 //! With `--lockstep` the model is not paced by the wall clock: each command advances it to the
 //! command's t, and both measurements are published at once with that t (benchmarks, tests).
 
-use super::session_options;
+use super::session::{interrupt_flag, session_options};
 use clap::Args;
 use serde::Serialize;
 use std::io::Write;
@@ -19,8 +19,8 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tendon_joint::analysis::sensitivity::{displaced, tangent_basis};
 use tendon_joint::control::tracker::{OpticalTracker, TrackerSpec, Xoshiro256pp};
-use tendon_joint::layout::Point;
-use tendon_joint::rotation::quaternion_wxyz;
+use tendon_joint::geometry::layout::Point;
+use tendon_joint::geometry::rotation::quaternion_wxyz;
 use tendon_joint::{Friction, Inputs, Layout, Model, Params, State, Vec3};
 use tendon_joint_bridge::link::{close, declare_token};
 use tendon_joint_bridge::{
@@ -658,7 +658,7 @@ pub fn run(
 
 /// `tendon-joint rig`.
 pub fn main(args: &RigArgs, layout: Layout) -> Result<(), String> {
-    let stop = super::interrupt_flag();
+    let stop = interrupt_flag();
     let summary = run(args, layout, stop, |line| {
         println!("{line}");
         let _ = std::io::stdout().flush();

@@ -5,20 +5,24 @@ use serde_json::{json, Value};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
-use tendon_joint::kinematics::{
+use tendon_joint::equilibrium::{static_forward_kinematics, FkOptions};
+use tendon_joint::geometry::kinematics::{
     actuator_positions, arc_lengths, moment_arms, singularity_margin, tendon_jacobian,
 };
-use tendon_joint::rotation::{quaternion_from_angles, quaternion_wxyz, rotation_from_angles};
-use tendon_joint::scenario::{self, Reference, Scenario};
-use tendon_joint::statics::{
-    closure_margin, force_closure, min_pretension, static_forward_kinematics, FkOptions,
+use tendon_joint::geometry::rotation::{
+    quaternion_from_angles, quaternion_wxyz, rotation_from_angles,
 };
+use tendon_joint::scenario::{self, Reference, Scenario};
+use tendon_joint::statics::{closure_margin, force_closure, min_pretension};
 use tendon_joint::{Layout, Method, Model, Params, Tolerance, Vec3};
+use tendon_joint_cli::{plot, progress};
 
-/// `rig`, `twin` and `bench-zenoh`: the rig bridge's programs (issue #6).
+/// `rig`, `twin` and `bench-zenoh`: the rig bridge's programs.
 #[cfg(feature = "zenoh")]
-#[path = "zenoh/mod.rs"]
 mod services;
+
+/// The error of a subcommand: any library error, or a message, printed as it says.
+type CliResult<T = ()> = Result<T, Box<dyn std::error::Error + Send + Sync>>;
 
 const EXAMPLES: &str = "\
 Examples:
@@ -251,24 +255,6 @@ struct SensitivityArgs {
     t_min: f64,
 }
 
-/// A progress bar on stderr, hidden with --json or when stderr is not a terminal.
-fn progress_bar(len: u64, what: &str, json: bool) -> indicatif::ProgressBar {
-    use std::io::IsTerminal;
-    if json || !std::io::stderr().is_terminal() {
-        return indicatif::ProgressBar::hidden();
-    }
-    let pb = indicatif::ProgressBar::with_draw_target(
-        Some(len),
-        indicatif::ProgressDrawTarget::stderr(),
-    );
-    if let Ok(style) = indicatif::ProgressStyle::with_template(
-        "{msg} [{elapsed_precise}] {wide_bar} {pos}/{len} (eta {eta})",
-    ) {
-        pb.set_style(style);
-    }
-    pb.set_message(what.to_string());
-    pb
-}
 
 /// The paper's open-loop sine (Figs. 4-5): which angle, how far, how fast.
 #[derive(Args)]
@@ -288,7 +274,7 @@ impl SineArgs {
     /// The reference, checked: axis 1..3, finite amplitude and frequency.
     fn reference(&self) -> Result<Reference, String> {
         if !(1..=3).contains(&self.axis) {
-            return Err(format!("--axis = {}: must be 1, 2 or 3", self.axis));
+            return Err(format!("--axis = {}: must be 1, 2 or 3", self.axis).into());
         }
         Ok(Reference::Sine {
             axis: self.axis - 1,
@@ -302,7 +288,7 @@ fn finite(v: f64, name: &str) -> Result<f64, String> {
     if v.is_finite() {
         Ok(v)
     } else {
-        Err(format!("{name} = {v} is not finite"))
+        Err(format!("{name} = {v} is not finite").into())
     }
 }
 
@@ -321,7 +307,7 @@ impl PoseArgs {
         let mut t = [self.theta[0], self.theta[1], self.theta[2]];
         for (i, v) in t.iter_mut().enumerate() {
             if !v.is_finite() {
-                return Err(format!("--theta: theta{} = {} is not finite", i + 1, v));
+                return Err(format!("--theta: theta{} = {} is not finite", i + 1, v).into());
             }
             if self.deg {
                 *v = v.to_radians();
@@ -389,7 +375,7 @@ fn vec3(v: &Option<Vec<f64>>, what: &str) -> Result<Vec3, String> {
         None => Ok(Vec3::zeros()),
         Some(v) => {
             if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
-                return Err(format!("{what}: component {} = {x} is not finite", i + 1));
+                return Err(format!("{what}: component {} = {x} is not finite", i + 1).into());
             }
             Ok(Vec3::new(v[0], v[1], v[2]))
         }
@@ -423,7 +409,7 @@ fn axis_range(layout: &Layout, axis: usize) -> (f64, f64) {
     (reach(-1.0), reach(1.0))
 }
 
-fn run(cli: Cli) -> Result<(), String> {
+fn run(cli: Cli) -> CliResult {
     let layout = load_layout(&cli.layout)?;
     match cli.command {
         Command::Layout {
@@ -458,7 +444,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 layout.save(p).map_err(|e| e.to_string())?;
             }
             if let Some(p) = &plot {
-                tendon_joint::plot::plot_closure_map(p, &layout, 0.0, 90.0)?;
+                plot::plot_closure_map(p, &layout, 0.0, 90.0)?;
             }
             if cli.json {
                 let v: Value =
@@ -524,7 +510,7 @@ fn run(cli: Cli) -> Result<(), String> {
             let theta = pose.theta()?;
             let load = vec3(&torque, "--torque")?;
             if !(t_min.is_finite() && t_min >= 0.0) {
-                return Err(format!("--t-min = {t_min} N: must be finite and >= 0"));
+                return Err(format!("--t-min = {t_min} N: must be finite and >= 0").into());
             }
             let rot = rotation_from_angles(theta);
             let fc = force_closure(&layout, &rot);
@@ -547,7 +533,8 @@ fn run(cli: Cli) -> Result<(), String> {
                     "--h: the layout has {} tendons, got {} values",
                     model.n_tendons(),
                     h.len()
-                ));
+                )
+                .into());
             }
             let tau = vec3(&torque, "--torque")?;
             let out = match static_forward_kinematics(&model, &h, &tau, &FkOptions::default()) {
@@ -567,7 +554,7 @@ fn run(cli: Cli) -> Result<(), String> {
                     "theta": null, "q": null, "tensions": null, "converged": false, "slack": null,
                     "error": e.to_string(),
                 }),
-                Err(e) => return Err(e.to_string()),
+                Err(e) => return Err(e.into()),
             };
             print_value(&out, cli.json);
         }
@@ -610,7 +597,7 @@ fn run(cli: Cli) -> Result<(), String> {
                     ),
                     ScenarioKind::Step => "step response".to_string(),
                 };
-                tendon_joint::plot::plot_trajectory(p, &samples, &title)?;
+                plot::plot_trajectory(p, &samples, &title)?;
             }
             let max_err = samples
                 .iter()
@@ -715,36 +702,30 @@ fn run(cli: Cli) -> Result<(), String> {
     Ok(())
 }
 
-fn workspace(layout: &Layout, args: &WorkspaceArgs, json_out: bool) -> Result<(), String> {
+fn workspace(layout: &Layout, args: &WorkspaceArgs, json_out: bool) -> CliResult {
     use tendon_joint::analysis::workspace::{
         monte_carlo_fraction, tilt_cone, tilt_maps, ConeOptions, TensionBounds, WorkspaceGrid,
     };
     if args.grid < 3 || args.grid % 2 == 0 || args.grid > 1001 {
-        return Err(format!(
-            "--grid = {}: must be odd and in 3..=1001",
-            args.grid
-        ));
+        return Err(format!("--grid = {}: must be odd and in 3..=1001", args.grid).into());
     }
     let roll = finite(args.roll, "--roll")?;
     if !(0.0..=180.0).contains(&roll) {
-        return Err(format!("--roll = {roll} deg: must be in 0..=180"));
+        return Err(format!("--roll = {roll} deg: must be in 0..=180").into());
     }
     let max_tilt = finite(args.max_tilt, "--max-tilt")?;
     if !(max_tilt > 0.0 && max_tilt <= 180.0) {
-        return Err(format!("--max-tilt = {max_tilt} deg: must be in (0, 180]"));
+        return Err(format!("--max-tilt = {max_tilt} deg: must be in (0, 180]").into());
     }
     let extent = finite(args.extent, "--extent")?;
     if !(extent > 0.0 && extent <= 180.0) {
-        return Err(format!("--extent = {extent} deg: must be in (0, 180]"));
+        return Err(format!("--extent = {extent} deg: must be in (0, 180]").into());
     }
     for v in &args.roll_bands {
         finite(*v, "--roll-bands")?;
     }
     if args.roll_bands.windows(2).any(|w| w[0] >= w[1]) {
-        return Err(format!(
-            "--roll-bands = {:?}: edges must increase",
-            args.roll_bands
-        ));
+        return Err(format!("--roll-bands = {:?}: edges must increase", args.roll_bands).into());
     }
     if args.load.is_some() && args.tension.is_none() {
         return Err("--load needs --tension T_MIN T_MAX".into());
@@ -753,7 +734,7 @@ fn workspace(layout: &Layout, args: &WorkspaceArgs, json_out: bool) -> Result<()
         return Err("--gravity needs --tension T_MIN T_MAX".into());
     }
     if args.monte_carlo > 100_000_000 {
-        return Err(format!("--monte-carlo = {}: at most 1e8", args.monte_carlo));
+        return Err(format!("--monte-carlo = {}: at most 1e8", args.monte_carlo).into());
     }
     let bounds = match &args.tension {
         None => None,
@@ -777,7 +758,7 @@ fn workspace(layout: &Layout, args: &WorkspaceArgs, json_out: bool) -> Result<()
         }
     };
     let n = args.grid;
-    let pb = progress_bar((n * n) as u64, "workspace grid", json_out);
+    let pb = progress::bar((n * n) as u64, "workspace grid", json_out);
     let t0 = Instant::now();
     let grid = WorkspaceGrid::sample(layout, n, max_tilt.to_radians(), bounds.as_ref(), &|k| {
         pb.inc(k)
@@ -818,7 +799,7 @@ fn workspace(layout: &Layout, args: &WorkspaceArgs, json_out: bool) -> Result<()
             .map(|w| (w[0].to_radians(), w[1].to_radians()))
             .collect();
         let cells = 120;
-        let pb = progress_bar((cells * bands.len()) as u64, "tilt maps", json_out);
+        let pb = progress::bar((cells * bands.len()) as u64, "tilt maps", json_out);
         let maps = tilt_maps(
             layout,
             &bands,
@@ -834,7 +815,7 @@ fn workspace(layout: &Layout, args: &WorkspaceArgs, json_out: bool) -> Result<()
         } else {
             "force-closure workspace: fraction of each roll band's samples"
         };
-        tendon_joint::plot::plot_tilt_maps(p, &maps, title)?;
+        plot::plot_tilt_maps(p, &maps, title)?;
     }
     let deg = |v: Option<f64>| v.map(f64::to_degrees);
     let out = json!({
@@ -930,9 +911,9 @@ fn fmu_parameters(l: &Layout) -> Value {
     Value::Object(m)
 }
 
-fn layout_optimize(start: &Layout, args: &OptimizeArgs, json_out: bool) -> Result<(), String> {
+fn layout_optimize(start: &Layout, args: &OptimizeArgs, json_out: bool) -> CliResult {
     use tendon_joint::analysis::optimize::{evaluate, optimize, OptimizeOptions};
-    use tendon_joint::layout::{
+    use tendon_joint::geometry::layout::{
         PROTOTYPE_INSERTION_POLAR_DEG, PROTOTYPE_ORIGIN_POLAR_DEG, PROTOTYPE_TWIST_DEG,
     };
     let opts = OptimizeOptions {
@@ -960,11 +941,12 @@ fn layout_optimize(start: &Layout, args: &OptimizeArgs, json_out: bool) -> Resul
         return Err(format!(
             "--compare-grid = {}: must be odd and in 9..=301",
             args.compare_grid
-        ));
+        )
+        .into());
     }
     let n = args.tendons.unwrap_or(start.len());
     if !(4..=32).contains(&n) {
-        return Err(format!("--tendons = {n}: must be in 4..=32"));
+        return Err(format!("--tendons = {n}: must be in 4..=32").into());
     }
     let start = if n == start.len() {
         start.clone()
@@ -978,7 +960,7 @@ fn layout_optimize(start: &Layout, args: &OptimizeArgs, json_out: bool) -> Resul
         )
         .map_err(|e| format!("--tendons = {n}: no symmetric starting layout: {e}"))?
     };
-    let pb = progress_bar(opts.generations as u64, "layout optimize", json_out);
+    let pb = progress::bar(opts.generations as u64, "layout optimize", json_out);
     let t0 = Instant::now();
     let res = optimize(&start, &opts, &|k| pb.inc(k))?;
     let wall = t0.elapsed().as_secs_f64();
@@ -1043,7 +1025,7 @@ fn layout_optimize(start: &Layout, args: &OptimizeArgs, json_out: bool) -> Resul
     Ok(())
 }
 
-fn sensitivity(layout: Layout, args: &SensitivityArgs, json_out: bool) -> Result<(), String> {
+fn sensitivity(layout: Layout, args: &SensitivityArgs, json_out: bool) -> CliResult {
     use tendon_joint::analysis::sensitivity::{analyse, SensitivityOptions};
     let reference = args.sine.reference()?;
     let model = model_for(layout)?;
@@ -1063,7 +1045,7 @@ fn sensitivity(layout: Layout, args: &SensitivityArgs, json_out: bool) -> Result
     let sims = 1 + 2
         * model.n_tendons()
         * (args.directions + args.refine.max(if args.refine > 0 { 2 } else { 0 }));
-    let pb = progress_bar(sims as u64, "sensitivity runs", json_out);
+    let pb = progress::bar(sims as u64, "sensitivity runs", json_out);
     let t0 = Instant::now();
     let rep = analyse(&model, &opts, &|k| pb.inc(k))?;
     let wall = t0.elapsed().as_secs_f64();

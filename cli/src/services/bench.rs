@@ -12,7 +12,7 @@
 
 use super::fmu::{ShadowFmu, ShadowSettings};
 use super::rig::{self, RigArgs};
-use super::{free_port, percentiles, session_options};
+use super::session::{free_port, session_options};
 use clap::Args;
 use serde_json::{json, Value};
 use std::path::PathBuf;
@@ -239,7 +239,7 @@ fn rig_round_trip(args: &BenchArgs, n: usize) -> Result<Value, String> {
             // let the subscription reach the rig
             std::thread::sleep(Duration::from_millis(200));
             let mut sent = vec![f64::NAN; n];
-            let pb = crate::progress_bar(n as u64, "cmd/tendon -> measured/joint", false);
+            let pb = tendon_joint_cli::progress::bar(n as u64, "cmd/tendon -> measured/joint", false);
             paced_publish(
                 &mut out,
                 n,
@@ -311,7 +311,7 @@ fn twin_round_trip(args: &BenchArgs, n: usize) -> Result<Value, String> {
         let seconds = args.seconds;
         let publisher = std::thread::spawn(move || {
             let mut sent = vec![f64::NAN; n];
-            let pb = crate::progress_bar(n as u64, "measured/tendon -> twin/state", false);
+            let pb = tendon_joint_cli::progress::bar(n as u64, "measured/tendon -> twin/state", false);
             let r = paced_publish(
                 &mut out,
                 n,
@@ -401,4 +401,14 @@ pub fn main(args: &BenchArgs) -> Result<(), String> {
     } else {
         Err(failed.join("; "))
     }
+}
+
+/// Percentiles of `v` (sorted in place): p50, p99, max; `None` when empty.
+pub fn percentiles(v: &mut [f64]) -> Option<(f64, f64, f64)> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let at = |p: f64| v[((v.len() - 1) as f64 * p).round() as usize];
+    Some((at(0.5), at(0.99), v[v.len() - 1]))
 }

@@ -121,7 +121,7 @@ pub fn run(args: &TwinArgs) -> Result<TwinSummary, String> {
             return Err(format!("--duration = {d}: must be finite and >= 0"));
         }
     }
-    let stop = super::interrupt_flag();
+    let stop = super::session::interrupt_flag();
     let settings = ShadowSettings {
         connect: args.connect.clone(),
         config: args

@@ -2,8 +2,9 @@
 //!
 //! All functions take the orientation as `R` (M to F). Lengths in m, angles in rad.
 
-use crate::rotation::{angle_rate_matrix, rotation_from_angles};
-use crate::{Layout, Vec3};
+use crate::geometry::layout::Layout;
+use crate::geometry::rotation::{angle_rate_matrix, rotation_from_angles};
+use crate::Vec3;
 use nalgebra::{Matrix3xX, Rotation3};
 
 /// The geometry of one tendon at one pose.

@@ -1,11 +1,13 @@
 //! The tendon layout: ball radius `r`, origins `O_n` on the socket (frame F) and insertions `I_n` on
 //! the ball (frame M), validated once on construction (paper section II.A, Fig. 2).
+//!
+//! The checks here are geometric. Whether the tendons can hold the ball at home (force closure,
+//! eq. 8) is statics: [`crate::model::Model::new`] refuses a layout without it, and so do the layout
+//! files (`files` feature).
 
-use crate::statics;
-use crate::{kinematics, Vec3};
+use crate::Vec3;
 use nalgebra::Rotation3;
 use serde::{Deserialize, Serialize};
-use std::path::Path;
 
 /// Which point of a tendon an error is about.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -104,37 +106,9 @@ impl LayoutError {
     }
 }
 
-/// Errors from loading or saving a layout file.
-#[derive(Debug, thiserror::Error)]
-pub enum LayoutFileError {
-    /// The file could not be read or written.
-    #[error("{path}: {source}")]
-    Io {
-        /// The file.
-        path: String,
-        /// The cause.
-        source: std::io::Error,
-    },
-    /// The file is not valid TOML/JSON for a layout.
-    #[error("{path}: {message}")]
-    Parse {
-        /// The file.
-        path: String,
-        /// What the parser said.
-        message: String,
-    },
-    /// The file parsed but the layout is refused.
-    #[error("{path}: {source}")]
-    Invalid {
-        /// The file.
-        path: String,
-        /// Why.
-        source: LayoutError,
-    },
-}
-
+/// The layout as it is written in a file: `radius` (m), `origins` and `insertions` (m, `[x, y, z]`).
 #[derive(Serialize, Deserialize)]
-struct LayoutFile {
+pub(crate) struct LayoutFile {
     radius: f64,
     origins: Vec<[f64; 3]>,
     insertions: Vec<[f64; 3]>,
@@ -183,8 +157,8 @@ impl Layout {
     /// Builds and validates a layout (r in m; origins in F, insertions in M, in m).
     ///
     /// Refuses: `r <= 0` or not finite; fewer than 4 tendons; a coordinate not finite; a point off the
-    /// sphere by more than a relative 1e-9; a tendon singular at home (`sin(phi) < 1e-6`, section II.B);
-    /// no force closure at home (eq. 8).
+    /// sphere by more than a relative 1e-9; a tendon singular at home (`sin(phi) < 1e-6`, section II.B).
+    /// Force closure at home (eq. 8) is checked by [`crate::model::Model::new`] and the layout files.
     pub fn new(
         radius: f64,
         origins: Vec<Vec3>,
@@ -225,14 +199,9 @@ impl Layout {
                 }
             }
         }
-        let layout = Layout {
-            radius,
-            origins,
-            insertions,
-        };
-        let home = Rotation3::identity();
-        for n in 0..layout.len() {
-            let s = kinematics::tendon_geometry(&layout, &home, n).sin_phi;
+        for (n, (o, i)) in origins.iter().zip(&insertions).enumerate() {
+            // sin(phi_n) at home, |I_n x O_n| / r^2 (section II.B)
+            let s = i.cross(o).norm() / (radius * radius);
             if s < MIN_SIN_PHI_AT_HOME {
                 return Err(LayoutError::SingularAtHome {
                     tendon: n + 1,
@@ -240,10 +209,11 @@ impl Layout {
                 });
             }
         }
-        if !statics::force_closure(&layout, &home) {
-            return Err(LayoutError::NoForceClosureAtHome);
-        }
-        Ok(layout)
+        Ok(Layout {
+            radius,
+            origins,
+            insertions,
+        })
     }
 
     /// A symmetric layout of `n` tendons (n even works best): origins evenly spaced in azimuth on the
@@ -323,56 +293,6 @@ impl Layout {
             self.origins.iter().map(|p| rot * p).collect(),
             self.insertions.iter().map(|p| rot * p).collect(),
         )
-    }
-
-    /// Parses a layout from TOML text (`radius = ...`, `origins = [[x,y,z],...]`, `insertions = [...]`, m).
-    pub fn from_toml_str(s: &str) -> Result<Self, String> {
-        toml::from_str(s).map_err(|e| e.message().to_string())
-    }
-    /// The layout as TOML text.
-    pub fn to_toml_string(&self) -> String {
-        toml::to_string(self).expect("a layout serialises to TOML")
-    }
-    /// Parses a layout from JSON text (`{"radius": r, "origins": [[x,y,z],...], "insertions": [...]}`, m).
-    pub fn from_json_str(s: &str) -> Result<Self, String> {
-        serde_json::from_str(s).map_err(|e| e.to_string())
-    }
-    /// The layout as JSON text.
-    pub fn to_json_string(&self) -> String {
-        serde_json::to_string_pretty(self).expect("a layout serialises to JSON")
-    }
-
-    /// Loads a layout from a `.toml` or `.json` file (by extension; anything else is tried as TOML).
-    pub fn load(path: &Path) -> Result<Self, LayoutFileError> {
-        let p = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| LayoutFileError::Io {
-            path: p.clone(),
-            source,
-        })?;
-        let json = path.extension().is_some_and(|e| e == "json");
-        let parsed = if json {
-            serde_json::from_str::<LayoutFile>(&text).map_err(|e| e.to_string())
-        } else {
-            toml::from_str::<LayoutFile>(&text).map_err(|e| e.message().to_string())
-        };
-        let file = parsed.map_err(|message| LayoutFileError::Parse {
-            path: p.clone(),
-            message,
-        })?;
-        Layout::try_from(file).map_err(|source| LayoutFileError::Invalid { path: p, source })
-    }
-
-    /// Saves the layout as `.json` or `.toml` (by extension).
-    pub fn save(&self, path: &Path) -> Result<(), LayoutFileError> {
-        let text = if path.extension().is_some_and(|e| e == "json") {
-            self.to_json_string()
-        } else {
-            self.to_toml_string()
-        };
-        std::fs::write(path, text).map_err(|source| LayoutFileError::Io {
-            path: path.display().to_string(),
-            source,
-        })
     }
 }
 

@@ -1,12 +1,12 @@
-//! Tests of the experiment code shared by the examples `fig4`, `fig5`, `fig6` (issue 4; the
+//! Tests of the experiment code shared by the examples `fig4`, `fig5`, `fig6` (the
 //! paper's Figs. 4-6): the CSV's shape, the measures against independent computations, and the
 //! tables against the CSV they are printed beside.
 
-#[path = "../examples/paper/mod.rs"]
+#[path = "../../examples/paper/mod.rs"]
 mod paper;
 
 use paper::{Cli, Experiment, Run, Series};
-use tendon_joint::rotation::angles_from_quaternion;
+use tendon_joint::geometry::rotation::angles_from_quaternion;
 use tendon_joint::scenario::{commands, replay, Scenario};
 
 /// A short run: 2 s (one cycle of the 0.5 Hz sine) at 1 ms.

@@ -3,13 +3,13 @@
 //! Text is drawn with a system TrueType font (DejaVu Sans, Debian's `fonts-dejavu-core`, or
 //! Liberation Sans); without one, plotting fails with an error that says so.
 
-use crate::rotation::rotation_from_angles;
-use crate::scenario::Sample;
-use crate::statics::closure_margin;
-use crate::Layout;
 use plotters::prelude::*;
 use std::path::Path;
 use std::sync::OnceLock;
+use tendon_joint::geometry::rotation::rotation_from_angles;
+use tendon_joint::scenario::Sample;
+use tendon_joint::statics::closure_margin;
+use tendon_joint::Layout;
 
 const FONT_PATHS: [&str; 4] = [
     "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
@@ -18,31 +18,45 @@ const FONT_PATHS: [&str; 4] = [
     "/usr/share/fonts/TTF/DejaVuSans.ttf",
 ];
 
-fn ensure_font() -> Result<(), String> {
-    static FONT: OnceLock<Result<(), String>> = OnceLock::new();
+/// Why a plot was not written.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlotError {
+    /// No font to draw text with.
+    #[error(
+        "no TrueType font found for plot text (looked in {0}); install Debian's fonts-dejavu-core"
+    )]
+    NoFont(String),
+    /// The font file could not be parsed.
+    #[error("the font file could not be parsed")]
+    BadFont,
+    /// Nothing to plot, or series that do not fit together.
+    #[error("{0}")]
+    Data(String),
+    /// The drawing backend failed (for example, the file could not be written).
+    #[error("{0}")]
+    Draw(String),
+}
+
+fn ensure_font() -> Result<(), PlotError> {
+    static FONT: OnceLock<Result<(), PlotError>> = OnceLock::new();
     FONT.get_or_init(|| {
         let bytes = FONT_PATHS
             .iter()
             .find_map(|p| std::fs::read(p).ok())
-            .ok_or_else(|| {
-                format!(
-                    "no TrueType font found for plot text (looked in {}); install Debian's fonts-dejavu-core",
-                    FONT_PATHS.join(", ")
-                )
-            })?;
+            .ok_or_else(|| PlotError::NoFont(FONT_PATHS.join(", ")))?;
         let leaked: &'static [u8] = Box::leak(bytes.into_boxed_slice());
         plotters::style::register_font("sans-serif", FontStyle::Normal, leaked)
-            .map_err(|_| "the font file could not be parsed".to_string())
+            .map_err(|_| PlotError::BadFont)
     })
     .clone()
 }
 
-fn err(e: impl std::fmt::Display) -> String {
-    e.to_string()
+fn err(e: impl std::fmt::Display) -> PlotError {
+    PlotError::Draw(e.to_string())
 }
 
 /// Plots a run: reference and simulated angles (deg) over time, and the tensions (N).
-pub fn plot_trajectory(path: &Path, samples: &[Sample], title: &str) -> Result<(), String> {
+pub fn plot_trajectory(path: &Path, samples: &[Sample], title: &str) -> Result<(), PlotError> {
     ensure_font()?;
     let size = (1000, 700);
     if path.extension().is_some_and(|e| e == "svg") {
@@ -58,7 +72,7 @@ fn draw_trajectory<DB: DrawingBackend>(
     root: DrawingArea<DB, plotters::coord::Shift>,
     samples: &[Sample],
     title: &str,
-) -> Result<(), String>
+) -> Result<(), PlotError>
 where
     DB::ErrorType: 'static,
 {
@@ -160,7 +174,7 @@ pub fn plot_closure_map(
     layout: &Layout,
     roll_deg: f64,
     extent_deg: f64,
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     ensure_font()?;
     let size = (720, 640);
     if path.extension().is_some_and(|e| e == "svg") {
@@ -177,7 +191,7 @@ fn draw_map<DB: DrawingBackend>(
     layout: &Layout,
     roll_deg: f64,
     extent: f64,
-) -> Result<(), String>
+) -> Result<(), PlotError>
 where
     DB::ErrorType: 'static,
 {
@@ -225,18 +239,18 @@ where
     Ok(())
 }
 
-/// Tilt maps of the workspace, one panel per roll band (issue 5; paper section II.C): over the tilt
+/// Tilt maps of the workspace, one panel per roll band (paper section II.C): over the tilt
 /// plane (tilt angle `alpha` towards azimuth `beta`, drawn at `(alpha cos beta, alpha sin beta)` in
 /// deg), the fraction of the band's sampled rolls that are in the workspace. Dark green: every roll
 /// of the band; light: some; grey: none. PNG, or SVG by extension.
 pub fn plot_tilt_maps(
     path: &Path,
-    maps: &crate::analysis::workspace::TiltMaps,
+    maps: &tendon_joint::analysis::workspace::TiltMaps,
     title: &str,
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     ensure_font()?;
     if maps.bands.is_empty() {
-        return Err("no roll bands to plot".into());
+        return Err(PlotError::Data("no roll bands to plot".into()));
     }
     let panel = 460u32;
     let size = (panel * maps.bands.len() as u32, panel + 40);
@@ -251,9 +265,9 @@ pub fn plot_tilt_maps(
 
 fn draw_tilt_maps<DB: DrawingBackend>(
     root: DrawingArea<DB, plotters::coord::Shift>,
-    maps: &crate::analysis::workspace::TiltMaps,
+    maps: &tendon_joint::analysis::workspace::TiltMaps,
     title: &str,
-) -> Result<(), String>
+) -> Result<(), PlotError>
 where
     DB::ErrorType: 'static,
 {
@@ -331,17 +345,17 @@ pub struct AngleRun<'a> {
 /// over time: the reference in black, the series in colour (the layout of the paper's Figs. 4-6),
 /// and, for a run with a driven angle, a fourth panel with the error on it. PNG, or SVG by
 /// extension.
-pub fn plot_angle_runs(path: &Path, title: &str, runs: &[AngleRun]) -> Result<(), String> {
+pub fn plot_angle_runs(path: &Path, title: &str, runs: &[AngleRun]) -> Result<(), PlotError> {
     ensure_font()?;
     if runs.is_empty() {
-        return Err("no runs to plot".into());
+        return Err(PlotError::Data("no runs to plot".into()));
     }
     for r in runs {
         if r.reference.len() != r.t.len() || r.series.iter().any(|(_, s)| s.len() != r.t.len()) {
-            return Err(format!(
+            return Err(PlotError::Data(format!(
                 "run '{}': every series must have one value per time",
                 r.title
-            ));
+            )));
         }
     }
     let rows = if runs.iter().any(|r| r.driven.is_some()) {
@@ -364,7 +378,7 @@ fn draw_angle_runs<DB: DrawingBackend>(
     title: &str,
     runs: &[AngleRun],
     rows: usize,
-) -> Result<(), String>
+) -> Result<(), PlotError>
 where
     DB::ErrorType: 'static,
 {

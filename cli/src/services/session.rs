@@ -1,11 +1,5 @@
-//! The stand-alone programs of the rig bridge (issue #6, contracts.md section 5), behind the
-//! `zenoh` feature: `tendon-joint rig` (a virtual rig), `tendon-joint twin` (an FMU in shadow
-//! mode as a service) and `tendon-joint bench-zenoh` (loopback latency).
-
-pub mod bench;
-pub mod fmu;
-pub mod rig;
-pub mod twin;
+//! What every service shares: its Zenoh session options (explicit endpoints, no scouting), the
+//! Ctrl-C flag that stops it, and a free loopback port for the benchmark's own rig.
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -50,14 +44,4 @@ pub fn free_port() -> Result<u16, String> {
         .and_then(|l| l.local_addr())
         .map(|a| a.port())
         .map_err(|e| format!("no free port on 127.0.0.1: {e}"))
-}
-
-/// Percentiles of `v` (sorted in place): p50, p99, max; `None` when empty.
-pub fn percentiles(v: &mut [f64]) -> Option<(f64, f64, f64)> {
-    if v.is_empty() {
-        return None;
-    }
-    v.sort_by(f64::total_cmp);
-    let at = |p: f64| v[((v.len() - 1) as f64 * p).round() as usize];
-    Some((at(0.5), at(0.99), v[v.len() - 1]))
 }

@@ -1,0 +1,169 @@
+//! The equations of motion (paper eq. 7, generalised as in contract section 3):
+//!
+//! ```text
+//! J_F domega/dt = A t - B omega + tau_ext + tau_g + tau_f - gamma omega x (J_F omega),   J_F = R J_M R^T
+//! dq/dt = 0.5 (0, omega) * q
+//! ```
+//!
+//! on the state vector `y = [q_w, q_x, q_y, q_z, omega_x, omega_y, omega_z]` (q M to F, omega in
+//! rad/s in F; the simulation never integrates Euler angles), and the quantities observed at a
+//! state: outputs, stretches, energy. [`Model::rhs`] is the frictionless right-hand side every
+//! integrator evaluates; the friction torque `tau_f` is [`super::friction`].
+
+use crate::geometry::kinematics::tendon_geometry;
+use crate::geometry::rotation::{angles_from_quaternion, quaternion_wxyz};
+use crate::mechanics::{stiffness, stretch, tension};
+use crate::model::Model;
+use crate::{Mat3, Vec3};
+use nalgebra::UnitQuaternion;
+
+use super::inputs::{Drives, Inputs};
+use super::state::{Outputs, State, StateVector, StepError};
+
+impl Model {
+    /// The tendon torque `A t` (N.m, F) at rotation matrix `rm` (M to F): normalised eq. 3 summed (eq. 6).
+    #[inline(always)]
+    pub(crate) fn tendon_torque(&self, rm: &Mat3, drives: &Drives) -> Vec3 {
+        let layout = &self.params.layout;
+        let r = layout.radius();
+        let mut tau = Vec3::zeros();
+        for ((o, i), d) in layout.origins().iter().zip(layout.insertions()).zip(drives) {
+            let a = rm * i;
+            let w = a.cross(o);
+            let wn = w.norm();
+            let l = r * wn.atan2(a.dot(o));
+            let s = stretch(d.h, d.l0, l);
+            if s > 0.0 && wn > 0.0 {
+                tau += w * (r * d.k * s / wn);
+            }
+        }
+        tau
+    }
+
+    /// The right-hand side of eq. 7 (generalised) on `y = [q_w, q_x, q_y, q_z, omega_x, omega_y, omega_z]`.
+    #[inline(always)]
+    pub(crate) fn rhs(&self, y: &StateVector, drives: &Drives, tau_ext: &Vec3) -> StateVector {
+        let p = &self.params;
+        let rm = rotation_matrix(y);
+        let omega = Vec3::new(y[4], y[5], y[6]);
+        let tau = self.tendon_torque(&rm, drives) + tau_ext - p.damping.component_mul(&omega);
+        self.derivative(y, &rm, &omega, self.with_body_torques(tau, &rm, &omega))
+    }
+
+    /// `tau` plus the link's weight `(R c) x W` and minus the gyroscopic torque
+    /// `omega x (J_F omega)` (N.m, F).
+    #[inline(always)]
+    pub(crate) fn with_body_torques(&self, mut tau: Vec3, rm: &Mat3, omega: &Vec3) -> Vec3 {
+        let p = &self.params;
+        if p.link_mass != 0.0 {
+            tau += (rm * p.com).cross(&self.weight);
+        }
+        if p.gyroscopic {
+            let jw = rm * (p.inertia * (rm.transpose() * omega));
+            tau -= omega.cross(&jw);
+        }
+        tau
+    }
+
+    /// `dy/dt` from the total torque `tau` (N.m, F): `domega = J_F^-1 tau` (eq. 7) and
+    /// `dq/dt = 0.5 (0, omega) * q` (omega in F: left multiplication).
+    #[inline(always)]
+    pub(crate) fn derivative(
+        &self,
+        y: &StateVector,
+        rm: &Mat3,
+        omega: &Vec3,
+        tau: Vec3,
+    ) -> StateVector {
+        let domega = rm * (self.inertia_inv * (rm.transpose() * tau));
+        let (w, qx, qy, qz) = (y[0], y[1], y[2], y[3]);
+        let (ox, oy, oz) = (0.5 * omega.x, 0.5 * omega.y, 0.5 * omega.z);
+        [
+            -(ox * qx + oy * qy + oz * qz),
+            w * ox + (oy * qz - oz * qy),
+            w * oy + (oz * qx - ox * qz),
+            w * oz + (ox * qy - oy * qx),
+            domega.x,
+            domega.y,
+            domega.z,
+        ]
+    }
+
+    /// Stretches `s_n` (m) at orientation q and inputs (contract section 2): tendon n is slack when
+    /// `s_n <= 0`. Their sign changes are the model-exchange event indicators.
+    pub fn stretches(&self, q: &UnitQuaternion<f64>, inputs: &Inputs) -> Vec<f64> {
+        let rot = q.to_rotation_matrix();
+        (0..self.n_tendons())
+            .map(|n| {
+                let g = tendon_geometry(self.layout(), &rot, n);
+                stretch(inputs.h[n], self.rest_lengths[n], g.arc_length)
+            })
+            .collect()
+    }
+
+    /// The outputs at a state and inputs (inputs are needed for the tensions).
+    pub fn outputs(&self, state: &State, inputs: &Inputs) -> Outputs {
+        let rot = state.q.to_rotation_matrix();
+        let p = &self.params;
+        let mut tensions = Vec::with_capacity(self.n_tendons());
+        let mut arc_lengths = Vec::with_capacity(self.n_tendons());
+        let mut margin = f64::INFINITY;
+        for n in 0..self.n_tendons() {
+            let g = tendon_geometry(self.layout(), &rot, n);
+            let l0 = self.rest_lengths[n];
+            let h = inputs.h.get(n).copied().unwrap_or(0.0);
+            let k = stiffness(p.ea, p.l_route, l0, h);
+            tensions.push(tension(k, stretch(h, l0, g.arc_length)));
+            arc_lengths.push(g.arc_length);
+            margin = margin.min(g.sin_phi);
+        }
+        Outputs {
+            theta: angles_from_quaternion(&state.q),
+            omega: state.omega,
+            q: quaternion_wxyz(&state.q),
+            tensions,
+            arc_lengths,
+            singularity_margin: margin,
+        }
+    }
+
+    /// Total mechanical energy (J) at fixed inputs: kinetic `0.5 omega . J_F omega`, elastic
+    /// `sum 0.5 k_n max(0, s_n)^2`, and gravitational `-m g . (R c)`. Conserved with B = 0, gamma = 1,
+    /// no external torque and the inputs held.
+    pub fn energy(&self, state: &State, inputs: &Inputs) -> Result<f64, StepError> {
+        let drives = self.drives(inputs)?;
+        let p = &self.params;
+        let rot = state.q.to_rotation_matrix();
+        let rm = rot.matrix();
+        let jf_w = rm * (p.inertia * (rm.transpose() * state.omega));
+        let mut e = 0.5 * state.omega.dot(&jf_w) - self.weight.dot(&(rm * p.com));
+        for (n, d) in drives.iter().enumerate() {
+            let g = tendon_geometry(self.layout(), &rot, n);
+            let s = stretch(d.h, d.l0, g.arc_length).max(0.0);
+            e += 0.5 * d.k * s * s;
+        }
+        Ok(e)
+    }
+}
+
+/// The rotation matrix (M to F) of the quaternion `y[0..4]`, normalised on the fly
+/// (`R = I + s (w [v]x + [v]x^2)`, `s = 2/|q|^2`: no square root).
+#[inline(always)]
+pub(crate) fn rotation_matrix(y: &StateVector) -> Mat3 {
+    let (w, x, yy, z) = (y[0], y[1], y[2], y[3]);
+    let s = 2.0 / (w * w + x * x + yy * yy + z * z);
+    let (xx, ys, zz) = (s * x * x, s * yy * yy, s * z * z);
+    let (xy, xz, yz) = (s * x * yy, s * x * z, s * yy * z);
+    let (wx, wy, wz) = (s * w * x, s * w * yy, s * w * z);
+    Mat3::new(
+        1.0 - ys - zz,
+        xy - wz,
+        xz + wy,
+        xy + wz,
+        1.0 - xx - zz,
+        yz - wx,
+        xz - wy,
+        yz + wx,
+        1.0 - xx - ys,
+    )
+}

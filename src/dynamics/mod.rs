@@ -1,0 +1,45 @@
+//! Joint dynamics: the physics of motion, stated once (paper eq. 7, generalised as in contract
+//! section 3). The integrators that advance a [`State`] in time are [`crate::integrate`]; this
+//! module says what they integrate.
+//!
+//! * [`state`]: the mutable [`State`], the [`Outputs`] observed at it, and [`StepError`];
+//! * [`inputs`]: [`Inputs`] held over a step, and [`InputSignal`]s that vary within it;
+//! * [`equations`]: the right-hand side of eq. 7 ([`Model::rhs`](crate::model::Model)), outputs,
+//!   stretches and energy;
+//! * [`jacobian`]: its Jacobian, for the Rosenbrock integrator;
+//! * [`friction`]: the ball-socket dry friction `tau_f` (off by default, where nothing of it runs).
+
+pub mod equations;
+pub mod friction;
+pub mod inputs;
+pub mod jacobian;
+pub mod state;
+
+pub use inputs::{HermiteInput, InputSignal, Inputs};
+pub use state::{Outputs, State, StepError};
+
+use crate::model::Model;
+use crate::Vec3;
+use state::check_state;
+
+impl Model {
+    /// Model exchange: `dy/dt` for `y = [q_w, q_x, q_y, q_z, omega_x, omega_y, omega_z]` at the given
+    /// inputs. The rotation uses the normalised q; dq/dt is that of the q given.
+    pub fn derivatives(&self, y: &[f64; 7], inputs: &Inputs) -> Result<[f64; 7], StepError> {
+        check_state(y)?;
+        let drives = self.drives(inputs)?;
+        if self.params.friction.is_on() {
+            let omega = Vec3::new(y[4], y[5], y[6]);
+            let dir = if omega == Vec3::zeros() {
+                match self.breakaway(y, &drives, &inputs.tau_ext) {
+                    Some(d) => d,
+                    None => return Ok([0.0; 7]),
+                }
+            } else {
+                omega / omega.norm()
+            };
+            return Ok(self.rhs_friction(y, &drives, &inputs.tau_ext, &dir));
+        }
+        Ok(self.rhs(y, &drives, &inputs.tau_ext))
+    }
+}

@@ -1,0 +1,129 @@
+//! The mutable state of a run and what is observed of it: everything that changes during a run
+//! lives in [`State`] (the model holds the rest), so saving a run is saving one value.
+
+use crate::geometry::rotation::quaternion_from_angles;
+use crate::model::Model;
+use crate::Vec3;
+use nalgebra::UnitQuaternion;
+
+/// The integrated state as one vector: `[q_w, q_x, q_y, q_z, omega_x, omega_y, omega_z]` (q
+/// dimensionless, not necessarily of unit norm inside a step; omega in rad/s, in F).
+pub(crate) type StateVector = [f64; 7];
+
+/// `[f(0), ..., f(6)]`: a state vector built component by component.
+#[inline(always)]
+pub(crate) fn comb7(f: impl Fn(usize) -> f64) -> StateVector {
+    std::array::from_fn(f)
+}
+
+/// Names of the [`StateVector`] components, as the FMU calls them.
+const NAMES: [&str; 7] = ["q_w", "q_x", "q_y", "q_z", "omega_x", "omega_y", "omega_z"];
+
+/// The mutable state of a run (everything that changes; the model holds the rest).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct State {
+    /// Orientation M to F.
+    pub q: UnitQuaternion<f64>,
+    /// Angular velocity of M relative to F, in F (rad/s).
+    pub omega: Vec3,
+    /// Simulation time (s).
+    pub time: f64,
+    /// Integrator memory: the step size (s) the error control proposes for the next step (0 = none yet).
+    pub step_hint: f64,
+}
+
+/// The observable quantities at a state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outputs {
+    /// `[theta1, theta2, theta3]` (rad), contract section 1.
+    pub theta: [f64; 3],
+    /// Angular velocity in F (rad/s).
+    pub omega: Vec3,
+    /// `[w, x, y, z]`, `w >= 0`.
+    pub q: [f64; 4],
+    /// Tendon tensions (N).
+    pub tensions: Vec<f64>,
+    /// Arc lengths on the ball L_n (m), eq. 1.
+    pub arc_lengths: Vec<f64>,
+    /// `min_n sin(phi_n)`.
+    pub singularity_margin: f64,
+}
+
+/// Why a step or an evaluation was refused. The state is left as it was.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum StepError {
+    /// An input or state value is NaN or infinite.
+    #[error("{name} = {value} is not finite")]
+    NotFinite {
+        /// Variable name (`h2`, `tau_ext_x`, `q_w`, `omega_y`, `dt`).
+        name: String,
+        /// Its value.
+        value: f64,
+    },
+    /// Wrong number of actuator positions.
+    #[error("expected {expected} actuator positions h, got {got}")]
+    WrongLength {
+        /// N.
+        expected: usize,
+        /// What was given.
+        got: usize,
+    },
+    /// An actuator pulled beyond the whole free length of its tendon.
+    #[error("h{tendon} = {h} m leaves no free tendon length (L_route + L0 - h = {free} m <= 0)")]
+    NoFreeLength {
+        /// Tendon number, from 1.
+        tendon: usize,
+        /// h (m).
+        h: f64,
+        /// The free length (m).
+        free: f64,
+    },
+    /// dt must be finite and > 0.
+    #[error("step size dt = {0} s is invalid: it must be finite and > 0")]
+    BadStep(f64),
+    /// The quaternion state is zero or not finite.
+    #[error("the orientation quaternion has zero norm")]
+    ZeroQuaternion,
+    /// The error control could not meet the tolerance.
+    #[error("the integrator could not meet its tolerance at t = {time} s (step size fell to {step:.3e} s)")]
+    StepTooSmall {
+        /// Time reached (s).
+        time: f64,
+        /// Last step size tried (s).
+        step: f64,
+    },
+}
+
+impl Model {
+    /// A state at rest or moving: orientation from `theta = [theta1, theta2, theta3]` (rad), angular
+    /// velocity `omega` (rad/s, F), time 0.
+    pub fn initial_state(&self, theta: [f64; 3], omega: Vec3) -> State {
+        State {
+            q: quaternion_from_angles(theta),
+            omega,
+            time: 0.0,
+            step_hint: 0.0,
+        }
+    }
+}
+
+/// The state vector of a state.
+pub(crate) fn pack(s: &State) -> StateVector {
+    [s.q.w, s.q.i, s.q.j, s.q.k, s.omega.x, s.omega.y, s.omega.z]
+}
+
+/// Refuses a state vector with a non-finite component (named) or a zero quaternion.
+pub(crate) fn check_state(y: &StateVector) -> Result<(), StepError> {
+    for (n, v) in NAMES.iter().zip(y) {
+        if !v.is_finite() {
+            return Err(StepError::NotFinite {
+                name: n.to_string(),
+                value: *v,
+            });
+        }
+    }
+    if y[0] == 0.0 && y[1] == 0.0 && y[2] == 0.0 && y[3] == 0.0 {
+        return Err(StepError::ZeroQuaternion);
+    }
+    Ok(())
+}

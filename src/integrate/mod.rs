@@ -1,0 +1,161 @@
+//! Advancing a [`State`] in time: [`Model::step`] (inputs held over the step, the FMU's case) and
+//! [`Model::advance`] (inputs that vary within the step). This is the only code that writes a
+//! `State`.
+//!
+//! The tendon modes are stiff (|lambda| ~ 2000-3000 1/s for the prototype) while the commanded
+//! motion is slow. Two error-controlled methods, each in its own file, share one adaptive loop
+//! ([`adaptive`]), one step-size controller ([`controller`]) and their coefficient tables
+//! ([`tableau`]):
+//!
+//! * [`rodas4`]: the L-stable, stiffly accurate Rosenbrock method of order 4(3) of Hairer & Wanner
+//!   (`rodas.f`), with the Jacobian of the right-hand side formed once per step (q columns by
+//!   finite differences, omega columns analytically). Its step is limited by accuracy, not
+//!   stability, and the error control shortens it where a tendon goes slack or taut (the tension's
+//!   derivative jumps there).
+//! * [`dopri5`]: the explicit Dormand-Prince 5(4) pair with a PI controller; stability-limited to
+//!   steps of about 1 ms on the prototype, but its steps are cheaper.
+//!
+//! With dry friction on, [`stick_slip`] integrates instead (stick and slip as events, each sliding
+//! step by DOPRI5 or, where the friction makes it stiff, by RODAS4).
+//!
+//! Which one runs is decided in one place, [`choose`], from the model's
+//! [`Tolerance::method`](crate::model::Tolerance): [`Method::Auto`] (the default) picks the
+//! measured winner, RODAS4 for smooth inputs ([`Model::advance`]) at `rtol >= 1e-3` and DOPRI5 for
+//! held inputs ([`Model::step`]) and tighter tolerances (`cargo run --release --example
+//! integrator_study`). `q` is projected back to unit norm at the end of each call. Every method is
+//! deterministic: the result depends only on the state (including [`State::step_hint`]), the
+//! inputs and dt.
+
+pub(crate) mod adaptive;
+pub(crate) mod controller;
+pub(crate) mod dopri5;
+pub(crate) mod lu;
+pub(crate) mod report;
+pub(crate) mod rodas4;
+pub(crate) mod stick_slip;
+pub(crate) mod system;
+pub(crate) mod tableau;
+
+#[cfg(test)]
+mod tests;
+
+use crate::dynamics::inputs::{Excite, Held, Signal};
+use crate::dynamics::state::{check_state, pack};
+use crate::dynamics::{InputSignal, Inputs, State, StepError};
+use crate::model::{Method, Model, Params};
+use crate::Vec3;
+use nalgebra::{Quaternion, UnitQuaternion};
+use system::Eq7;
+
+pub use adaptive::MAX_INTERNAL_STEPS;
+pub use report::StepReport;
+pub use stick_slip::{FRICTION_STIFF, STICK_SCAN};
+
+/// [`Method::Auto`] uses RODAS4 in [`Model::advance`] from this relative tolerance up (measured
+/// crossover on the README benchmark: DOPRI5 is faster at 1e-4, RODAS4 at 1e-3).
+pub const AUTO_RODAS_RTOL: f64 = 1e-3;
+
+/// The integrator of a call.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Choice {
+    /// Friction on: [`stick_slip`].
+    StickSlip,
+    /// [`rodas4`] in the adaptive loop.
+    Rodas4,
+    /// [`dopri5`] in the adaptive loop.
+    Dopri5,
+}
+
+/// Which integrator advances a call of a model with `params`, for inputs held over the call
+/// (`varying = false`, [`Model::step`]) or varying within it ([`Model::advance`]).
+pub fn choose(params: &Params, varying: bool) -> Choice {
+    if params.friction.is_on() {
+        return Choice::StickSlip;
+    }
+    let tol = &params.tolerance;
+    match tol.method {
+        Method::Auto if varying && tol.rtol >= AUTO_RODAS_RTOL => Choice::Rodas4,
+        Method::Auto => Choice::Dopri5,
+        Method::Rodas4 => Choice::Rodas4,
+        Method::Dopri5 => Choice::Dopri5,
+    }
+}
+
+impl Model {
+    /// Advances `state` by `dt` (s) with `inputs` held (zero-order hold), to the integrator's
+    /// tolerance. Accurate for any dt (tested from 1e-5 s to 0.1 s): the internal steps adapt, and
+    /// how a run is cut into calls changes the result only within the tolerance. On error the state
+    /// is left unchanged.
+    pub fn step(
+        &self,
+        state: &mut State,
+        dt: f64,
+        inputs: &Inputs,
+    ) -> Result<StepReport, StepError> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(StepError::BadStep(dt));
+        }
+        let drives = self.drives(inputs)?;
+        let mut eq = Eq7 {
+            model: self,
+            excite: &Held,
+            drives,
+            tau: inputs.tau_ext,
+        };
+        self.run_integrator(state, dt, &mut eq)
+    }
+
+    /// Advances `state` by `dt` (s) with actuator positions and external torque that vary within
+    /// the step, as given by `signal` (evaluated at every stage of the integrator; times are
+    /// absolute, from `state.time`). Use it for smooth commands: the error control then takes long
+    /// steps where a held input would excite the tendon modes at every hold. On error the state is
+    /// unchanged.
+    pub fn advance<S: InputSignal>(
+        &self,
+        state: &mut State,
+        dt: f64,
+        signal: &S,
+    ) -> Result<StepReport, StepError> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(StepError::BadStep(dt));
+        }
+        let n = self.n_tendons();
+        let mut inputs = Inputs::zeros(n);
+        for t in [state.time, state.time + 0.5 * dt, state.time + dt] {
+            signal.h(t, &mut inputs.h);
+            inputs.tau_ext = signal.tau_ext(t);
+            self.check_inputs(&inputs)?;
+        }
+        let drives = self.drives(&inputs)?;
+        let mut eq = Eq7 {
+            model: self,
+            excite: &Signal(signal),
+            drives,
+            tau: inputs.tau_ext,
+        };
+        self.run_integrator(state, dt, &mut eq)
+    }
+
+    fn run_integrator<E: Excite>(
+        &self,
+        state: &mut State,
+        dt: f64,
+        eq: &mut Eq7<'_, E>,
+    ) -> Result<StepReport, StepError> {
+        let y0 = pack(state);
+        check_state(&y0)?;
+        let (t0, hint, tol) = (state.time, state.step_hint, &self.params.tolerance);
+        let (y, hint, report) = match choose(&self.params, E::VARYING) {
+            Choice::StickSlip => stick_slip::integrate(eq, y0, t0, dt, hint, tol),
+            Choice::Rodas4 => adaptive::integrate::<rodas4::Rodas4, E>(eq, y0, t0, dt, hint, tol),
+            Choice::Dopri5 => adaptive::integrate::<dopri5::Dopri5, E>(eq, y0, t0, dt, hint, tol),
+        }?;
+        // project back onto unit quaternions (dq/dt = 0.5 (0, omega) q preserves |q| exactly, so
+        // this removes only the integrator's round-off and truncation drift)
+        state.q = UnitQuaternion::new_normalize(Quaternion::new(y[0], y[1], y[2], y[3]));
+        state.omega = Vec3::new(y[4], y[5], y[6]);
+        state.time += dt;
+        state.step_hint = hint;
+        Ok(report)
+    }
+}

@@ -1,0 +1,12 @@
+//! What a call of the integrator did, for benchmarks and for callers that watch the cost.
+
+/// What a step did.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct StepReport {
+    /// Accepted internal steps.
+    pub accepted: u32,
+    /// Rejected internal steps.
+    pub rejected: u32,
+    /// Right-hand-side evaluations.
+    pub evaluations: u32,
+}

@@ -1,0 +1,348 @@
+//! The integrators against references (a tight DOPRI5 run, fixed-step RK4), their order, their
+//! determinism and energy balance, and the Jacobians against central differences.
+
+use super::rodas4::rodas_step;
+use super::system::Eq7;
+use super::*;
+use crate::dynamics::inputs::Held;
+use crate::dynamics::state::pack;
+use crate::dynamics::state::{comb7, StateVector};
+use crate::model::{Friction, Tolerance};
+use crate::scenario::open_loop_command;
+
+fn model(method: Method, rtol: f64, atol: f64) -> Model {
+    Model::new(Params {
+        tolerance: Tolerance { rtol, atol, method },
+        ..Params::prototype()
+    })
+    .unwrap()
+}
+
+/// Pretensioned at theta = (0.2, 0, 0) but commanded with tendon 1 let out by 1 mm: the ball
+/// swings and tendon 1 goes slack (then taut again as the motion rings down).
+fn slack_case(m: &Model) -> (State, Inputs) {
+    let mut h = open_loop_command(m, [0.2, 0.0, 0.0], 5.0).unwrap();
+    h[0] -= 1e-3;
+    let state = m.initial_state([0.2, 0.0, 0.0], Vec3::new(0.5, -0.3, 0.2));
+    (
+        state,
+        Inputs {
+            h,
+            tau_ext: Vec3::new(1e-4, 0.0, -2e-4),
+        },
+    )
+}
+
+fn run(m: &Model, mut s: State, inputs: &Inputs, dt: f64, n: usize) -> (State, usize) {
+    let mut slack_changes = 0;
+    let mut slack = m.stretches(&s.q, inputs)[0] <= 0.0;
+    for _ in 0..n {
+        m.step(&mut s, dt, inputs).unwrap();
+        let now = m.stretches(&s.q, inputs)[0] <= 0.0;
+        slack_changes += usize::from(now != slack);
+        slack = now;
+    }
+    (s, slack_changes)
+}
+
+#[test]
+fn jacobian_matches_central_differences() {
+    let m = model(Method::Rodas4, 1e-6, 1e-8);
+    let (s, inputs) = slack_case(&m);
+    let mut inputs = inputs;
+    inputs.h[0] += 1e-3; // all taut
+    let drives = m.drives(&inputs).unwrap();
+    // a non-unit q: the Jacobian must also hold off the unit sphere
+    let y: StateVector = std::array::from_fn(|i| pack(&s)[i] * if i < 4 { 1.3 } else { 1.0 });
+    let f0 = m.rhs(&y, &drives, &inputs.tau_ext);
+    let jac = m.jacobian(&y, &f0, &drives, &inputs.tau_ext);
+    for j in 0..7 {
+        let d = 1e-6;
+        let (mut yp, mut ym) = (y, y);
+        yp[j] += d;
+        ym[j] -= d;
+        let fp = m.rhs(&yp, &drives, &inputs.tau_ext);
+        let fm = m.rhs(&ym, &drives, &inputs.tau_ext);
+        for i in 0..7 {
+            let fd = (fp[i] - fm[i]) / (2.0 * d);
+            let scale = if i < 4 { 1.0 } else { 1e4 };
+            assert!(
+                (jac[i][j] - fd).abs() <= 1e-5 * (fd.abs() + scale),
+                "J[{i}][{j}] = {} vs {fd}",
+                jac[i][j]
+            );
+        }
+    }
+}
+
+#[test]
+fn friction_jacobian_matches_central_differences() {
+    let m = Model::new(Params {
+        friction: Friction {
+            mu_static: 0.6,
+            mu_kinetic: 0.5,
+        },
+        ..Params::prototype()
+    })
+    .unwrap();
+    let (s, inputs) = slack_case(&m);
+    let mut inputs = inputs;
+    inputs.h[0] += 1e-3;
+    let drives = m.drives(&inputs).unwrap();
+    let mut y = pack(&s);
+    // sliding slowly, where the friction direction is stiffest
+    y[4..].copy_from_slice(&[0.002, -0.01, 0.004]);
+    let d0 = Vec3::new(y[4], y[5], y[6]).normalize();
+    let f = |y: &StateVector| m.rhs_friction(y, &drives, &inputs.tau_ext, &d0);
+    let (k, fk) = m.rhs_friction_fk(&y, &drives, &inputs.tau_ext, &d0);
+    assert_eq!(k, f(&y));
+    assert_eq!(fk, m.friction_dphi(&y, &k, &drives, &d0).1);
+    let (jac, stiff) = m.friction_jacobian(&y, &k, &d0, &drives);
+    assert!(
+        stiff.norm() > 1e4,
+        "the friction is stiff here: |S| = {}",
+        stiff.norm()
+    );
+    for j in 0..7 {
+        let d = if j < 4 { 1e-6 } else { 1e-7 };
+        let (mut yp, mut ym) = (y, y);
+        yp[j] += d;
+        ym[j] -= d;
+        let (fp, fm) = (f(&yp), f(&ym));
+        for i in 0..7 {
+            let fd = (fp[i] - fm[i]) / (2.0 * d);
+            let scale = if i < 4 { 1.0 } else { 1e4 };
+            assert!(
+                (jac[i][j] - fd).abs() <= 1e-4 * (fd.abs() + scale),
+                "J[{i}][{j}] = {} vs {fd}",
+                jac[i][j]
+            );
+        }
+    }
+}
+
+#[test]
+fn rodas_matches_dopri_reference_through_slack_transitions() {
+    let reference = model(Method::Dopri5, 1e-12, 1e-14);
+    let (s0, inputs) = slack_case(&reference);
+    let (r, changes) = run(&reference, s0, &inputs, 1e-3, 200);
+    assert!(
+        changes >= 2,
+        "tendon 1 must go slack and taut again ({changes} changes)"
+    );
+    for (rtol, bound) in [(1e-6, 1e-5), (1e-9, 1e-8)] {
+        let m = model(Method::Rodas4, rtol, rtol * 1e-2);
+        let (s, _) = run(&m, s0, &inputs, 1e-3, 200);
+        let err = s.q.angle_to(&r.q);
+        assert!(err < bound, "rtol {rtol}: angle error {err:e}");
+        assert!(
+            (s.omega - r.omega).norm() < 1e3 * bound,
+            "rtol {rtol}: omega {} vs {}",
+            s.omega,
+            r.omega
+        );
+    }
+    // and DOPRI5 stays selectable and agrees
+    let m = model(Method::Dopri5, 1e-9, 1e-11);
+    let (s, _) = run(&m, s0, &inputs, 1e-3, 200);
+    assert!(s.q.angle_to(&r.q) < 1e-8);
+}
+
+#[test]
+fn rodas_matches_a_fixed_step_rk4_reference() {
+    // classical RK4 with 2 us steps on the same right-hand side (independent of both integrators)
+    let m = model(Method::Rodas4, 1e-9, 1e-11);
+    let (s0, inputs) = slack_case(&m);
+    let drives = m.drives(&inputs).unwrap();
+    let mut y = pack(&s0);
+    let h = 2e-6;
+    for _ in 0..25_000 {
+        let f = |y: &StateVector| m.rhs(y, &drives, &inputs.tau_ext);
+        let k1 = f(&y);
+        let k2 = f(&comb7(|i| y[i] + 0.5 * h * k1[i]));
+        let k3 = f(&comb7(|i| y[i] + 0.5 * h * k2[i]));
+        let k4 = f(&comb7(|i| y[i] + h * k3[i]));
+        y = comb7(|i| y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+    }
+    let q_ref = UnitQuaternion::new_normalize(Quaternion::new(y[0], y[1], y[2], y[3]));
+    let mut s = s0;
+    m.step(&mut s, 0.05, &inputs).unwrap();
+    let err = s.q.angle_to(&q_ref);
+    assert!(err < 1e-7, "angle error {err:e}");
+}
+
+#[test]
+fn rodas_step_has_local_order_five() {
+    // single steps of h, h/2, h/4 from a taut, moving state, against RK4 with h/2000 steps: the
+    // local error of an order-4 method falls by 2^5 = 32 when h halves (|lambda| h <= 0.2 here,
+    // nearly asymptotic: the measured ratios are 25 and 29)
+    let m = model(Method::Rodas4, 1e-6, 1e-8);
+    let (s0, mut inputs) = slack_case(&m);
+    inputs.h[0] += 1e-3;
+    let drives = m.drives(&inputs).unwrap();
+    let tau = inputs.tau_ext;
+    let mut eq = Eq7 {
+        model: &m,
+        excite: &Held,
+        drives: drives.clone(),
+        tau,
+    };
+    let y0 = pack(&s0);
+    let f0 = m.rhs(&y0, &drives, &tau);
+    let jac = m.jacobian(&y0, &f0, &drives, &tau);
+    let tol = m.params.tolerance;
+    let mut errs = Vec::new();
+    for h in [1e-4, 5e-5, 2.5e-5] {
+        let (y, _) = rodas_step(&mut eq, None, 0.0, &y0, &f0, &jac, &[0.0; 7], h, &tol).unwrap();
+        let mut yr = y0;
+        let hr = h / 2000.0;
+        for _ in 0..2000 {
+            let f = |y: &StateVector| m.rhs(y, &drives, &tau);
+            let k1 = f(&yr);
+            let k2 = f(&comb7(|i| yr[i] + 0.5 * hr * k1[i]));
+            let k3 = f(&comb7(|i| yr[i] + 0.5 * hr * k2[i]));
+            let k4 = f(&comb7(|i| yr[i] + hr * k3[i]));
+            yr = comb7(|i| yr[i] + hr / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+        }
+        errs.push((0..7).map(|i| (y[i] - yr[i]).abs()).fold(0.0, f64::max));
+    }
+    let ratios: Vec<f64> = errs.windows(2).map(|w| w[0] / w[1]).collect();
+    assert!(
+        ratios.iter().all(|r| *r > 22.0 && *r < 45.0),
+        "local errors {errs:?}, ratios {ratios:?}"
+    );
+}
+
+#[test]
+fn one_long_step_equals_many_short_ones() {
+    for method in [Method::Rodas4, Method::Dopri5] {
+        let m = model(method, 1e-8, 1e-10);
+        let (s0, inputs) = slack_case(&m);
+        let (a, _) = run(&m, s0, &inputs, 0.1, 1);
+        let (b, changes) = run(&m, s0, &inputs, 1e-5, 10_000);
+        assert!(changes >= 2);
+        let err = a.q.angle_to(&b.q);
+        assert!(err < 1e-7, "{method:?}: {err:e}");
+        assert!(
+            (a.omega - b.omega).norm() < 1e-4,
+            "{method:?}: {} vs {}",
+            a.omega,
+            b.omega
+        );
+        assert!((a.time - 0.1).abs() < 1e-15 && (b.time - 0.1).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn auto_picks_rodas_for_smooth_loose_runs_and_dopri_otherwise() {
+    let (rtol, atol) = (1e-3, 1e-5);
+    let auto = model(Method::Auto, rtol, atol);
+    let (s0, inputs) = slack_case(&auto);
+    let sig =
+        crate::dynamics::HermiteInput::new(0.0, 0.01, vec![inputs.h.clone(), inputs.h.clone()]);
+    let go = |m: &Model, smooth: bool| {
+        let mut s = s0;
+        for _ in 0..5 {
+            if smooth {
+                m.advance(&mut s, 0.01, &sig).unwrap();
+            } else {
+                m.step(&mut s, 0.01, &inputs).unwrap();
+            }
+        }
+        s
+    };
+    assert_eq!(
+        go(&auto, true),
+        go(&model(Method::Rodas4, rtol, atol), true)
+    );
+    assert_eq!(
+        go(&auto, false),
+        go(&model(Method::Dopri5, rtol, atol), false)
+    );
+    let tight = model(Method::Auto, 1e-6, 1e-8);
+    assert_eq!(
+        go(&tight, true),
+        go(&model(Method::Dopri5, 1e-6, 1e-8), true)
+    );
+}
+
+#[test]
+fn deterministic_given_state_and_inputs() {
+    let m = model(Method::Rodas4, 1e-6, 1e-8);
+    let (s0, inputs) = slack_case(&m);
+    let (a, _) = run(&m, s0, &inputs, 1e-3, 50);
+    let (b, _) = run(&m, s0, &inputs, 1e-3, 50);
+    assert_eq!(a, b);
+    // resuming from a snapshot (with its step hint) continues bit for bit
+    let (mid, _) = run(&m, s0, &inputs, 1e-3, 25);
+    let (c, _) = run(&m, mid, &inputs, 1e-3, 25);
+    assert_eq!(a, c);
+}
+
+#[test]
+fn energy_is_conserved_without_damping() {
+    let mut p = Params::prototype();
+    p.damping = Vec3::zeros();
+    p.gyroscopic = true;
+    p.inertia[(0, 1)] = 2e-7;
+    p.inertia[(1, 0)] = 2e-7;
+    p.tolerance = Tolerance {
+        rtol: 1e-10,
+        atol: 1e-12,
+        method: Method::Rodas4,
+    };
+    let m = Model::new(p).unwrap();
+    let (s0, inputs) = slack_case(&m);
+    let inputs = Inputs {
+        tau_ext: Vec3::zeros(),
+        ..inputs
+    };
+    let e0 = m.energy(&s0, &inputs).unwrap();
+    let (s, changes) = run(&m, s0, &inputs, 1e-3, 300);
+    assert!(changes >= 2);
+    let e = m.energy(&s, &inputs).unwrap();
+    assert!(((e - e0) / e0).abs() < 1e-6, "energy {e0} -> {e}");
+}
+
+#[test]
+fn advance_through_a_step_signal_matches_dopri() {
+    struct Jump(Vec<f64>, Vec<f64>);
+    impl InputSignal for Jump {
+        fn h(&self, t: f64, h: &mut [f64]) {
+            h.copy_from_slice(if t < 0.02 { &self.0 } else { &self.1 });
+        }
+    }
+    let r = model(Method::Dopri5, 1e-12, 1e-14);
+    let m = model(Method::Rodas4, 1e-8, 1e-10);
+    let (s0, inputs) = slack_case(&m);
+    let h0 = open_loop_command(&m, [0.2, 0.0, 0.0], 5.0).unwrap();
+    let sig = Jump(h0, inputs.h.clone());
+    let (mut a, mut b) = (s0, s0);
+    for _ in 0..10 {
+        r.advance(&mut a, 0.01, &sig).unwrap();
+        m.advance(&mut b, 0.01, &sig).unwrap();
+    }
+    assert!(a.q.angle_to(&b.q) < 1e-6, "{:e}", a.q.angle_to(&b.q));
+}
+
+#[test]
+fn bad_states_are_errors_not_nan() {
+    let m = model(Method::Rodas4, 1e-6, 1e-8);
+    let (mut s, inputs) = slack_case(&m);
+    s.omega.x = f64::NAN;
+    let before = s;
+    assert!(matches!(
+        m.step(&mut s, 1e-3, &inputs),
+        Err(StepError::NotFinite { .. })
+    ));
+    assert!(s.omega.x.is_nan() && s.q == before.q);
+    // a violent spin: either an accurate step or an error, never NaN
+    let (mut s, inputs) = slack_case(&m);
+    s.omega = Vec3::new(1e6, -1e6, 1e6);
+    match m.step(&mut s, 0.1, &inputs) {
+        Ok(_) => assert!(
+            s.omega.iter().all(|v| v.is_finite()) && s.q.coords.iter().all(|v| v.is_finite())
+        ),
+        Err(e) => assert!(matches!(e, StepError::StepTooSmall { .. })),
+    }
+}
