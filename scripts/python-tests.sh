@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The Python acceptance tests of the FMUs (issue 3):
+# The Python acceptance tests of the FMUs:
 #   1. a venv in .venv (created if missing) with the pinned packages of tests/python/requirements.txt
 #      (fmpy 0.3.32, numpy, pytest);
 #   2. `cargo xtask dist`, which rebuilds dist/2.0/TendonJoint.fmu and dist/3.0/TendonJoint.fmu when

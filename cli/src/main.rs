@@ -255,7 +255,6 @@ struct SensitivityArgs {
     t_min: f64,
 }
 
-
 /// The paper's open-loop sine (Figs. 4-5): which angle, how far, how fast.
 #[derive(Args)]
 struct SineArgs {
@@ -274,7 +273,7 @@ impl SineArgs {
     /// The reference, checked: axis 1..3, finite amplitude and frequency.
     fn reference(&self) -> Result<Reference, String> {
         if !(1..=3).contains(&self.axis) {
-            return Err(format!("--axis = {}: must be 1, 2 or 3", self.axis).into());
+            return Err(format!("--axis = {}: must be 1, 2 or 3", self.axis));
         }
         Ok(Reference::Sine {
             axis: self.axis - 1,
@@ -288,7 +287,7 @@ fn finite(v: f64, name: &str) -> Result<f64, String> {
     if v.is_finite() {
         Ok(v)
     } else {
-        Err(format!("{name} = {v} is not finite").into())
+        Err(format!("{name} = {v} is not finite"))
     }
 }
 
@@ -307,7 +306,7 @@ impl PoseArgs {
         let mut t = [self.theta[0], self.theta[1], self.theta[2]];
         for (i, v) in t.iter_mut().enumerate() {
             if !v.is_finite() {
-                return Err(format!("--theta: theta{} = {} is not finite", i + 1, v).into());
+                return Err(format!("--theta: theta{} = {} is not finite", i + 1, v));
             }
             if self.deg {
                 *v = v.to_radians();
@@ -375,7 +374,7 @@ fn vec3(v: &Option<Vec<f64>>, what: &str) -> Result<Vec3, String> {
         None => Ok(Vec3::zeros()),
         Some(v) => {
             if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
-                return Err(format!("{what}: component {} = {x} is not finite", i + 1).into());
+                return Err(format!("{what}: component {} = {x} is not finite", i + 1));
             }
             Ok(Vec3::new(v[0], v[1], v[2]))
         }

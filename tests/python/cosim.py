@@ -1,4 +1,4 @@
-"""A short co-simulation master for the FMUs of dist/ (issue 4), through fmpy.
+"""A short co-simulation master for the FMUs of dist/, through fmpy.
 
 Two loops, both at a fixed communication step `dt`, every FMU stepped from t to t + dt with its
 inputs held:

@@ -1,4 +1,4 @@
-"""The controller and sensor FMUs of issue 4 (TendonJointController, TendonJointServo,
+"""The controller and sensor FMUs (TendonJointController, TendonJointServo,
 OpticalTracker), FMI 2.0 and 3.0 co-simulation, through fmpy: validation, capability flags,
 closed loops with the plant against the library's own loops, and bad values rejected by name."""
 

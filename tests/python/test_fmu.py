@@ -1,4 +1,4 @@
-"""The TendonJoint FMUs (FMI 2.0 and 3.0) through fmpy: the acceptance list of issue 3."""
+"""The TendonJoint FMUs (FMI 2.0 and 3.0) through fmpy: their variables, units, state, errors and results."""
 
 from __future__ import annotations
 

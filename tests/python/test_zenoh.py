@@ -1,4 +1,4 @@
-"""The Zenoh rig bridge of TendonJoint (issue #6) through fmpy and eclipse-zenoh.
+"""The Zenoh rig bridge of TendonJoint through fmpy and eclipse-zenoh.
 
 Everything runs on 127.0.0.1 with multicast and gossip scouting off, on free ports, and every wait
 and loop is bounded in count and time."""
@@ -577,15 +577,16 @@ def test_acl_lets_only_the_driver_put_on_cmd_tendon(version, tmp_path):
 # ---------------------------------------------------------------- the twin service
 
 
-def twin_against_rig(rig_args: list[str], seconds: float = 2.0) -> dict:
-    """`tendon-joint twin` shadows a virtual rig that a Python driver steers with the paper's sine."""
+def twin_against_rig(rig_args: list[str], seconds: float = 2.0, version: str = "2.0") -> dict:
+    """`tendon-joint twin` (with the FMI `version` FMU) shadows a virtual rig that a Python driver
+    steers with the paper's sine."""
     from zenoh_util import RIG_BIN
 
     port = free_port()
     u = sine(int(seconds * 1000))
     with Rig("--listen", endpoint(port), "--rate", "1000", "--no-tracker-noise", "--mu-s", "0", "--mu-k", "0",
              *rig_args, duration=30):
-        twin = subprocess.Popen([str(RIG_BIN), "twin", "--fmu", str(fmu_path("2.0")), "--connect", endpoint(port),
+        twin = subprocess.Popen([str(RIG_BIN), "twin", "--fmu", str(fmu_path(version)), "--connect", endpoint(port),
                                  "--duration", str(seconds + 1.5), "--json"],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         s = session(connect=[endpoint(port)])
@@ -621,3 +622,15 @@ def test_the_twin_service_follows_the_rig_and_sees_its_layout_error():
     # the same model on both sides: the residual is timing only; a 1 mm layout error shows
     assert rms(exact) < math.radians(0.2), exact
     assert rms(off) > 3 * rms(exact), (rms(off), rms(exact))
+
+
+def test_the_twin_service_runs_the_fmi3_fmu_as_well():
+    # the fmi crate's importer reads dist/3.0 unmodified, so the twin takes either standard
+    fmi2 = twin_against_rig([])
+    fmi3 = twin_against_rig([], version="3.0")
+    for summary in (fmi2, fmi3):
+        assert summary["error"] is None, summary
+        assert summary["fresh_steps"] > 1500, summary
+        assert summary["rig_not_alive_steps"] == 0, summary
+    rms = lambda s: max(a["rms"] for a in s["residual"])  # noqa: E731
+    assert rms(fmi3) < math.radians(0.2), fmi3

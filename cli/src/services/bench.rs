@@ -239,7 +239,8 @@ fn rig_round_trip(args: &BenchArgs, n: usize) -> Result<Value, String> {
             // let the subscription reach the rig
             std::thread::sleep(Duration::from_millis(200));
             let mut sent = vec![f64::NAN; n];
-            let pb = tendon_joint_cli::progress::bar(n as u64, "cmd/tendon -> measured/joint", false);
+            let pb =
+                tendon_joint_cli::progress::bar(n as u64, "cmd/tendon -> measured/joint", false);
             paced_publish(
                 &mut out,
                 n,
@@ -311,7 +312,8 @@ fn twin_round_trip(args: &BenchArgs, n: usize) -> Result<Value, String> {
         let seconds = args.seconds;
         let publisher = std::thread::spawn(move || {
             let mut sent = vec![f64::NAN; n];
-            let pb = tendon_joint_cli::progress::bar(n as u64, "measured/tendon -> twin/state", false);
+            let pb =
+                tendon_joint_cli::progress::bar(n as u64, "measured/tendon -> twin/state", false);
             let r = paced_publish(
                 &mut out,
                 n,

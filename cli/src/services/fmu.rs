@@ -1,11 +1,14 @@
-//! An FMI 2.0 co-simulation FMU in the bridge's shadow mode, loaded through the `fmi` crate's
-//! importer. Variables are looked up by name in the FMU's model description, so any FMU with the
-//! contract's variables works (theta1..3, meas_theta1..3, meas_age, rig_alive and the String
+//! A co-simulation FMU (FMI 2.0 or 3.0) in the bridge's shadow mode, loaded through the `fmi`
+//! crate's importer. Variables are looked up by name in the FMU's model description, so any FMU with
+//! the contract's variables works (theta1..3, meas_theta1..3, meas_age, rig_alive and the String
 //! parameters zenoh_mode, zenoh_connect, zenoh_config, rig_id; the Real parameter rig_timeout).
 
 use fmi::fmi2::import::Fmi2Import;
-use fmi::fmi2::instance::{CoSimulation as _, Common as _, InstanceCS};
+use fmi::fmi2::instance::{CoSimulation as _, Common as _};
 use fmi::fmi2::schema::{Causality, Fmi2ModelDescription, ScalarVariableElement};
+use fmi::fmi3::import::Fmi3Import;
+use fmi::fmi3::schema::{Causality as Causality3, VariableType};
+use fmi::fmi3::{CoSimulation as _, Common as _, Fmi3Model as _, GetSet as _};
 use fmi::schema::traits::FmiModelDescription as _;
 use fmi::traits::FmiImport as _;
 use std::ffi::CString;
@@ -31,11 +34,22 @@ pub struct Readings {
     pub rig_alive: bool,
 }
 
+/// The instance of either standard, each declared before its import so that it is freed before
+/// the import's directory is removed.
+enum Instance {
+    V2 {
+        inst: Box<fmi::fmi2::instance::InstanceCS>,
+        _import: Fmi2Import,
+    },
+    V3 {
+        inst: Box<fmi::fmi3::instance::InstanceCS>,
+        _import: Fmi3Import,
+    },
+}
+
 /// An instantiated, initialized FMU in shadow mode.
 pub struct ShadowFmu {
-    // the instance is declared first: dropped (fmi2FreeInstance) before the import's directory
-    inst: InstanceCS,
-    _import: Fmi2Import,
+    inst: Instance,
     theta: [u32; 3],
     meas_theta: [u32; 3],
     meas_age: u32,
@@ -77,92 +91,182 @@ fn lookup(md: &Fmi2ModelDescription, name: &str, kind: Kind) -> Result<u32, Stri
     Ok(v.value_reference)
 }
 
+fn lookup3(
+    md: &fmi::fmi3::schema::Fmi3ModelDescription,
+    name: &str,
+    kind: Kind,
+) -> Result<u32, String> {
+    let v = md.model_variables.find_by_name(name).ok_or_else(|| {
+        format!(
+            "the FMU {} has no variable {name:?}: the twin needs an FMU with the rig bridge's variables (contracts.md section 5; build it with `cargo xtask dist`)",
+            md.model_name
+        )
+    })?;
+    let found = match v.data_type() {
+        VariableType::FmiFloat64 => Kind::Real,
+        VariableType::FmiBoolean => Kind::Boolean,
+        VariableType::FmiString => Kind::String,
+        other => {
+            return Err(format!(
+                "variable {name:?} of the FMU is a {other:?}, the twin needs a {kind:?}"
+            ))
+        }
+    };
+    if found != kind {
+        return Err(format!(
+            "variable {name:?} of the FMU is a {found:?}, the twin needs a {kind:?}"
+        ));
+    }
+    if kind == Kind::String && v.causality() != Causality3::Parameter {
+        return Err(format!("variable {name:?} of the FMU is not a parameter"));
+    }
+    Ok(v.value_reference())
+}
+
+/// The value references the twin uses, looked up in either standard's model description.
+struct Refs {
+    theta: [u32; 3],
+    meas_theta: [u32; 3],
+    meas_age: u32,
+    rig_timeout: u32,
+    rig_alive: u32,
+    /// zenoh_mode, zenoh_connect, zenoh_config, rig_id
+    strings: [u32; 4],
+}
+
+impl Refs {
+    fn find(lookup: impl Fn(&str, Kind) -> Result<u32, String>) -> Result<Refs, String> {
+        let real = |n: &str| lookup(n, Kind::Real);
+        let string = |n: &str| lookup(n, Kind::String);
+        Ok(Refs {
+            theta: [real("theta1")?, real("theta2")?, real("theta3")?],
+            meas_theta: [
+                real("meas_theta1")?,
+                real("meas_theta2")?,
+                real("meas_theta3")?,
+            ],
+            meas_age: real("meas_age")?,
+            rig_timeout: real("rig_timeout")?,
+            rig_alive: lookup("rig_alive", Kind::Boolean)?,
+            strings: [
+                string("zenoh_mode")?,
+                string("zenoh_connect")?,
+                string("zenoh_config")?,
+                string("rig_id")?,
+            ],
+        })
+    }
+}
+
 fn fmi_err(what: &str, e: impl std::fmt::Display) -> String {
     format!("{what} failed: {e} (the FMU's own message goes to its logger)")
 }
 
 impl ShadowFmu {
-    /// Load the FMU at `path` (FMI 2.0, co-simulation), set the bridge parameters, initialize
-    /// (which opens its zenoh session) at time 0.
+    /// Load the FMU at `path` (FMI 2.0 or 3.0, co-simulation), set the bridge parameters,
+    /// initialize (which opens its zenoh session) at time 0.
     pub fn open(path: &Path, s: &ShadowSettings) -> Result<ShadowFmu, String> {
         let shown = path.display();
         let min = fmi::import::peek_descr_path(path)
             .map_err(|e| format!("--fmu {shown}: not a readable FMU: {e}"))?;
         let version = min.version_string().to_string();
-        if !version.starts_with("2.") {
-            return Err(format!(
-                "--fmu {shown}: FMI {version} is not supported by the twin (the fmi 0.8 importer rejects the FMI 3.0 Float64 unit attributes); use the FMI 2.0 FMU, e.g. dist/2.0/TendonJoint.fmu"
-            ));
-        }
-        let import: Fmi2Import = fmi::import::from_path(path)
-            .map_err(|e| format!("--fmu {shown}: the fmi importer refused it: {e}"))?;
-        let md = import.model_description();
-        if md.co_simulation.is_none() {
-            return Err(format!(
-                "--fmu {shown}: the FMU has no co-simulation interface"
-            ));
-        }
-        let real = |n: &str| lookup(md, n, Kind::Real);
-        let theta = [real("theta1")?, real("theta2")?, real("theta3")?];
-        let meas_theta = [
-            real("meas_theta1")?,
-            real("meas_theta2")?,
-            real("meas_theta3")?,
-        ];
-        let meas_age = real("meas_age")?;
-        let rig_timeout = real("rig_timeout")?;
-        let rig_alive = lookup(md, "rig_alive", Kind::Boolean)?;
-        let strings = [
+        let values = [
             ("zenoh_mode", "shadow".to_string()),
             ("zenoh_connect", s.connect.clone()),
             ("zenoh_config", s.config.clone()),
             ("rig_id", s.rig_id.clone()),
         ];
-        let mut svrs = Vec::new();
         let mut svals = Vec::new();
-        for (name, value) in &strings {
-            let vr = lookup(md, name, Kind::String)?;
-            let v = md.model_variable_by_name(name).expect("looked up");
-            if v.causality != Causality::Parameter {
-                return Err(format!("variable {name:?} of the FMU is not a parameter"));
-            }
-            svrs.push(vr);
+        for (name, value) in &values {
             svals.push(
                 CString::new(value.as_str())
                     .map_err(|_| format!("{name} = {value:?} contains a NUL byte"))?,
             );
         }
-        let mut inst = import
-            .instantiate_cs("twin", false, true)
-            .map_err(|e| format!("--fmu {shown}: instantiation failed: {e}"))?;
-        inst.setup_experiment(None, 0.0, None)
-            .map_err(|e| fmi_err("fmi2SetupExperiment", e))?;
-        inst.set_string(&svrs, &svals).map_err(|e| {
-            fmi_err(
-                "setting zenoh_mode, zenoh_connect, zenoh_config, rig_id (fmi2SetString)",
-                e,
+        let strings_set = "setting zenoh_mode, zenoh_connect, zenoh_config, rig_id";
+        let timeout_set = format!("setting rig_timeout = {}", s.rig_timeout);
+        let exit = format!(
+            "ExitInitializationMode (the FMU opens its zenoh session to {:?} here, within rig_timeout = {} s)",
+            s.connect, s.rig_timeout
+        );
+        let (inst, refs) = if version.starts_with("2.") {
+            let import: Fmi2Import = fmi::import::from_path(path)
+                .map_err(|e| format!("--fmu {shown}: the fmi importer refused it: {e}"))?;
+            let md = import.model_description();
+            if md.co_simulation.is_none() {
+                return Err(format!(
+                    "--fmu {shown}: the FMU has no co-simulation interface"
+                ));
+            }
+            let refs = Refs::find(|n, k| {
+                let vr = lookup(md, n, k)?;
+                if k == Kind::String
+                    && md.model_variable_by_name(n).expect("looked up").causality
+                        != Causality::Parameter
+                {
+                    return Err(format!("variable {n:?} of the FMU is not a parameter"));
+                }
+                Ok(vr)
+            })?;
+            let mut inst = import
+                .instantiate_cs("twin", false, true)
+                .map_err(|e| format!("--fmu {shown}: instantiation failed: {e}"))?;
+            inst.setup_experiment(None, 0.0, None)
+                .map_err(|e| fmi_err("fmi2SetupExperiment", e))?;
+            inst.set_string(&refs.strings, &svals)
+                .map_err(|e| fmi_err(&format!("{strings_set} (fmi2SetString)"), e))?;
+            inst.set_real(&[refs.rig_timeout], &[s.rig_timeout])
+                .map_err(|e| fmi_err(&timeout_set, e))?;
+            inst.enter_initialization_mode()
+                .map_err(|e| fmi_err("fmi2EnterInitializationMode", e))?;
+            inst.exit_initialization_mode()
+                .map_err(|e| fmi_err(&format!("fmi2{exit}"), e))?;
+            (
+                Instance::V2 {
+                    inst: Box::new(inst),
+                    _import: import,
+                },
+                refs,
             )
-        })?;
-        inst.set_real(&[rig_timeout], &[s.rig_timeout])
-            .map_err(|e| fmi_err(&format!("setting rig_timeout = {}", s.rig_timeout), e))?;
-        inst.enter_initialization_mode()
-            .map_err(|e| fmi_err("fmi2EnterInitializationMode", e))?;
-        inst.exit_initialization_mode().map_err(|e| {
-            fmi_err(
-                &format!(
-                    "fmi2ExitInitializationMode (the FMU opens its zenoh session to {:?} here, within rig_timeout = {} s)",
-                    s.connect, s.rig_timeout
-                ),
-                e,
+        } else if version.starts_with("3.") {
+            let import: Fmi3Import = fmi::import::from_path(path)
+                .map_err(|e| format!("--fmu {shown}: the fmi importer refused it: {e}"))?;
+            let md = import.model_description();
+            if md.co_simulation.is_none() {
+                return Err(format!(
+                    "--fmu {shown}: the FMU has no co-simulation interface"
+                ));
+            }
+            let refs = Refs::find(|n, k| lookup3(md, n, k))?;
+            let mut inst = import
+                .instantiate_cs("twin", false, true, false, false, &[])
+                .map_err(|e| format!("--fmu {shown}: instantiation failed: {e}"))?;
+            inst.set_string(&refs.strings, &svals)
+                .map_err(|e| fmi_err(&format!("{strings_set} (fmi3SetString)"), e))?;
+            inst.set_float64(&[refs.rig_timeout], &[s.rig_timeout])
+                .map_err(|e| fmi_err(&timeout_set, e))?;
+            inst.enter_initialization_mode(None, 0.0, None)
+                .map_err(|e| fmi_err("fmi3EnterInitializationMode", e))?;
+            inst.exit_initialization_mode()
+                .map_err(|e| fmi_err(&format!("fmi3{exit}"), e))?;
+            (
+                Instance::V3 {
+                    inst: Box::new(inst),
+                    _import: import,
+                },
+                refs,
             )
-        })?;
+        } else {
+            return Err(format!(
+                "--fmu {shown}: FMI {version} is not supported by the twin (FMI 2.0 and 3.0 are)"
+            ));
+        };
         Ok(ShadowFmu {
             inst,
-            _import: import,
-            theta,
-            meas_theta,
-            meas_age,
-            rig_alive,
+            theta: refs.theta,
+            meas_theta: refs.meas_theta,
+            meas_age: refs.meas_age,
+            rig_alive: refs.rig_alive,
             terminated: false,
             time: 0.0,
         })
@@ -170,9 +274,31 @@ impl ShadowFmu {
 
     /// One doStep of `dt` from the current time.
     pub fn step(&mut self, dt: f64) -> Result<(), String> {
-        self.inst
-            .do_step(self.time, dt, true)
-            .map_err(|e| fmi_err(&format!("fmi2DoStep at t = {} s", self.time), e))?;
+        let t = self.time;
+        match &mut self.inst {
+            Instance::V2 { inst, .. } => inst
+                .do_step(t, dt, true)
+                .map(|_| ())
+                .map_err(|e| fmi_err(&format!("fmi2DoStep at t = {t} s"), e))?,
+            Instance::V3 { inst, .. } => {
+                let (mut event, mut terminate, mut early, mut last) = (false, false, false, t);
+                inst.do_step(
+                    t,
+                    dt,
+                    true,
+                    &mut event,
+                    &mut terminate,
+                    &mut early,
+                    &mut last,
+                )
+                .map_err(|e| fmi_err(&format!("fmi3DoStep at t = {t} s"), e))?;
+                if terminate || early {
+                    return Err(format!(
+                        "fmi3DoStep at t = {t} s returned early (terminateSimulation = {terminate}, earlyReturn = {early}, lastSuccessfulTime = {last} s)"
+                    ));
+                }
+            }
+        }
         self.time += dt;
         Ok(())
     }
@@ -182,37 +308,56 @@ impl ShadowFmu {
         let mut th = [0.0; 3];
         let mut mt = [0.0; 3];
         let mut age = [0.0];
-        let mut alive = [0];
-        self.inst
-            .get_real(&self.theta, &mut th)
-            .map_err(|e| fmi_err("reading theta1..3", e))?;
-        self.inst
-            .get_real(&self.meas_theta, &mut mt)
-            .map_err(|e| fmi_err("reading meas_theta1..3", e))?;
-        self.inst
-            .get_real(&[self.meas_age], &mut age)
-            .map_err(|e| fmi_err("reading meas_age", e))?;
-        self.inst
-            .get_boolean(&[self.rig_alive], &mut alive)
-            .map_err(|e| fmi_err("reading rig_alive", e))?;
+        let alive = match &mut self.inst {
+            Instance::V2 { inst, .. } => {
+                let mut alive = [0];
+                inst.get_real(&self.theta, &mut th)
+                    .map_err(|e| fmi_err("reading theta1..3", e))?;
+                inst.get_real(&self.meas_theta, &mut mt)
+                    .map_err(|e| fmi_err("reading meas_theta1..3", e))?;
+                inst.get_real(&[self.meas_age], &mut age)
+                    .map_err(|e| fmi_err("reading meas_age", e))?;
+                inst.get_boolean(&[self.rig_alive], &mut alive)
+                    .map_err(|e| fmi_err("reading rig_alive", e))?;
+                alive[0] != 0
+            }
+            Instance::V3 { inst, .. } => {
+                let mut alive = [false];
+                inst.get_float64(&self.theta, &mut th)
+                    .map_err(|e| fmi_err("reading theta1..3", e))?;
+                inst.get_float64(&self.meas_theta, &mut mt)
+                    .map_err(|e| fmi_err("reading meas_theta1..3", e))?;
+                inst.get_float64(&[self.meas_age], &mut age)
+                    .map_err(|e| fmi_err("reading meas_age", e))?;
+                inst.get_boolean(&[self.rig_alive], &mut alive)
+                    .map_err(|e| fmi_err("reading rig_alive", e))?;
+                alive[0]
+            }
+        };
         Ok(Readings {
             theta: th,
             meas_theta: mt,
             meas_age: age[0],
-            rig_alive: alive[0] != 0,
+            rig_alive: alive,
         })
     }
 
-    /// fmi2Terminate (closes the FMU's zenoh session).
+    /// Terminate (closes the FMU's zenoh session).
     pub fn terminate(&mut self) -> Result<(), String> {
         if self.terminated {
             return Ok(());
         }
         self.terminated = true;
-        self.inst
-            .terminate()
-            .map(|_| ())
-            .map_err(|e| fmi_err("fmi2Terminate", e))
+        match &mut self.inst {
+            Instance::V2 { inst, .. } => inst
+                .terminate()
+                .map(|_| ())
+                .map_err(|e| fmi_err("fmi2Terminate", e)),
+            Instance::V3 { inst, .. } => inst
+                .terminate()
+                .map(|_| ())
+                .map_err(|e| fmi_err("fmi3Terminate", e)),
+        }
     }
 }
 
