@@ -15,7 +15,7 @@ use tendon_joint::geometry::layout::{
     PROTOTYPE_TWIST_DEG,
 };
 use tendon_joint::geometry::rotation::rotation_from_angles;
-use tendon_joint::statics::closure_margin;
+use tendon_joint::statics::{closure_margin, require_closure_at_home};
 use tendon_joint::Layout;
 
 /// The sweeps the default layout must cover: (axis index in theta, limit in deg).
@@ -72,6 +72,9 @@ fn search(
                 ) else {
                     continue;
                 };
+                if require_closure_at_home(&layout).is_err() {
+                    continue;
+                }
                 let (c, s) = score(&layout);
                 if s < 0.2 || c <= 0.0 {
                     continue;

@@ -13,7 +13,9 @@ use tendon_joint::geometry::rotation::{
     quaternion_from_angles, quaternion_wxyz, rotation_from_angles,
 };
 use tendon_joint::scenario::{self, Reference, Scenario};
-use tendon_joint::statics::{closure_margin, force_closure, min_pretension};
+use tendon_joint::statics::{
+    closure_margin, force_closure, min_pretension, require_closure_at_home,
+};
 use tendon_joint::{Layout, Method, Model, Params, Tolerance, Vec3};
 use tendon_joint_cli::{plot, progress};
 
@@ -957,6 +959,7 @@ fn layout_optimize(start: &Layout, args: &OptimizeArgs, json_out: bool) -> CliRe
             PROTOTYPE_INSERTION_POLAR_DEG.to_radians(),
             PROTOTYPE_TWIST_DEG.to_radians(),
         )
+        .and_then(|l| require_closure_at_home(&l).map(|()| l))
         .map_err(|e| format!("--tendons = {n}: no symmetric starting layout: {e}"))?
     };
     let pb = progress::bar(opts.generations as u64, "layout optimize", json_out);
