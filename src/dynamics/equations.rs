@@ -7,7 +7,7 @@
 //!
 //! on the state vector `y = [q_w, q_x, q_y, q_z, omega_x, omega_y, omega_z]` (q M to F, omega in
 //! rad/s in F; the simulation never integrates Euler angles), and the quantities observed at a
-//! state: outputs, stretches, energy. [`Model::rhs`] is the frictionless right-hand side every
+//! state: outputs, stretches, energy. `Model::rhs` is the frictionless right-hand side every
 //! integrator evaluates; the friction torque `tau_f` is [`super::friction`].
 
 use crate::geometry::kinematics::tendon_geometry;

@@ -1,6 +1,6 @@
 //! The inputs of the joint: actuator positions `h_n` and the external torque, held over a step
 //! ([`Inputs`]) or given as functions of time ([`InputSignal`], [`HermiteInput`]), checked once per
-//! step and turned into the per-tendon quantities the right-hand side needs ([`Drives`]).
+//! step and turned into the per-tendon quantities the right-hand side needs (`Drives`).
 
 use crate::mechanics::{free_length, stiffness};
 use crate::model::Model;

@@ -1,4 +1,4 @@
-//! The Jacobian `df/dy` of the equations of motion ([`Model::rhs`]), for the Rosenbrock
+//! The Jacobian `df/dy` of the equations of motion (`Model::rhs`), for the Rosenbrock
 //! integrator: the orientation columns by finite differences (they carry the tendon stiffness,
 //! whose derivative jumps where a tendon goes slack or taut), everything else analytically.
 

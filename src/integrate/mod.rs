@@ -4,18 +4,18 @@
 //!
 //! The tendon modes are stiff (|lambda| ~ 2000-3000 1/s for the prototype) while the commanded
 //! motion is slow. Two error-controlled methods, each in its own file, share one adaptive loop
-//! ([`adaptive`]), one step-size controller ([`controller`]) and their coefficient tables
-//! ([`tableau`]):
+//! (`adaptive`), one step-size controller (`controller`) and their coefficient tables
+//! (`tableau`):
 //!
-//! * [`rodas4`]: the L-stable, stiffly accurate Rosenbrock method of order 4(3) of Hairer & Wanner
+//! * `rodas4`: the L-stable, stiffly accurate Rosenbrock method of order 4(3) of Hairer & Wanner
 //!   (`rodas.f`), with the Jacobian of the right-hand side formed once per step (q columns by
 //!   finite differences, omega columns analytically). Its step is limited by accuracy, not
 //!   stability, and the error control shortens it where a tendon goes slack or taut (the tension's
 //!   derivative jumps there).
-//! * [`dopri5`]: the explicit Dormand-Prince 5(4) pair with a PI controller; stability-limited to
+//! * `dopri5`: the explicit Dormand-Prince 5(4) pair with a PI controller; stability-limited to
 //!   steps of about 1 ms on the prototype, but its steps are cheaper.
 //!
-//! With dry friction on, [`stick_slip`] integrates instead (stick and slip as events, each sliding
+//! With dry friction on, `stick_slip` integrates instead (stick and slip as events, each sliding
 //! step by DOPRI5 or, where the friction makes it stiff, by RODAS4).
 //!
 //! Which one runs is decided in one place, [`choose`], from the model's
@@ -58,11 +58,11 @@ pub const AUTO_RODAS_RTOL: f64 = 1e-3;
 /// The integrator of a call.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Choice {
-    /// Friction on: [`stick_slip`].
+    /// Friction on: `stick_slip`.
     StickSlip,
-    /// [`rodas4`] in the adaptive loop.
+    /// `rodas4` in the adaptive loop.
     Rodas4,
-    /// [`dopri5`] in the adaptive loop.
+    /// `dopri5` in the adaptive loop.
     Dopri5,
 }
 
