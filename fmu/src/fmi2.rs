@@ -1,4 +1,5 @@
-//! FMI 2.0: every function of `fmi2Functions.h`, each a thin wrapper over [`Instance`].
+//! FMI 2.0: every function of `fmi2Functions.h`, each a thin wrapper over [`Fmu`]: C arguments
+//! in, one call, a status out.
 //!
 //! Types and function typedefs come from the fmi-sys bindgen bindings; the `check!` lines at the
 //! end tie each exported function to its header typedef at compile time.
@@ -6,8 +7,11 @@
 #![allow(non_snake_case)]
 #![allow(clippy::missing_safety_doc)]
 
-use crate::instance::{FmiVersion, FmuError, Instance, Interface, LogSink, Status};
-use crate::{c_string, fmu_state, slice, slice_mut, with_instance, write_out};
+use crate::error::{FmuError, FmuResult};
+use crate::ffi::{c_string, c_strings, fmu_state, slice, slice_mut, with_instance, write_out};
+use crate::instance::{Fmu, Instantiation};
+use crate::log::LogSink;
+use crate::status::{FmiVersion, Interface, Status};
 use fmi_sys::fmi2::*;
 use std::ffi::{c_char, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -26,7 +30,7 @@ fn status(s: Status) -> fmi2Status {
 unsafe fn run(
     c: fmi2Component,
     func: &str,
-    f: impl FnOnce(&mut Instance) -> Result<(), FmuError>,
+    f: impl FnOnce(&mut dyn Fmu) -> FmuResult,
 ) -> fmi2Status {
     // SAFETY: c is an fmi2Component from fmi2Instantiate (or null), per the standard.
     status(unsafe { with_instance(c, FmiVersion::V2, func, f) })
@@ -69,11 +73,7 @@ pub unsafe extern "C" fn fmi2SetDebugLogging(
 ) -> fmi2Status {
     unsafe {
         run(c, "fmi2SetDebugLogging", |inst| {
-            let cats = slice(categories, nCategories, "categories")?;
-            let mut names = Vec::with_capacity(cats.len());
-            for (i, &p) in cats.iter().enumerate() {
-                names.push(c_string(p, &format!("categories[{i}]"))?);
-            }
+            let names = c_strings(categories, nCategories, "categories")?;
             inst.set_debug_logging(loggingOn != 0, &names)
         })
     }
@@ -103,64 +103,52 @@ pub unsafe extern "C" fn fmi2Instantiate(
         };
         let shown = name.clone().unwrap_or_else(|| "TendonJoint".into());
         let log_sink = sink(&functions, &shown);
-        let fail = |msg: &str| {
+        let fail = |e: FmuError| {
             if let Some(s) = &log_sink {
                 s(
                     Status::Error,
                     "logStatusError",
-                    &format!("fmi2Instantiate: {msg}"),
+                    &format!("fmi2Instantiate: {e}"),
                 );
             }
             std::ptr::null_mut()
         };
         let Some(name) = name else {
-            return fail("instanceName is a null pointer");
+            return fail(FmuError::null("instanceName"));
         };
         let interface = if fmuType == fmi2Type_fmi2CoSimulation {
             Interface::CoSimulation
         } else if fmuType == fmi2Type_fmi2ModelExchange {
             Interface::ModelExchange
         } else {
-            return fail(&format!(
-                "fmuType = {fmuType} is neither fmi2ModelExchange nor fmi2CoSimulation"
-            ));
+            return fail(FmuError::UnknownFmuType(fmuType));
         };
         // SAFETY: NUL-terminated per the standard, or null (refused).
         let guid = match unsafe { c_string(fmuGUID, "fmuGUID") } {
             Ok(g) => g,
-            Err(e) => return fail(&e.message),
+            Err(e) => return fail(e),
         };
-        let kind = match crate::model_for_token(&guid, "fmuGUID", interface) {
+        let kind = match crate::ffi::model_of(&guid, "fmuGUID", interface) {
             Ok(k) => k,
-            Err(e) => return fail(&e),
+            Err(e) => return fail(e),
         };
-        let inst = Instance::new_for(
-            kind,
-            &name,
-            FmiVersion::V2,
+        let instantiation = Instantiation {
+            name,
+            version: FmiVersion::V2,
             interface,
-            loggingOn != 0,
+            logging_on: loggingOn != 0,
             log_sink,
-        );
-        Box::into_raw(Box::new(inst)) as fmi2Component
+            event_mode_used: false,
+        };
+        crate::ffi::instantiate(kind, instantiation)
     }));
     r.unwrap_or(std::ptr::null_mut())
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
-    let _ = catch_unwind(AssertUnwindSafe(|| {
-        if c.is_null() {
-            return;
-        }
-        // SAFETY: per the standard, a component from fmi2Instantiate, freed once.
-        let inst = unsafe { &mut *(c as *mut Instance) };
-        if !inst.tag_ok() || inst.version != FmiVersion::V2 {
-            return;
-        }
-        // SAFETY: allocated by fmi2Instantiate as Box<Instance>.
-        drop(unsafe { Box::from_raw(c as *mut Instance) });
-    }));
+    // SAFETY: per the standard, a component from fmi2Instantiate (or null), freed once.
+    unsafe { crate::ffi::free(c, FmiVersion::V2) }
 }
 
 #[no_mangle]
@@ -339,12 +327,7 @@ pub unsafe extern "C" fn fmi2SetString(
     unsafe {
         run(c, "fmi2SetString", |inst| {
             let vrs = slice(vr, nvr, "vr")?;
-            let ptrs = slice(value, nvr, "value")?;
-            let values = ptrs
-                .iter()
-                .enumerate()
-                .map(|(k, &p)| c_string(p, &format!("value[{k}]")))
-                .collect::<Result<Vec<_>, _>>()?;
+            let values = c_strings(value, nvr, "value")?;
             inst.set_string(vrs, &values)
         })
     }
@@ -424,7 +407,7 @@ pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
 ) -> fmi2Status {
     unsafe {
         run(c, "fmi2GetDirectionalDerivative", |_| {
-            Err(FmuError::error(
+            Err(FmuError::Unsupported(
                 "not supported (providesDirectionalDerivative = false in modelDescription.xml)",
             ))
         })
@@ -446,7 +429,7 @@ pub unsafe extern "C" fn fmi2NewDiscreteStates(
     unsafe {
         run(c, "fmi2NewDiscreteStates", |inst| {
             if fmi2eventInfo.is_null() {
-                return Err(FmuError::error("fmi2eventInfo is a null pointer"));
+                return Err(FmuError::null("fmi2eventInfo"));
             }
             inst.update_discrete_states()?;
             write_out(fmi2eventInfo, fmi2EventInfo::default(), "fmi2eventInfo")
@@ -473,9 +456,7 @@ pub unsafe extern "C" fn fmi2CompletedIntegratorStep(
     unsafe {
         run(c, "fmi2CompletedIntegratorStep", |inst| {
             if enterEventMode.is_null() || terminateSimulation.is_null() {
-                return Err(FmuError::error(
-                    "enterEventMode or terminateSimulation is a null pointer",
-                ));
+                return Err(FmuError::null("enterEventMode or terminateSimulation"));
             }
             inst.completed_integrator_step()?;
             write_out(enterEventMode, fmi2False as fmi2Boolean, "enterEventMode")?;
@@ -575,7 +556,7 @@ pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
 ) -> fmi2Status {
     unsafe {
         run(c, "fmi2SetRealInputDerivatives", |_| {
-            Err(FmuError::error(
+            Err(FmuError::Unsupported(
                 "not supported (canInterpolateInputs = false): inputs are held over a step",
             ))
         })
@@ -592,7 +573,7 @@ pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
 ) -> fmi2Status {
     unsafe {
         run(c, "fmi2GetRealOutputDerivatives", |_| {
-            Err(FmuError::error(
+            Err(FmuError::Unsupported(
                 "not supported (maxOutputDerivativeOrder = 0)",
             ))
         })
@@ -615,13 +596,7 @@ pub unsafe extern "C" fn fmi2DoStep(
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
-    unsafe {
-        run(c, "fmi2CancelStep", |_| {
-            Err(FmuError::error(
-                "nothing to cancel: fmi2DoStep never returns fmi2Pending",
-            ))
-        })
-    }
+    unsafe { run(c, "fmi2CancelStep", |_| Err(FmuError::NothingToCancel)) }
 }
 
 #[no_mangle]
@@ -633,9 +608,7 @@ pub unsafe extern "C" fn fmi2GetStatus(
     unsafe {
         run(c, "fmi2GetStatus", |_| {
             let _ = value;
-            Err(FmuError::error(format!(
-                "status kind {s} is not provided: fmi2DoStep never returns fmi2Pending"
-            )))
+            Err(FmuError::NoStatus(s))
         })
     }
 }
@@ -651,9 +624,7 @@ pub unsafe extern "C" fn fmi2GetRealStatus(
             if s == fmi2StatusKind_fmi2LastSuccessfulTime {
                 write_out(value, inst.time(), "value")
             } else {
-                Err(FmuError::error(format!(
-                    "status kind {s} is not a Real status (only fmi2LastSuccessfulTime is)"
-                )))
+                Err(FmuError::NotARealStatus(s))
             }
         })
     }
@@ -667,9 +638,7 @@ pub unsafe extern "C" fn fmi2GetIntegerStatus(
 ) -> fmi2Status {
     unsafe {
         run(c, "fmi2GetIntegerStatus", |_| {
-            Err(FmuError::error(format!(
-                "status kind {s} is not an Integer status"
-            )))
+            Err(FmuError::NotAnIntegerStatus(s))
         })
     }
 }
@@ -686,9 +655,7 @@ pub unsafe extern "C" fn fmi2GetBooleanStatus(
                 // the FMU never asks to terminate
                 write_out(value, fmi2False as fmi2Boolean, "value")
             } else {
-                Err(FmuError::error(format!(
-                    "status kind {s} is not a Boolean status (only fmi2Terminated is)"
-                )))
+                Err(FmuError::NotABooleanStatus(s))
             }
         })
     }
@@ -700,13 +667,7 @@ pub unsafe extern "C" fn fmi2GetStringStatus(
     s: fmi2StatusKind,
     _value: *mut fmi2String,
 ) -> fmi2Status {
-    unsafe {
-        run(c, "fmi2GetStringStatus", |_| {
-            Err(FmuError::error(format!(
-                "status kind {s} is not provided: fmi2DoStep never returns fmi2Pending"
-            )))
-        })
-    }
+    unsafe { run(c, "fmi2GetStringStatus", |_| Err(FmuError::NoStatus(s))) }
 }
 
 // ---------------------------------------------------------------- compile-time signature checks

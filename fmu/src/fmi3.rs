@@ -1,4 +1,5 @@
-//! FMI 3.0: every function of `fmi3Functions.h`, each a thin wrapper over [`Instance`].
+//! FMI 3.0: every function of `fmi3Functions.h`, each a thin wrapper over [`Fmu`]: C arguments
+//! in, one call, a status out.
 //!
 //! Types and function typedefs come from the fmi-sys bindgen bindings; the `const _` lines at the
 //! end tie each exported function to its header typedef at compile time. Functions of features
@@ -8,10 +9,12 @@
 #![allow(non_snake_case)]
 #![allow(clippy::missing_safety_doc)]
 
-use crate::instance::{FmiVersion, FmuError, Instance, Interface, LogSink, Status};
-use crate::{c_string, fmu_state, slice, slice_mut, with_instance, write_out};
+use crate::error::{FmuError, FmuResult};
+use crate::ffi::{c_string, c_strings, fmu_state, slice, slice_mut, with_instance, write_out};
+use crate::instance::{Fmu, Instantiation};
+use crate::log::LogSink;
+use crate::status::{FmiVersion, Interface, Status};
 use fmi_sys::fmi3::*;
-use modeldescription::{N_EVENT_INDICATORS, N_STATES};
 use std::ffi::{c_char, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
@@ -28,7 +31,7 @@ fn status(s: Status) -> fmi3Status {
 unsafe fn run(
     instance: fmi3Instance,
     func: &str,
-    f: impl FnOnce(&mut Instance) -> Result<(), FmuError>,
+    f: impl FnOnce(&mut dyn Fmu) -> FmuResult,
 ) -> fmi3Status {
     // SAFETY: instance is an fmi3Instance from our instantiate functions (or null), per the standard.
     status(unsafe { with_instance(instance, FmiVersion::V3, func, f) })
@@ -58,30 +61,35 @@ unsafe fn instantiate(
 ) -> fmi3Instance {
     let r = catch_unwind(AssertUnwindSafe(|| {
         let log_sink = sink(env, logMessage);
-        let fail = |msg: &str| {
+        let fail = |e: FmuError| {
             if let Some(s) = &log_sink {
-                s(Status::Error, "logStatusError", &format!("{func}: {msg}"));
+                s(Status::Error, "logStatusError", &format!("{func}: {e}"));
             }
             std::ptr::null_mut()
         };
         // SAFETY: NUL-terminated per the standard, or null (refused).
         let name = match unsafe { c_string(instanceName, "instanceName") } {
             Ok(n) => n,
-            Err(e) => return fail(&e.message),
+            Err(e) => return fail(e),
         };
         // SAFETY: as above.
         let token = match unsafe { c_string(instantiationToken, "instantiationToken") } {
             Ok(t) => t,
-            Err(e) => return fail(&e.message),
+            Err(e) => return fail(e),
         };
-        let kind = match crate::model_for_token(&token, "instantiationToken", interface) {
+        let kind = match crate::ffi::model_of(&token, "instantiationToken", interface) {
             Ok(k) => k,
-            Err(e) => return fail(&e),
+            Err(e) => return fail(e),
         };
-        let mut inst =
-            Instance::new_for(kind, &name, FmiVersion::V3, interface, loggingOn, log_sink);
-        inst.event_mode_used = event_mode_used;
-        Box::into_raw(Box::new(inst)) as fmi3Instance
+        let instantiation = Instantiation {
+            name,
+            version: FmiVersion::V3,
+            interface,
+            logging_on: loggingOn,
+            log_sink,
+            event_mode_used,
+        };
+        crate::ffi::instantiate(kind, instantiation)
     }));
     r.unwrap_or(std::ptr::null_mut())
 }
@@ -100,11 +108,7 @@ pub unsafe extern "C" fn fmi3SetDebugLogging(
 ) -> fmi3Status {
     unsafe {
         run(instance, "fmi3SetDebugLogging", |inst| {
-            let cats = slice(categories, nCategories, "categories")?;
-            let mut names = Vec::with_capacity(cats.len());
-            for (i, &p) in cats.iter().enumerate() {
-                names.push(c_string(p, &format!("categories[{i}]"))?);
-            }
+            let names = c_strings(categories, nCategories, "categories")?;
             inst.set_debug_logging(loggingOn, &names)
         })
     }
@@ -190,18 +194,8 @@ pub unsafe extern "C" fn fmi3InstantiateScheduledExecution(
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi3FreeInstance(instance: fmi3Instance) {
-    let _ = catch_unwind(AssertUnwindSafe(|| {
-        if instance.is_null() {
-            return;
-        }
-        // SAFETY: per the standard, an instance from our instantiate functions, freed once.
-        let inst = unsafe { &mut *(instance as *mut Instance) };
-        if !inst.tag_ok() || inst.version != FmiVersion::V3 {
-            return;
-        }
-        // SAFETY: allocated as Box<Instance>.
-        drop(unsafe { Box::from_raw(instance as *mut Instance) });
-    }));
+    // SAFETY: per the standard, an instance from our instantiate functions (or null), freed once.
+    unsafe { crate::ffi::free(instance, FmiVersion::V3) }
 }
 
 #[no_mangle]
@@ -253,13 +247,11 @@ pub unsafe extern "C" fn fmi3Reset(instance: fmi3Instance) -> fmi3Status {
     unsafe { run(instance, "fmi3Reset", |inst| inst.reset()) }
 }
 
-fn check_n_values(n_vr: usize, n_values: usize) -> Result<(), FmuError> {
+fn check_n_values(n_vr: usize, n_values: usize) -> FmuResult {
     if n_vr == n_values {
         Ok(())
     } else {
-        Err(FmuError::error(format!(
-            "nValues = {n_values} but the {n_vr} value references are all scalars and need {n_vr} values"
-        )))
+        Err(FmuError::NValues { n_values, n_vr })
     }
 }
 
@@ -416,12 +408,7 @@ pub unsafe extern "C" fn fmi3SetString(
         run(instance, "fmi3SetString", |inst| {
             check_n_values(nValueReferences, nValues)?;
             let vrs = slice(valueReferences, nValueReferences, "valueReferences")?;
-            let ptrs = slice(values, nValues, "values")?;
-            let strings = ptrs
-                .iter()
-                .enumerate()
-                .map(|(k, &p)| c_string(p, &format!("values[{k}]")))
-                .collect::<Result<Vec<_>, _>>()?;
+            let strings = c_strings(values, nValues, "values")?;
             inst.set_string(vrs, &strings)
         })
     }
@@ -491,8 +478,11 @@ pub unsafe extern "C" fn fmi3SetClock(
     }
 }
 
-fn unsupported(what: &str) -> Result<(), FmuError> {
-    Err(FmuError::error(format!("not supported: {what}")))
+/// A function of a capability the FMU does not declare.
+macro_rules! unsupported {
+    ($what:literal) => {
+        Err(FmuError::Unsupported(concat!("not supported: ", $what)))
+    };
 }
 
 #[no_mangle]
@@ -503,7 +493,7 @@ pub unsafe extern "C" fn fmi3GetNumberOfVariableDependencies(
 ) -> fmi3Status {
     unsafe {
         run(instance, "fmi3GetNumberOfVariableDependencies", |_| {
-            unsupported("providesPerElementDependencies = false; the dependencies are in modelDescription.xml")
+            unsupported!("providesPerElementDependencies = false; the dependencies are in modelDescription.xml")
         })
     }
 }
@@ -520,7 +510,7 @@ pub unsafe extern "C" fn fmi3GetVariableDependencies(
 ) -> fmi3Status {
     unsafe {
         run(instance, "fmi3GetVariableDependencies", |_| {
-            unsupported("providesPerElementDependencies = false; the dependencies are in modelDescription.xml")
+            unsupported!("providesPerElementDependencies = false; the dependencies are in modelDescription.xml")
         })
     }
 }
@@ -612,7 +602,7 @@ pub unsafe extern "C" fn fmi3GetDirectionalDerivative(
 ) -> fmi3Status {
     unsafe {
         run(instance, "fmi3GetDirectionalDerivative", |_| {
-            unsupported("providesDirectionalDerivatives = false")
+            unsupported!("providesDirectionalDerivatives = false")
         })
     }
 }
@@ -631,7 +621,7 @@ pub unsafe extern "C" fn fmi3GetAdjointDerivative(
 ) -> fmi3Status {
     unsafe {
         run(instance, "fmi3GetAdjointDerivative", |_| {
-            unsupported("providesAdjointDerivatives = false")
+            unsupported!("providesAdjointDerivatives = false")
         })
     }
 }
@@ -640,7 +630,7 @@ pub unsafe extern "C" fn fmi3GetAdjointDerivative(
 pub unsafe extern "C" fn fmi3EnterConfigurationMode(instance: fmi3Instance) -> fmi3Status {
     unsafe {
         run(instance, "fmi3EnterConfigurationMode", |_| {
-            unsupported("TendonJoint has no structural parameters")
+            unsupported!("TendonJoint has no structural parameters")
         })
     }
 }
@@ -649,7 +639,7 @@ pub unsafe extern "C" fn fmi3EnterConfigurationMode(instance: fmi3Instance) -> f
 pub unsafe extern "C" fn fmi3ExitConfigurationMode(instance: fmi3Instance) -> fmi3Status {
     unsafe {
         run(instance, "fmi3ExitConfigurationMode", |_| {
-            unsupported("TendonJoint has no structural parameters")
+            unsupported!("TendonJoint has no structural parameters")
         })
     }
 }
@@ -664,7 +654,7 @@ pub unsafe extern "C" fn fmi3GetIntervalDecimal(
 ) -> fmi3Status {
     unsafe {
         run(instance, "fmi3GetIntervalDecimal", |_| {
-            unsupported("TendonJoint has no clocks")
+            unsupported!("TendonJoint has no clocks")
         })
     }
 }
@@ -680,7 +670,7 @@ pub unsafe extern "C" fn fmi3GetIntervalFraction(
 ) -> fmi3Status {
     unsafe {
         run(instance, "fmi3GetIntervalFraction", |_| {
-            unsupported("TendonJoint has no clocks")
+            unsupported!("TendonJoint has no clocks")
         })
     }
 }
@@ -694,7 +684,7 @@ pub unsafe extern "C" fn fmi3GetShiftDecimal(
 ) -> fmi3Status {
     unsafe {
         run(instance, "fmi3GetShiftDecimal", |_| {
-            unsupported("TendonJoint has no clocks")
+            unsupported!("TendonJoint has no clocks")
         })
     }
 }
@@ -709,7 +699,7 @@ pub unsafe extern "C" fn fmi3GetShiftFraction(
 ) -> fmi3Status {
     unsafe {
         run(instance, "fmi3GetShiftFraction", |_| {
-            unsupported("TendonJoint has no clocks")
+            unsupported!("TendonJoint has no clocks")
         })
     }
 }
@@ -723,7 +713,7 @@ pub unsafe extern "C" fn fmi3SetIntervalDecimal(
 ) -> fmi3Status {
     unsafe {
         run(instance, "fmi3SetIntervalDecimal", |_| {
-            unsupported("TendonJoint has no clocks")
+            unsupported!("TendonJoint has no clocks")
         })
     }
 }
@@ -738,7 +728,7 @@ pub unsafe extern "C" fn fmi3SetIntervalFraction(
 ) -> fmi3Status {
     unsafe {
         run(instance, "fmi3SetIntervalFraction", |_| {
-            unsupported("TendonJoint has no clocks")
+            unsupported!("TendonJoint has no clocks")
         })
     }
 }
@@ -752,7 +742,7 @@ pub unsafe extern "C" fn fmi3SetShiftDecimal(
 ) -> fmi3Status {
     unsafe {
         run(instance, "fmi3SetShiftDecimal", |_| {
-            unsupported("TendonJoint has no clocks")
+            unsupported!("TendonJoint has no clocks")
         })
     }
 }
@@ -767,7 +757,7 @@ pub unsafe extern "C" fn fmi3SetShiftFraction(
 ) -> fmi3Status {
     unsafe {
         run(instance, "fmi3SetShiftFraction", |_| {
-            unsupported("TendonJoint has no clocks")
+            unsupported!("TendonJoint has no clocks")
         })
     }
 }
@@ -776,8 +766,8 @@ pub unsafe extern "C" fn fmi3SetShiftFraction(
 pub unsafe extern "C" fn fmi3EvaluateDiscreteStates(instance: fmi3Instance) -> fmi3Status {
     unsafe {
         run(instance, "fmi3EvaluateDiscreteStates", |_| {
-            unsupported(
-                "providesEvaluateDiscreteStates = false (TendonJoint has no discrete states)",
+            unsupported!(
+                "providesEvaluateDiscreteStates = false (TendonJoint has no discrete states)"
             )
         })
     }
@@ -809,11 +799,11 @@ pub unsafe extern "C" fn fmi3UpdateDiscreteStates(
                 (nextEventTimeDefined, "nextEventTimeDefined"),
             ] {
                 if p.is_null() {
-                    return Err(FmuError::error(format!("{n} is a null pointer")));
+                    return Err(FmuError::null(n));
                 }
             }
             if nextEventTime.is_null() {
-                return Err(FmuError::error("nextEventTime is a null pointer"));
+                return Err(FmuError::null("nextEventTime"));
             }
             inst.update_discrete_states()?;
             for p in [
@@ -849,9 +839,7 @@ pub unsafe extern "C" fn fmi3CompletedIntegratorStep(
     unsafe {
         run(instance, "fmi3CompletedIntegratorStep", |inst| {
             if enterEventMode.is_null() || terminateSimulation.is_null() {
-                return Err(FmuError::error(
-                    "enterEventMode or terminateSimulation is a null pointer",
-                ));
+                return Err(FmuError::null("enterEventMode or terminateSimulation"));
             }
             inst.completed_integrator_step()?;
             write_out(enterEventMode, false, "enterEventMode")?;
@@ -941,8 +929,12 @@ pub unsafe extern "C" fn fmi3GetNumberOfEventIndicators(
     nEventIndicators: *mut usize,
 ) -> fmi3Status {
     unsafe {
-        run(instance, "fmi3GetNumberOfEventIndicators", |_| {
-            write_out(nEventIndicators, N_EVENT_INDICATORS, "nEventIndicators")
+        run(instance, "fmi3GetNumberOfEventIndicators", |inst| {
+            write_out(
+                nEventIndicators,
+                inst.n_event_indicators(),
+                "nEventIndicators",
+            )
         })
     }
 }
@@ -953,8 +945,8 @@ pub unsafe extern "C" fn fmi3GetNumberOfContinuousStates(
     nContinuousStates: *mut usize,
 ) -> fmi3Status {
     unsafe {
-        run(instance, "fmi3GetNumberOfContinuousStates", |_| {
-            write_out(nContinuousStates, N_STATES, "nContinuousStates")
+        run(instance, "fmi3GetNumberOfContinuousStates", |inst| {
+            write_out(nContinuousStates, inst.n_states(), "nContinuousStates")
         })
     }
 }
@@ -975,7 +967,7 @@ pub unsafe extern "C" fn fmi3GetOutputDerivatives(
 ) -> fmi3Status {
     unsafe {
         run(instance, "fmi3GetOutputDerivatives", |_| {
-            unsupported("maxOutputDerivativeOrder = 0")
+            unsupported!("maxOutputDerivativeOrder = 0")
         })
     }
 }
@@ -998,8 +990,8 @@ pub unsafe extern "C" fn fmi3DoStep(
                 || earlyReturn.is_null()
                 || lastSuccessfulTime.is_null()
             {
-                return Err(FmuError::error(
-                    "eventHandlingNeeded, terminateSimulation, earlyReturn or lastSuccessfulTime is a null pointer",
+                return Err(FmuError::null(
+                    "eventHandlingNeeded, terminateSimulation, earlyReturn or lastSuccessfulTime",
                 ));
             }
             let r = inst.do_step(currentCommunicationPoint, communicationStepSize);
@@ -1020,7 +1012,7 @@ pub unsafe extern "C" fn fmi3ActivateModelPartition(
 ) -> fmi3Status {
     unsafe {
         run(instance, "fmi3ActivateModelPartition", |_| {
-            unsupported("TendonJoint has no ScheduledExecution interface")
+            unsupported!("TendonJoint has no ScheduledExecution interface")
         })
     }
 }

@@ -1,4 +1,5 @@
-//! The Zenoh rig bridge of the TendonJoint FMU (issue #6, contracts.md section 5).
+//! The Zenoh rig bridge of the TendonJoint FMU (contracts.md section 5): an optional part of the
+//! plant ([`crate::models::plant`]).
 //!
 //! - `zenoh_mode = off` (the default): nothing here runs and no socket is opened.
 //! - `drive`: each doStep publishes its h inputs on `cmd/tendon` (seq, t = the step's start),
@@ -16,7 +17,7 @@
 //! runtime whose threads outlive a session, so the shared library is linked with `-z nodelete`
 //! (fmu/build.rs): an importer's dlclose leaves it mapped instead of unmapping running code.
 
-use crate::instance::{FmuError, FmuResult};
+use crate::error::{BridgeError, FmuResult};
 use tendon_joint::{Inputs, Model, State};
 
 /// The bridge mode, from the `zenoh_mode` parameter.
@@ -29,14 +30,12 @@ pub enum ZenohMode {
 
 impl ZenohMode {
     /// Parse `zenoh_mode`; anything but off, drive or shadow is refused, naming the parameter.
-    pub fn parse(s: &str) -> FmuResult<ZenohMode> {
+    pub fn parse(s: &str) -> Result<ZenohMode, BridgeError> {
         match s {
             "off" => Ok(ZenohMode::Off),
             "drive" => Ok(ZenohMode::Drive),
             "shadow" => Ok(ZenohMode::Shadow),
-            other => Err(FmuError::error(format!(
-                "zenoh_mode = {other:?} is refused: it must be off, drive or shadow"
-            ))),
+            other => Err(BridgeError::Mode(other.to_string())),
         }
     }
 }
@@ -71,10 +70,8 @@ mod live {
     pub struct Link;
 
     impl Link {
-        pub fn open(_s: &Settings, _start_time: f64) -> FmuResult<Link> {
-            Err(FmuError::error(
-                "zenoh_mode is not off, but this FMU was built without the zenoh feature",
-            ))
+        pub fn open(_s: &Settings, _start_time: f64) -> Result<Link, BridgeError> {
+            Err(BridgeError::NotBuilt)
         }
         pub fn step(
             &mut self,
@@ -92,7 +89,7 @@ mod live {
         pub fn take_notes(&mut self) -> Vec<String> {
             Vec::new()
         }
-        pub fn close(self) -> FmuResult {
+        pub fn close(self) -> Result<(), BridgeError> {
             Ok(())
         }
     }
@@ -101,6 +98,7 @@ mod live {
 #[cfg(feature = "zenoh")]
 mod live {
     use super::*;
+    use crate::error::FmuError;
     use std::collections::VecDeque;
     use std::time::{Duration, Instant};
     use tendon_joint::Outputs;
@@ -149,26 +147,21 @@ mod live {
         notes: Vec<String>,
     }
 
-    fn bridge_err(e: impl std::fmt::Display) -> FmuError {
-        FmuError::error(e.to_string())
+    fn bridge_err(e: tendon_joint_bridge::BridgeError) -> FmuError {
+        FmuError::Bridge(BridgeError::Zenoh(e))
     }
 
     impl Link {
         /// Open the session of `s` (bounded by rig_timeout): publishers, subscribers, tokens.
-        pub fn open(s: &Settings, start_time: f64) -> FmuResult<Link> {
-            let keys = Keys::new(&s.rig_id).map_err(FmuError::error)?;
+        pub fn open(s: &Settings, start_time: f64) -> Result<Link, BridgeError> {
+            let keys = Keys::new(&s.rig_id).map_err(BridgeError::RigId)?;
             if !(s.timeout.is_finite() && s.timeout > 0.0) {
-                return Err(FmuError::error(format!(
-                    "rig_timeout = {} is refused: it must be finite and > 0",
-                    s.timeout
-                )));
+                return Err(BridgeError::Timeout(s.timeout));
             }
             let timeout = Duration::from_secs_f64(s.timeout);
             let connect = parse_endpoints(&s.connect);
             if connect.is_empty() && s.config.is_empty() {
-                return Err(FmuError::error(
-                    "zenoh_connect is empty and no zenoh_config is given: the bridge has nowhere to connect",
-                ));
+                return Err(BridgeError::NowhereToConnect);
             }
             let opts = Options {
                 connect,
@@ -176,7 +169,7 @@ mod live {
                 timeout,
                 ..Options::default()
             };
-            let session = open(&opts).map_err(bridge_err)?;
+            let session = open(&opts)?;
             let tendon = Inbox::new(s.mode == ZenohMode::Shadow);
             let joint = Inbox::new(s.mode == ZenohMode::Shadow);
             let mut subscribers = Vec::new();
@@ -203,39 +196,24 @@ mod live {
                 waiting: false,
                 notes: Vec::new(),
             };
-            let declared = (|| -> FmuResult {
-                subscribers.push(
-                    tendon
-                        .subscribe(&session, &keys.measured_tendon)
-                        .map_err(bridge_err)?,
-                );
-                subscribers.push(
-                    joint
-                        .subscribe(&session, &keys.measured_joint)
-                        .map_err(bridge_err)?,
-                );
-                link.alive =
-                    Some(Liveliness::watch(&session, &keys.alive_rig).map_err(bridge_err)?);
+            let declared = (|| -> Result<(), BridgeError> {
+                subscribers.push(tendon.subscribe(&session, &keys.measured_tendon)?);
+                subscribers.push(joint.subscribe(&session, &keys.measured_joint)?);
+                link.alive = Some(Liveliness::watch(&session, &keys.alive_rig)?);
                 match s.mode {
                     ZenohMode::Drive => {
-                        link.cmd = Some(
-                            Outbox::new(&session, &keys.cmd_tendon, Topic::CmdTendon)
-                                .map_err(bridge_err)?,
-                        );
-                        link.token =
-                            Some(declare_token(&session, &keys.alive_driver).map_err(bridge_err)?);
+                        link.cmd = Some(Outbox::new(&session, &keys.cmd_tendon, Topic::CmdTendon)?);
+                        link.token = Some(declare_token(&session, &keys.alive_driver)?);
                     }
                     ZenohMode::Shadow => {
-                        link.twin = Some(
-                            Outbox::new(&session, &keys.twin_state, Topic::TwinState)
-                                .map_err(bridge_err)?,
-                        );
-                        link.residual = Some(
-                            Outbox::new(&session, &keys.twin_residual, Topic::TwinResidual)
-                                .map_err(bridge_err)?,
-                        );
-                        link.token =
-                            Some(declare_token(&session, &keys.alive_twin).map_err(bridge_err)?);
+                        link.twin =
+                            Some(Outbox::new(&session, &keys.twin_state, Topic::TwinState)?);
+                        link.residual = Some(Outbox::new(
+                            &session,
+                            &keys.twin_residual,
+                            Topic::TwinResidual,
+                        )?);
+                        link.token = Some(declare_token(&session, &keys.alive_twin)?);
                     }
                     ZenohMode::Off => unreachable!("no link is opened in mode off"),
                 }
@@ -301,9 +279,9 @@ mod live {
                         .expect("drive mode has a command publisher")
                         .publish(|seq| TendonSample { seq, t, h })
                         .map_err(bridge_err)?;
-                    model.step(sim, dt, inputs).map_err(|e| {
-                        FmuError::error(format!("the step from t = {t} s by {dt} s failed: {e}"))
-                    })?;
+                    model
+                        .step(sim, dt, inputs)
+                        .map_err(|source| FmuError::StepFailed { t, dt, source })?;
                 }
                 ZenohMode::Shadow => self.shadow_step(model, sim, inputs, t, dt)?,
                 ZenohMode::Off => unreachable!("no link is opened in mode off"),
@@ -356,10 +334,8 @@ mod live {
             };
             if d > TIME_EPS {
                 let from = sim.time;
-                model.step(sim, d, inputs).map_err(|e| {
-                    FmuError::error(format!(
-                        "the shadow step from t = {from} s to {to} s failed: {e}"
-                    ))
+                model.step(sim, d, inputs).map_err(|source| {
+                    FmuError::Bridge(BridgeError::ShadowStep { from, to, source })
                 })?;
             }
             let o = model.outputs(sim, inputs);
@@ -561,7 +537,7 @@ mod live {
         }
 
         /// Close: publishers and subscribers undeclared, token withdrawn, session closed.
-        pub fn close(mut self) -> FmuResult {
+        pub fn close(mut self) -> Result<(), BridgeError> {
             self.cmd = None;
             self.twin = None;
             self.residual = None;
@@ -573,7 +549,7 @@ mod live {
                 let _ = t.undeclare().wait();
             }
             match self.session.take() {
-                Some(s) => close(&s).map_err(bridge_err),
+                Some(s) => Ok(close(&s)?),
                 None => Ok(()),
             }
         }

@@ -15,12 +15,18 @@
 //! Payload: model token hash (u64, FNV-1a 64 of the instantiationToken: a state of another model
 //! version is foreign), FMI version (u8: 2 or 3), interface (u8: 0 CS, 1 ME), mode (u8), flags (u8:
 //! bit 0 event mode used, bit 1 stop time defined, bit 2 tolerance defined), number of values V
-//! (u32), V values (f64: every parameter and input in modelDescription order, Booleans 0/1),
-//! co-simulation state q (w, x, y, z), omega (x, y, z), time, step hint (9 f64), model-exchange
-//! states (7 f64), model-exchange time, start time, stop time, tolerance (4 f64).
+//! (u32), V values (f64: every parameter and input in modelDescription order, Booleans 0/1), the
+//! model's own fields ([`Fields`]; the plant's: co-simulation state q (w, x, y, z), omega (x, y,
+//! z), time, step hint (9 f64), model-exchange states (7 f64), model-exchange time), start time,
+//! stop time, tolerance (3 f64).
 
-use crate::instance::{FmiVersion, Interface, Mode};
-use modeldescription::{fnv1a64, FNV64_BASIS, N_STATES};
+use crate::error::StateError;
+use crate::status::{FmiVersion, Interface, Mode};
+use modeldescription::{fnv1a64, FNV64_BASIS};
+
+/// A model's own part of the payload: (name, number of f64), in order. The names appear in the
+/// errors of [`decode`].
+pub type Fields = &'static [(&'static str, usize)];
 
 /// Magic at the start of every buffer.
 pub const MAGIC: &[u8; 8] = b"TJFMUST\0";
@@ -37,12 +43,8 @@ pub struct Snapshot {
     pub mode: Mode,
     pub event_mode_used: bool,
     pub values: Vec<f64>,
-    pub q: [f64; 4],
-    pub omega: [f64; 3],
-    pub time: f64,
-    pub step_hint: f64,
-    pub y: [f64; N_STATES],
-    pub me_time: f64,
+    /// The model's fields, flattened.
+    pub model: Vec<f64>,
     pub start_time: f64,
     pub stop_time: Option<f64>,
     pub tolerance: Option<f64>,
@@ -50,7 +52,7 @@ pub struct Snapshot {
 
 /// Write a snapshot.
 pub fn encode(s: &Snapshot, token: &str) -> Vec<u8> {
-    let mut p = Vec::with_capacity(64 + 8 * (s.values.len() + 24));
+    let mut p = Vec::with_capacity(64 + 8 * (s.values.len() + s.model.len() + 3));
     p.extend_from_slice(&fnv1a64(FNV64_BASIS, token.as_bytes()).to_le_bytes());
     p.push(match s.version {
         FmiVersion::V2 => 2,
@@ -67,21 +69,9 @@ pub fn encode(s: &Snapshot, token: &str) -> Vec<u8> {
     p.push(flags);
     p.extend_from_slice(&(s.values.len() as u32).to_le_bytes());
     let mut f = |x: f64| p.extend_from_slice(&x.to_le_bytes());
-    for &x in &s.values {
+    for &x in s.values.iter().chain(&s.model) {
         f(x);
     }
-    for &x in &s.q {
-        f(x);
-    }
-    for &x in &s.omega {
-        f(x);
-    }
-    f(s.time);
-    f(s.step_hint);
-    for &x in &s.y {
-        f(x);
-    }
-    f(s.me_time);
     f(s.start_time);
     f(s.stop_time.unwrap_or(0.0));
     f(s.tolerance.unwrap_or(0.0));
@@ -102,133 +92,123 @@ struct Reader<'a> {
 }
 
 impl<'a> Reader<'a> {
-    fn take(&mut self, n: usize) -> Result<&'a [u8], String> {
+    fn take(&mut self, n: usize) -> Result<&'a [u8], StateError> {
         let end = self
             .at
             .checked_add(n)
             .filter(|&e| e <= self.b.len())
-            .ok_or_else(|| format!("truncated payload (need {n} bytes at offset {})", self.at))?;
+            .ok_or(StateError::Truncated {
+                need: n,
+                at: self.at,
+            })?;
         let s = &self.b[self.at..end];
         self.at = end;
         Ok(s)
     }
-    fn u8(&mut self) -> Result<u8, String> {
+    fn u8(&mut self) -> Result<u8, StateError> {
         Ok(self.take(1)?[0])
     }
-    fn u32(&mut self) -> Result<u32, String> {
+    fn u32(&mut self) -> Result<u32, StateError> {
         Ok(u32::from_le_bytes(
             self.take(4)?.try_into().expect("4 bytes"),
         ))
     }
-    fn u64(&mut self) -> Result<u64, String> {
+    fn u64(&mut self) -> Result<u64, StateError> {
         Ok(u64::from_le_bytes(
             self.take(8)?.try_into().expect("8 bytes"),
         ))
     }
-    fn f64(&mut self) -> Result<f64, String> {
+    fn f64(&mut self) -> Result<f64, StateError> {
         Ok(f64::from_le_bytes(
             self.take(8)?.try_into().expect("8 bytes"),
         ))
     }
-    fn finite(&mut self, what: &str) -> Result<f64, String> {
+    fn finite(&mut self, what: &'static str) -> Result<f64, StateError> {
         let x = self.f64()?;
         if x.is_finite() {
             Ok(x)
         } else {
-            Err(format!("{what} = {x} is not finite"))
+            Err(StateError::NotFinite { what, value: x })
         }
     }
 }
 
-/// Read and check a buffer: magic, version, length, checksum, model token, then every field.
-pub fn decode(bytes: &[u8], token: &str) -> Result<Snapshot, String> {
+/// Read and check a buffer: magic, version, length, checksum, model token, then every field
+/// (the model's: `fields`).
+pub fn decode(bytes: &[u8], token: &str, fields: Fields) -> Result<Snapshot, StateError> {
     if bytes.len() < HEADER + TRAILER {
-        return Err(format!(
-            "{} bytes is too short for a TendonJoint FMU state (at least {})",
-            bytes.len(),
-            HEADER + TRAILER
-        ));
+        return Err(StateError::TooShort {
+            len: bytes.len(),
+            min: HEADER + TRAILER,
+        });
     }
     if &bytes[..8] != MAGIC {
-        return Err("not a TendonJoint FMU state (wrong magic)".into());
+        return Err(StateError::Magic);
     }
     let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
     if version != FORMAT_VERSION {
-        return Err(format!(
-            "format version {version} is not supported (this FMU reads version {FORMAT_VERSION})"
-        ));
+        return Err(StateError::FormatVersion {
+            found: version,
+            reads: FORMAT_VERSION,
+        });
     }
     let len = u64::from_le_bytes(bytes[12..20].try_into().expect("8 bytes"));
     let expected = (HEADER as u64)
         .checked_add(len)
         .and_then(|x| x.checked_add(TRAILER as u64));
     if expected != Some(bytes.len() as u64) {
-        return Err(format!(
-            "length mismatch: the header announces a {len}-byte payload, the buffer has {} bytes",
-            bytes.len()
-        ));
+        return Err(StateError::Length {
+            announced: len,
+            len: bytes.len(),
+        });
     }
     let body = bytes.len() - TRAILER;
     let sum = u64::from_le_bytes(bytes[body..].try_into().expect("8 bytes"));
     if fnv1a64(FNV64_BASIS, &bytes[..body]) != sum {
-        return Err("checksum mismatch: the buffer is corrupted".into());
+        return Err(StateError::Checksum);
     }
     let mut r = Reader {
         b: &bytes[HEADER..body],
         at: 0,
     };
     if r.u64()? != fnv1a64(FNV64_BASIS, token.as_bytes()) {
-        return Err(
-            "the state was written by a different TendonJoint model (token mismatch)".into(),
-        );
+        return Err(StateError::Token);
     }
     let version = match r.u8()? {
         2 => FmiVersion::V2,
         3 => FmiVersion::V3,
-        v => return Err(format!("unknown FMI version tag {v}")),
+        v => return Err(StateError::VersionTag(v)),
     };
     let interface = match r.u8()? {
         0 => Interface::CoSimulation,
         1 => Interface::ModelExchange,
-        v => return Err(format!("unknown interface tag {v}")),
+        v => return Err(StateError::InterfaceTag(v)),
     };
     let mode = r.u8()?;
-    let mode = Mode::from_u8(mode).ok_or_else(|| format!("unknown mode tag {mode}"))?;
+    let mode = Mode::from_u8(mode).ok_or(StateError::ModeTag(mode))?;
     let flags = r.u8()?;
     if flags & !0b111 != 0 {
-        return Err(format!("unknown flags {flags:#x}"));
+        return Err(StateError::Flags(flags));
     }
     let n = r.u32()? as usize;
     if n > 4096 {
-        return Err(format!("{n} values is implausible"));
+        return Err(StateError::Implausible(n));
     }
     let mut values = Vec::with_capacity(n);
     for _ in 0..n {
         values.push(r.finite("a parameter or input value")?);
     }
-    let mut q = [0.0; 4];
-    for x in &mut q {
-        *x = r.finite("q")?;
+    let mut model = Vec::with_capacity(fields.iter().map(|f| f.1).sum());
+    for &(name, count) in fields {
+        for _ in 0..count {
+            model.push(r.finite(name)?);
+        }
     }
-    let mut omega = [0.0; 3];
-    for x in &mut omega {
-        *x = r.finite("omega")?;
-    }
-    let time = r.finite("time")?;
-    let step_hint = r.finite("step hint")?;
-    let mut y = [0.0; N_STATES];
-    for x in &mut y {
-        *x = r.finite("a continuous state")?;
-    }
-    let me_time = r.finite("time (model exchange)")?;
     let start_time = r.finite("start time")?;
     let stop = r.finite("stop time")?;
     let tol = r.finite("tolerance")?;
     if r.at != r.b.len() {
-        return Err(format!(
-            "{} unexpected bytes after the payload",
-            r.b.len() - r.at
-        ));
+        return Err(StateError::Trailing(r.b.len() - r.at));
     }
     Ok(Snapshot {
         version,
@@ -236,12 +216,7 @@ pub fn decode(bytes: &[u8], token: &str) -> Result<Snapshot, String> {
         mode,
         event_mode_used: flags & 1 != 0,
         values,
-        q,
-        omega,
-        time,
-        step_hint,
-        y,
-        me_time,
+        model,
         start_time,
         stop_time: (flags & 2 != 0).then_some(stop),
         tolerance: (flags & 4 != 0).then_some(tol),
@@ -301,19 +276,33 @@ impl SavedState {
 mod tests {
     use super::*;
 
+    /// The plant's fields (models::plant), as a model's part of the payload.
+    const FIELDS: Fields = &[
+        ("q", 4),
+        ("omega", 3),
+        ("time", 1),
+        ("step hint", 1),
+        ("a continuous state", 7),
+        ("time (model exchange)", 1),
+    ];
+
     fn sample() -> Snapshot {
+        let q = [1.0, 0.0, 0.0, 0.0];
+        let omega = [0.1, 0.2, -0.3];
+        let (time, step_hint) = (1.25, 3e-4);
+        let y = [0.9, 0.1, 0.2, 0.3, 1.0, 2.0, 3.0];
+        let me_time = 1.5;
+        let mut model: Vec<f64> = q.iter().chain(&omega).copied().collect();
+        model.extend([time, step_hint]);
+        model.extend(y);
+        model.push(me_time);
         Snapshot {
             version: FmiVersion::V3,
             interface: Interface::ModelExchange,
             mode: Mode::ContinuousTime,
             event_mode_used: false,
             values: vec![1.0, -2.5, 1e-300, 0.0],
-            q: [1.0, 0.0, 0.0, 0.0],
-            omega: [0.1, 0.2, -0.3],
-            time: 1.25,
-            step_hint: 3e-4,
-            y: [0.9, 0.1, 0.2, 0.3, 1.0, 2.0, 3.0],
-            me_time: 1.5,
+            model,
             start_time: 0.0,
             stop_time: Some(10.0),
             tolerance: None,
@@ -324,7 +313,20 @@ mod tests {
     fn round_trip() {
         let s = sample();
         let b = encode(&s, "tok");
-        assert_eq!(decode(&b, "tok").unwrap(), s);
+        assert_eq!(decode(&b, "tok", FIELDS).unwrap(), s);
+    }
+
+    #[test]
+    fn the_bytes_are_those_of_format_version_1() {
+        // written by the FMUs of format version 1 for this snapshot
+        let hex: String = encode(&sample(), "tok")
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect();
+        assert_eq!(
+            hex,
+            include_str!("../tests/data/state_format_v1_sample.hex").trim()
+        );
     }
 
     #[test]
@@ -335,7 +337,7 @@ mod tests {
                 let mut c = b.clone();
                 c[i] ^= 1 << bit;
                 assert!(
-                    decode(&c, "tok").is_err(),
+                    decode(&c, "tok", FIELDS).is_err(),
                     "flip at byte {i} bit {bit} accepted"
                 );
             }
@@ -346,13 +348,19 @@ mod tests {
     fn truncated_extended_and_foreign_buffers_are_refused() {
         let b = encode(&sample(), "tok");
         for n in 0..b.len() {
-            assert!(decode(&b[..n], "tok").is_err(), "truncated to {n} accepted");
+            assert!(
+                decode(&b[..n], "tok", FIELDS).is_err(),
+                "truncated to {n} accepted"
+            );
         }
         let mut longer = b.clone();
         longer.push(0);
-        assert!(decode(&longer, "tok").is_err());
-        let e = decode(&b, "other").unwrap_err();
+        assert!(decode(&longer, "tok", FIELDS).is_err());
+        let e = decode(&b, "other", FIELDS).unwrap_err().to_string();
         assert!(e.contains("token"), "{e}");
-        assert!(decode(&[0u8; 100], "tok").unwrap_err().contains("magic"));
+        assert!(decode(&[0u8; 100], "tok", FIELDS)
+            .unwrap_err()
+            .to_string()
+            .contains("magic"));
     }
 }

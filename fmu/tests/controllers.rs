@@ -148,7 +148,7 @@ fn the_documentation_lists_every_variable_of_every_controller_table() {
                 "| `{}` | {} | {} | {} |",
                 v.name,
                 v.causality.as_str(),
-                v.unit.unwrap_or("-"),
+                v.unit().unwrap_or("-"),
                 v.start_f64().map_or("-".to_string(), fmt_f64)
             );
             if !section.lines().any(|l| l.starts_with(&row)) {

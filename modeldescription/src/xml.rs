@@ -2,15 +2,12 @@
 
 use crate::{
     table, table_of, Causality, ModelKind, Start, Table, VarType, Variable, DEFAULT_START_TIME,
-    DEFAULT_STEP_SIZE, DEFAULT_STOP_TIME, LOG_CATEGORIES, N_EVENT_INDICATORS, UNITS,
+    DEFAULT_STEP_SIZE, DEFAULT_STOP_TIME, FLOAT_TYPES, LOG_CATEGORIES, N_EVENT_INDICATORS, UNITS,
 };
 use quick_xml::events::{BytesDecl, BytesEnd, BytesStart, Event};
 use quick_xml::Writer;
 
-/// Description of the model in both XML files.
-pub const MODEL_DESCRIPTION: &str =
-    "Tendon-driven 3-DOF spherical joint (ball in socket turned by 4 elastic tendons): \
-tendon positions in, angles, angular velocity and tensions out. Co-simulation and model exchange.";
+pub use crate::kind::MODEL_DESCRIPTION;
 
 /// `generationTool` attribute.
 pub const GENERATION_TOOL: &str =
@@ -116,15 +113,55 @@ fn variable_attrs(v: &Variable) -> Vec<(&'static str, String)> {
     a
 }
 
+/// FMI 3.0 `TypeDefinitions`: the types the table's variables declare, in [`FLOAT_TYPES`] order.
+fn type_definitions(x: &mut Xml, t: &Table) {
+    let used: Vec<_> = FLOAT_TYPES
+        .iter()
+        .filter(|ty| t.variables().iter().any(|v| v.declared_type == Some(**ty)))
+        .collect();
+    if used.is_empty() {
+        return;
+    }
+    x.start("TypeDefinitions", &[]);
+    for ty in used {
+        let mut a = vec![("name", s(ty.name)), ("unit", s(ty.unit))];
+        if let Some(d) = ty.display_unit {
+            a.push(("displayUnit", s(d)));
+        }
+        if let Some(n) = ty.nominal {
+            a.push(("nominal", fmt_f64(n)));
+        }
+        x.empty("Float64Type", &a);
+    }
+    x.end("TypeDefinitions");
+}
+
+/// How a Real variable gives its unit, display unit and nominal.
+#[derive(Clone, Copy, PartialEq)]
+enum Units {
+    /// FMI 2.0: as attributes of its `Real` element.
+    Inline,
+    /// FMI 3.0: `declaredType`, the name of a `Float64Type` of `TypeDefinitions`.
+    Declared,
+}
+
 /// Attributes of the type element (FMI 2.0 `Real`) or the type part of FMI 3.0 `Float64`.
 /// `derivative` is the attribute value (FMI 2.0: 1-based index, FMI 3.0: value reference).
-fn type_attrs(v: &Variable, derivative: Option<String>) -> Vec<(&'static str, String)> {
+fn type_attrs(
+    v: &Variable,
+    units: Units,
+    derivative: Option<String>,
+) -> Vec<(&'static str, String)> {
     let mut a = Vec::new();
-    if let Some(u) = v.unit {
-        a.push(("unit", s(u)));
-    }
-    if let Some(u) = v.display_unit {
-        a.push(("displayUnit", s(u)));
+    match (units, v.declared_type) {
+        (Units::Declared, Some(ty)) => a.push(("declaredType", s(ty.name))),
+        (Units::Inline, Some(ty)) => {
+            a.push(("unit", s(ty.unit)));
+            if let Some(u) = ty.display_unit {
+                a.push(("displayUnit", s(u)));
+            }
+        }
+        (_, None) => {}
     }
     if let Some(m) = v.min {
         a.push(("min", fmt_f64(m)));
@@ -132,7 +169,7 @@ fn type_attrs(v: &Variable, derivative: Option<String>) -> Vec<(&'static str, St
     if let Some(m) = v.max {
         a.push(("max", fmt_f64(m)));
     }
-    if let Some(m) = v.nominal {
+    if let (Units::Inline, Some(m)) = (units, v.nominal()) {
         a.push(("nominal", fmt_f64(m)));
     }
     match v.start {
@@ -241,10 +278,10 @@ fn fmi2_for(t: &Table) -> String {
         match v.var_type {
             VarType::Real => {
                 let d = v.derivative_of.map(|vr| s(index(vr)));
-                x.empty("Real", &type_attrs(v, d));
+                x.empty("Real", &type_attrs(v, Units::Inline, d));
             }
-            VarType::Boolean => x.empty("Boolean", &type_attrs(v, None)),
-            VarType::String => x.empty("String", &type_attrs(v, None)),
+            VarType::Boolean => x.empty("Boolean", &type_attrs(v, Units::Inline, None)),
+            VarType::String => x.empty("String", &type_attrs(v, Units::Inline, None)),
         }
         x.end("ScalarVariable");
     }
@@ -364,6 +401,7 @@ fn fmi3_for(t: &Table) -> String {
         ],
     );
     unit_definitions(&mut x);
+    type_definitions(&mut x, t);
     log_categories(&mut x);
     default_experiment(&mut x);
 
@@ -377,7 +415,7 @@ fn fmi3_for(t: &Table) -> String {
             continue;
         }
         let d = v.derivative_of.map(s);
-        a.extend(type_attrs(v, d));
+        a.extend(type_attrs(v, Units::Declared, d));
         match v.var_type {
             VarType::Real => x.empty("Float64", &a),
             VarType::Boolean => x.empty("Boolean", &a),
@@ -421,7 +459,7 @@ fn fmi3_for(t: &Table) -> String {
             ],
         );
     }
-    for vr in t.event_indicator_vrs().into_iter().filter(|_| me) {
+    for vr in t.event_indicator_vrs().iter().copied().filter(|_| me) {
         let v = t.by_vr(vr).expect("event indicator in table");
         let deps = v
             .dependencies
@@ -513,19 +551,19 @@ mod tests {
         );
         assert_eq!(
             type_attrs.get("unit").map(String::as_str),
-            v.unit,
+            v.unit(),
             "{}",
             v.name
         );
         assert_eq!(
             type_attrs.get("displayUnit").map(String::as_str),
-            v.display_unit
+            v.display_unit()
         );
         assert_eq!(type_attrs.get("min").map(|x| f(x)), v.min, "{}", v.name);
         assert_eq!(type_attrs.get("max").map(|x| f(x)), v.max, "{}", v.name);
         assert_eq!(
             type_attrs.get("nominal").map(|x| f(x)),
-            v.nominal,
+            v.nominal(),
             "{}",
             v.name
         );
@@ -601,6 +639,31 @@ mod tests {
         }
     }
 
+    /// A Float64 variable's attributes with those of its declared type (FMI 3.0): the type's
+    /// unit, displayUnit and nominal unless the variable gives its own.
+    fn with_declared_type(
+        el: &[Element],
+        attrs: &BTreeMap<String, String>,
+    ) -> BTreeMap<String, String> {
+        let mut all = attrs.clone();
+        if let Some(name) = attrs.get("declaredType") {
+            let ty = el
+                .iter()
+                .find(|e| {
+                    e.name == "Float64Type"
+                        && e.path.last().map(String::as_str) == Some("TypeDefinitions")
+                        && &e.attrs["name"] == name
+                })
+                .unwrap_or_else(|| panic!("declaredType {name} is not defined"));
+            for (k, v) in &ty.attrs {
+                if k != "name" {
+                    all.entry(k.clone()).or_insert_with(|| v.clone());
+                }
+            }
+        }
+        all
+    }
+
     fn parse_list(s: &str) -> Vec<u32> {
         s.split_whitespace().map(|x| x.parse().unwrap()).collect()
     }
@@ -643,7 +706,7 @@ mod tests {
                 }
             );
             check_variable(v, &e.attrs, &ty.attrs);
-            if let Some(u) = v.unit {
+            if let Some(u) = v.unit() {
                 assert!(unit_names.iter().any(|n| n == u));
             }
             match v.derivative_of {
@@ -756,7 +819,11 @@ mod tests {
                     VarType::String => "String",
                 }
             );
-            check_variable(v, &e.attrs, &e.attrs);
+            // the unit, display unit and nominal only through declaredType
+            for a in ["unit", "displayUnit", "nominal"] {
+                assert!(!e.attrs.contains_key(a), "{}: {a} on the variable", v.name);
+            }
+            check_variable(v, &e.attrs, &with_declared_type(&el, &e.attrs));
             assert_eq!(
                 e.attrs.get("derivative").map(|d| d.parse::<u32>().unwrap()),
                 v.derivative_of
@@ -807,6 +874,38 @@ mod tests {
                 .count(),
             1
         );
+    }
+
+    #[test]
+    fn every_fmi3_float64_declares_the_unit_of_its_table_row() {
+        for kind in ModelKind::ALL {
+            let t = table_of(kind);
+            let el = parse(&fmi3_of(kind));
+            let vars: Vec<&Element> = el
+                .iter()
+                .filter(|e| e.path.last().map(String::as_str) == Some("ModelVariables"))
+                .collect();
+            for (e, v) in vars.iter().zip(t.variables()) {
+                let a = with_declared_type(&el, &e.attrs);
+                assert_eq!(a.get("unit").map(String::as_str), v.unit(), "{}", v.name);
+                assert_eq!(
+                    a.get("displayUnit").map(String::as_str),
+                    v.display_unit(),
+                    "{}",
+                    v.name
+                );
+                assert_eq!(a.get("nominal").map(|x| f(x)), v.nominal(), "{}", v.name);
+            }
+            // every type defined is used
+            for ty in el.iter().filter(|e| e.name == "Float64Type") {
+                assert!(
+                    vars.iter()
+                        .any(|v| v.attrs.get("declaredType") == Some(&ty.attrs["name"])),
+                    "{kind:?}: {} unused",
+                    ty.attrs["name"]
+                );
+            }
+        }
     }
 
     #[test]

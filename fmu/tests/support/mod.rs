@@ -20,30 +20,6 @@ pub fn cdylib() -> PathBuf {
     so
 }
 
-/// fmi-schema 0.8.0 (the `fmi` crate's parser) reads FMI 3.0 `<Float64>` strictly and does not know
-/// its `unit`, `displayUnit` and `nominal` attributes (valid FMI 3.0, accepted by fmpy's validation).
-/// Drop them from the Float64 elements for this importer; nothing else changes.
-pub fn without_float64_unit_attributes(xml: &str) -> String {
-    let mut out = String::with_capacity(xml.len());
-    for line in xml.lines() {
-        if line.trim_start().starts_with("<Float64 ") {
-            let mut l = line.to_string();
-            for attr in [" unit=\"", " displayUnit=\"", " nominal=\""] {
-                while let Some(a) = l.find(attr) {
-                    let end =
-                        l[a + attr.len()..].find('"').expect("closing quote") + a + attr.len() + 1;
-                    l.replace_range(a..end, "");
-                }
-            }
-            out.push_str(&l);
-        } else {
-            out.push_str(line);
-        }
-        out.push('\n');
-    }
-    out
-}
-
 /// The FMI 2.0 (`major = 2`) or 3.0 FMU archive of the plant, `TendonJoint`, in memory.
 #[allow(dead_code)] // not every includer uses the plant-only shorthand
 pub fn fmu_bytes(major: u8) -> Vec<u8> {
@@ -58,10 +34,7 @@ pub fn fmu_bytes_of(kind: ModelKind, major: u8) -> Vec<u8> {
     let so = std::fs::read(cdylib()).expect("read the cdylib");
     let (xml, platform) = match major {
         2 => (xml::fmi2_of(kind), "linux64"),
-        _ => (
-            without_float64_unit_attributes(&xml::fmi3_of(kind)),
-            "x86_64-linux",
-        ),
+        _ => (xml::fmi3_of(kind), "x86_64-linux"),
     };
     let mut z = zip::ZipWriter::new(Cursor::new(Vec::new()));
     let opts =

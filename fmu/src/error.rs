@@ -1,0 +1,324 @@
+//! Why a call failed: every error of the crate, each naming what it is about (the function's
+//! argument, the variable, the parameter). The FFI layer logs the message through the importer's
+//! logger and returns the error's status.
+
+use crate::status::{FmiVersion, Interface, Mode, Status};
+use modeldescription::VarType;
+use tendon_joint::control::ControlError;
+use tendon_joint::{LayoutError, ModelError, StepError};
+
+/// Result of the crate's calls.
+pub type FmuResult<T = ()> = Result<T, FmuError>;
+
+/// What the library refused.
+#[derive(Debug, thiserror::Error)]
+pub enum Refusal {
+    #[error(transparent)]
+    Layout(#[from] LayoutError),
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    #[error(transparent)]
+    Control(#[from] ControlError),
+}
+
+/// A call that failed, and why.
+#[derive(Debug, thiserror::Error)]
+pub enum FmuError {
+    // ---- the state machine
+    #[error(
+        "{call} is not allowed in mode {mode:?} (allowed in: {})",
+        mode_list(allowed)
+    )]
+    NotAllowed {
+        call: String,
+        mode: Mode,
+        allowed: &'static [Mode],
+    },
+    #[error("{call} needs an instance of {needs:?}, but this one was instantiated for {actual:?}")]
+    WrongInterface {
+        call: &'static str,
+        needs: Interface,
+        actual: Interface,
+    },
+    #[error("this instance was created through FMI {0:?}")]
+    WrongVersion(FmiVersion),
+    #[error("{model} does not support FMU state (canGetAndSetFMUstate = false)")]
+    NoFmuState { model: &'static str },
+    /// A function of a capability the FMU does not declare; the message says which.
+    #[error("{0}")]
+    Unsupported(&'static str),
+    #[error("nothing to cancel: fmi2DoStep never returns fmi2Pending")]
+    NothingToCancel,
+    #[error("status kind {0} is not provided: fmi2DoStep never returns fmi2Pending")]
+    NoStatus(u32),
+    #[error("status kind {0} is not a Real status (only fmi2LastSuccessfulTime is)")]
+    NotARealStatus(u32),
+    #[error("status kind {0} is not an Integer status")]
+    NotAnIntegerStatus(u32),
+    #[error("status kind {0} is not a Boolean status (only fmi2Terminated is)")]
+    NotABooleanStatus(u32),
+
+    // ---- instantiation
+    #[error("{what} {token} does not match this binary's guid/token of any model ({known}) (modelDescription.xml from another build?)")]
+    UnknownToken {
+        what: &'static str,
+        token: String,
+        known: String,
+    },
+    #[error("{model} is a co-simulation FMU only: it has no model-exchange interface")]
+    NoModelExchange { model: &'static str },
+    #[error("fmuType = {0} is neither fmi2ModelExchange nor fmi2CoSimulation")]
+    UnknownFmuType(u32),
+
+    // ---- the arguments of a call
+    #[error("{0} is a null pointer")]
+    NullPointer(String),
+    #[error("{what} is a null pointer (n = {n})")]
+    NullArray { what: String, n: usize },
+    #[error("{vrs} value references but {}{values} values", if *.room { "room for " } else { "" })]
+    LengthMismatch {
+        vrs: usize,
+        values: usize,
+        /// The values are written (get), not read (set).
+        room: bool,
+    },
+    #[error("nValues = {n_values} but the {n_vr} value references are all scalars and need {n_vr} values")]
+    NValues { n_values: usize, n_vr: usize },
+    #[error("nx = {n} but {model} has {expected} continuous states")]
+    StateCount {
+        n: usize,
+        model: &'static str,
+        expected: usize,
+    },
+    #[error("ni = {n} but {model} has {expected} event indicators")]
+    IndicatorCount {
+        n: usize,
+        model: &'static str,
+        expected: usize,
+    },
+    #[error("unknown log category \"{0}\" (known: logStatusError, logStatusWarning, logEvents, logCalls)")]
+    UnknownCategory(String),
+    /// `name = value is not finite`; `name` says what it is (`startTime`, `h2`, `continuous state
+    /// x_q_w`, ...).
+    #[error("{name} = {value} is not finite")]
+    NotFinite { name: String, value: f64 },
+    #[error("tolerance = {0} is invalid: it must be finite and > 0")]
+    BadTolerance(f64),
+    #[error("stopTime = {stop} is invalid: it must be finite and >= startTime = {start}")]
+    BadStopTime { stop: f64, start: f64 },
+    #[error("communicationStepSize = {0} is invalid: it must be finite and > 0")]
+    BadStepSize(f64),
+    #[error("currentCommunicationPoint = {current} s does not match the FMU's time {time} s")]
+    TimeMismatch { current: f64, time: f64 },
+    #[error("a step from {current} s by {dt} s would pass the stopTime {stop} s given at setup")]
+    PastStopTime { current: f64, dt: f64, stop: f64 },
+
+    // ---- variables
+    #[error("value reference {vr} is not a variable of {model}")]
+    UnknownVariable { vr: u32, model: &'static str },
+    #[error("{name} (value reference {vr}) is a {is:?} variable, not {not:?}")]
+    WrongType {
+        name: String,
+        vr: u32,
+        is: VarType,
+        not: VarType,
+    },
+    #[error(
+        "value reference {vr} is not a {type_name} variable: {model} has no {type_name} variables"
+    )]
+    NoVariablesOfType {
+        vr: u32,
+        type_name: &'static str,
+        model: &'static str,
+    },
+    #[error("{name} cannot be set: its causality is {causality}")]
+    NotSettable {
+        name: String,
+        causality: &'static str,
+    },
+    #[error("{name} = {value} is below its minimum {min}")]
+    BelowMinimum { name: String, value: f64, min: f64 },
+    #[error("{name} = {value} is above its maximum {max}")]
+    AboveMaximum { name: String, value: f64, max: f64 },
+    #[error("{0} contains a NUL character")]
+    ContainsNul(String),
+
+    // ---- the model's parameters and inputs
+    #[error("parameter {name} is refused: {source}")]
+    ParameterRefused {
+        name: String,
+        #[source]
+        source: Refusal,
+    },
+    #[error("the parameters are refused: {0}")]
+    ParametersRefused(#[source] ControlError),
+    #[error("parameter seed = {0} is refused: it must be an integer in 0 ..= 2^53")]
+    BadSeed(f64),
+    #[error("the nominal joint is refused: {0}")]
+    NominalJoint(#[source] ModelError),
+    #[error("the inputs are refused: {0}")]
+    InputsRefused(#[source] StepError),
+    /// An input or state the model cannot take, as the library words it (it names the variable).
+    #[error(transparent)]
+    Model(#[from] StepError),
+    #[error("at t = {time} s: input {name} is refused: {source}")]
+    InputRefusedAt {
+        time: f64,
+        name: String,
+        #[source]
+        source: ControlError,
+    },
+    #[error("at t = {time} s: the inputs are refused: {0}", time = .1)]
+    InputsRefusedAt(#[source] ControlError, f64),
+    #[error("at t = {time} s: input t_meas = {t_meas} s is refused: {why}")]
+    TMeasRefused {
+        time: f64,
+        t_meas: f64,
+        why: ReferenceError,
+    },
+    #[error("at t = {time} s: the inputs q_w, q_x, q_y, q_z = {q:?} are refused: zero or non-finite norm")]
+    QuaternionRefused { time: f64, q: [f64; 4] },
+    #[error("the quaternion states x_q_w..x_q_z are all zero: no orientation")]
+    ZeroQuaternionStates,
+    #[error("the quaternion states x_q_w..x_q_z have zero or non-finite norm")]
+    BadQuaternionStates,
+    #[error("the step from t = {t} s by {dt} s failed: {source}")]
+    StepFailed {
+        t: f64,
+        dt: f64,
+        #[source]
+        source: StepError,
+    },
+
+    // ---- the rig bridge
+    #[error("zenoh_mode = {0:?} needs co-simulation: the rig bridge runs at doStep, so model exchange takes zenoh_mode = off only")]
+    BridgeNeedsCoSimulation(String),
+    #[error(transparent)]
+    Bridge(#[from] BridgeError),
+
+    // ---- FMU state
+    #[error("FMUstate is null or not an FMU state of this FMU")]
+    NotAState,
+    #[error("*FMUstate is neither null nor an FMU state of this FMU")]
+    ForeignStateOut,
+    #[error("*FMUstate is not an FMU state of this FMU")]
+    ForeignStateFreed,
+    #[error("size = {size} bytes is too small: the serialized state has {needed} bytes")]
+    BufferTooSmall { size: usize, needed: usize },
+    #[error("the FMU state is refused: {0}")]
+    StateRefused(#[source] StateError),
+    #[error("the serialized FMU state is refused: {0}")]
+    SerializedStateRefused(#[source] StateError),
+}
+
+impl FmuError {
+    /// The status the call returns.
+    pub fn status(&self) -> Status {
+        Status::Error
+    }
+
+    /// `name = value is not finite`.
+    pub fn not_finite(name: impl Into<String>, value: f64) -> FmuError {
+        FmuError::NotFinite {
+            name: name.into(),
+            value,
+        }
+    }
+
+    /// `what is a null pointer`.
+    pub fn null(what: impl Into<String>) -> FmuError {
+        FmuError::NullPointer(what.into())
+    }
+}
+
+fn mode_list(modes: &[Mode]) -> String {
+    modes
+        .iter()
+        .map(|m| format!("{m:?}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Why the servo has no reference at a frame's capture time.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ReferenceError {
+    #[error("it is after the servo's latest sample ({latest} s)")]
+    AfterLatest { latest: f64 },
+    #[error("it is before the oldest reference the servo keeps ({oldest} s; it keeps the last {kept} samples)")]
+    BeforeOldest { oldest: f64, kept: usize },
+}
+
+/// Why a buffer is not an FMU state of this instance.
+#[derive(Debug, thiserror::Error)]
+pub enum StateError {
+    #[error("{len} bytes is too short for a TendonJoint FMU state (at least {min})")]
+    TooShort { len: usize, min: usize },
+    #[error("not a TendonJoint FMU state (wrong magic)")]
+    Magic,
+    #[error("format version {found} is not supported (this FMU reads version {reads})")]
+    FormatVersion { found: u32, reads: u32 },
+    #[error("length mismatch: the header announces a {announced}-byte payload, the buffer has {len} bytes")]
+    Length { announced: u64, len: usize },
+    #[error("checksum mismatch: the buffer is corrupted")]
+    Checksum,
+    #[error("truncated payload (need {need} bytes at offset {at})")]
+    Truncated { need: usize, at: usize },
+    #[error("the state was written by a different TendonJoint model (token mismatch)")]
+    Token,
+    #[error("unknown FMI version tag {0}")]
+    VersionTag(u8),
+    #[error("unknown interface tag {0}")]
+    InterfaceTag(u8),
+    #[error("unknown mode tag {0}")]
+    ModeTag(u8),
+    #[error("unknown flags {0:#x}")]
+    Flags(u8),
+    #[error("{0} values is implausible")]
+    Implausible(usize),
+    #[error("{what} = {value} is not finite")]
+    NotFinite { what: &'static str, value: f64 },
+    #[error("{0} unexpected bytes after the payload")]
+    Trailing(usize),
+    #[error("it belongs to an FMI {saved_version:?} {saved_interface:?} instance, this is FMI {version:?} {interface:?}")]
+    Instance {
+        saved_version: FmiVersion,
+        saved_interface: Interface,
+        version: FmiVersion,
+        interface: Interface,
+    },
+    #[error("it holds {saved} values, TendonJoint has {expected}")]
+    Values { saved: usize, expected: usize },
+    #[error("its quaternion has norm {0}, not 1")]
+    QuaternionNorm(f64),
+    /// The parameters it holds build no model.
+    #[error(transparent)]
+    Model(Box<FmuError>),
+}
+
+/// Why the rig bridge failed.
+#[derive(Debug, thiserror::Error)]
+pub enum BridgeError {
+    #[error("zenoh_mode = {0:?} is refused: it must be off, drive or shadow")]
+    Mode(String),
+    #[error("rig_timeout = {0} is refused: it must be finite and > 0")]
+    Timeout(f64),
+    #[error(
+        "zenoh_connect is empty and no zenoh_config is given: the bridge has nowhere to connect"
+    )]
+    NowhereToConnect,
+    #[error("zenoh_mode is not off, but this FMU was built without the zenoh feature")]
+    NotBuilt,
+    /// The rig id makes no valid key (the message names it).
+    #[error("{0}")]
+    RigId(String),
+    #[cfg(feature = "zenoh")]
+    #[error(transparent)]
+    Zenoh(#[from] tendon_joint_bridge::BridgeError),
+    #[error("the shadow step from t = {from} s to {to} s failed: {source}")]
+    ShadowStep {
+        from: f64,
+        to: f64,
+        #[source]
+        source: StepError,
+    },
+}
