@@ -1,5 +1,6 @@
 //! documentation/index.html of the FMUs, generated from the variable table and the library.
 
+use crate::error::XtaskError;
 use modeldescription::{table, vr, Causality, Start, LOG_CATEGORIES, UNITS};
 use tendon_joint::scenario::{run, Reference, Scenario};
 use tendon_joint::{Inputs, Model, Params, Vec3};
@@ -118,7 +119,7 @@ fn svg_plot(title: &str, y_label: &str, series: &[Series], x_max: f64) -> String
 
 const COLOURS: [&str; 5] = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#7f7f7f"];
 
-fn plots() -> Result<(String, String), String> {
+fn plots() -> Result<(String, String), XtaskError> {
     let model = Model::prototype();
     // 1. The default experiment exactly as the FMU runs it with its start values: no input
     //    (h = 0, tau_ext = 0), at rest at home.
@@ -130,7 +131,7 @@ fn plots() -> Result<(String, String), String> {
     for _ in 0..steps {
         model
             .step(&mut st, modeldescription::DEFAULT_STEP_SIZE, &inputs)
-            .map_err(|e| format!("default experiment: {e}"))?;
+            .map_err(XtaskError::DefaultExperiment)?;
         let o = model.outputs(&st, &inputs);
         for a in o.theta {
             max_angle = max_angle.max(a.abs());
@@ -144,7 +145,7 @@ link's axis. Largest |theta| over the 10 s, computed when this page was generate
     );
     // 2. The default experiment's time span and step driven by the paper's open-loop sine.
     let sc = Scenario::paper_sine();
-    let samples = run(&model, &sc, |_| {}).map_err(|e| format!("paper sine: {e}"))?;
+    let samples = run(&model, &sc, |_| {}).map_err(XtaskError::PaperSine)?;
     let deg = |x: f64| x.to_degrees();
     let ang: Vec<Series> = vec![
         (
@@ -296,7 +297,7 @@ gyroscopic = {}, rtol = {}, atol = {}. The sources of these numbers are given in
 }
 
 /// The whole page.
-pub fn index_html() -> Result<String, String> {
+pub fn index_html() -> Result<String, XtaskError> {
     let t = table();
     let p = Params::prototype();
     let (rest, plot) = plots()?;

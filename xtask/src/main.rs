@@ -8,7 +8,9 @@
 //! FMUs as input signals.
 
 mod docs;
+mod error;
 
+use error::XtaskError;
 use modeldescription::{xml, ModelKind, MODEL_IDENTIFIER};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -36,7 +38,7 @@ fn target_dir(root: &Path) -> PathBuf {
     }
 }
 
-fn build_cdylib(root: &Path) -> Result<PathBuf, String> {
+fn build_cdylib(root: &Path) -> Result<PathBuf, XtaskError> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     // The `tendon-joint` binary (the virtual rig and the twin the bridge tests run) is built in
     // the same invocation, so both share one feature resolution and one build of zenoh.
@@ -54,28 +56,29 @@ fn build_cdylib(root: &Path) -> Result<PathBuf, String> {
             "tendon-joint",
         ])
         .status()
-        .map_err(|e| format!("cannot run {cargo}: {e}"))?;
+        .map_err(|source| XtaskError::Spawn {
+            cargo: cargo.clone(),
+            source,
+        })?;
     if !status.success() {
-        return Err(format!(
-            "cargo build --release -p tendon_joint_fmu --lib -p tendon_joint --bin tendon-joint failed ({status})"
-        ));
+        return Err(XtaskError::Build(status));
     }
     let so = target_dir(root)
         .join("release")
         .join(format!("lib{MODEL_IDENTIFIER}.so"));
     if !so.is_file() {
-        return Err(format!("the built library {} is missing", so.display()));
+        return Err(XtaskError::MissingLibrary(so));
     }
     Ok(so)
 }
 
-fn write_fmu(path: &Path, files: &[(&str, &[u8], u32)]) -> Result<(), String> {
+fn write_fmu(path: &Path, files: &[(&str, &[u8], u32)]) -> Result<(), XtaskError> {
     use zip::write::SimpleFileOptions;
     if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        std::fs::create_dir_all(dir).map_err(XtaskError::io(dir))?;
     }
     let tmp = path.with_extension("fmu.tmp");
-    let file = std::fs::File::create(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
+    let file = std::fs::File::create(&tmp).map_err(XtaskError::io(&tmp))?;
     let mut z = zip::ZipWriter::new(file);
     for (name, bytes, mode) in files {
         let opts = SimpleFileOptions::default()
@@ -83,19 +86,28 @@ fn write_fmu(path: &Path, files: &[(&str, &[u8], u32)]) -> Result<(), String> {
             .last_modified_time(zip::DateTime::default())
             .unix_permissions(*mode);
         z.start_file(*name, opts)
-            .map_err(|e| format!("{name}: {e}"))?;
-        z.write_all(bytes).map_err(|e| format!("{name}: {e}"))?;
+            .map_err(|source| XtaskError::ZipEntry {
+                entry: name.to_string(),
+                source,
+            })?;
+        z.write_all(bytes).map_err(|source| XtaskError::Entry {
+            entry: name.to_string(),
+            source,
+        })?;
     }
-    z.finish().map_err(|e| format!("{}: {e}", tmp.display()))?;
-    std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))?;
+    z.finish().map_err(|source| XtaskError::Zip {
+        path: tmp.clone(),
+        source,
+    })?;
+    std::fs::rename(&tmp, path).map_err(XtaskError::io(path))?;
     Ok(())
 }
 
-fn paper_sine_csv() -> Result<String, String> {
+fn paper_sine_csv() -> Result<String, XtaskError> {
     use tendon_joint::scenario::{commands, Scenario};
     let model = tendon_joint::Model::prototype();
     let sc = Scenario::paper_sine();
-    let cmds = commands(&model, &sc).map_err(|e| format!("paper sine commands: {e}"))?;
+    let cmds = commands(&model, &sc).map_err(XtaskError::PaperSineCommands)?;
     let mut s = String::from("time,h1,h2,h3,h4\n");
     for (k, h) in cmds.iter().enumerate() {
         let t = k as f64 * sc.dt;
@@ -109,11 +121,10 @@ fn paper_sine_csv() -> Result<String, String> {
 }
 
 /// The library's own run of the paper sine (the reference the Python tests compare the FMUs with).
-fn paper_sine_library_csv() -> Result<String, String> {
+fn paper_sine_library_csv() -> Result<String, XtaskError> {
     use tendon_joint::scenario::{run, Scenario};
     let model = tendon_joint::Model::prototype();
-    let samples =
-        run(&model, &Scenario::paper_sine(), |_| {}).map_err(|e| format!("paper sine: {e}"))?;
+    let samples = run(&model, &Scenario::paper_sine(), |_| {}).map_err(XtaskError::PaperSine)?;
     let mut s = String::from("time,theta1,theta2,theta3,t1,t2,t3,t4\n");
     for x in samples {
         s.push_str(&format!("{:?}", x.t));
@@ -128,7 +139,7 @@ fn paper_sine_library_csv() -> Result<String, String> {
 /// The servo loop of the Python co-simulation test (tests/python/test_controllers.py), run by
 /// the library itself (`control::run_visual_servo`): paper sine reference, 2 s at 1 ms, the
 /// library's default servo gains, t_min = 5 N, the paper's tracker with seed 0.
-fn servo_loop_library_csv(latency: f64) -> Result<String, String> {
+fn servo_loop_library_csv(latency: f64) -> Result<String, XtaskError> {
     use tendon_joint::control::{
         run_visual_servo, Distribution, OpenLoop, OpticalTracker, ServoGains, TrackerSpec,
         VisualServo,
@@ -136,14 +147,13 @@ fn servo_loop_library_csv(latency: f64) -> Result<String, String> {
     use tendon_joint::scenario::Scenario;
     let model = tendon_joint::Model::prototype();
     let sc = Scenario::paper_sine();
-    let ol = OpenLoop::new(5.0, Distribution::MinPretension).map_err(|e| e.to_string())?;
-    let mut servo =
-        VisualServo::new(ServoGains::paper(), ol, model.n_tendons()).map_err(|e| e.to_string())?;
+    let ol = OpenLoop::new(5.0, Distribution::MinPretension)?;
+    let mut servo = VisualServo::new(ServoGains::paper(), ol, model.n_tendons())?;
     let spec = TrackerSpec {
         latency,
         ..TrackerSpec::paper()
     };
-    let mut tracker = OpticalTracker::new(spec, 0).map_err(|e| e.to_string())?;
+    let mut tracker = OpticalTracker::new(spec, 0)?;
     let reference = |t: f64| sc.reference.theta(t);
     let samples = run_visual_servo(
         &model,
@@ -155,7 +165,7 @@ fn servo_loop_library_csv(latency: f64) -> Result<String, String> {
         1e-3,
         2.0,
     )
-    .map_err(|e| format!("servo loop: {e}"))?;
+    .map_err(XtaskError::ServoLoop)?;
     let mut s = String::from("time,theta1,theta2,theta3,h1,h2,h3,h4\n");
     for x in samples {
         s.push_str(&format!("{:?}", x.t));
@@ -167,11 +177,11 @@ fn servo_loop_library_csv(latency: f64) -> Result<String, String> {
     Ok(s)
 }
 
-fn dist() -> Result<(), String> {
+fn dist() -> Result<(), XtaskError> {
     let t0 = Instant::now();
     let root = workspace_root();
     let so = build_cdylib(&root)?;
-    let binary = std::fs::read(&so).map_err(|e| format!("{}: {e}", so.display()))?;
+    let binary = std::fs::read(&so).map_err(XtaskError::io(&so))?;
     let html = docs::index_html()?;
     let lib = format!("{MODEL_IDENTIFIER}.so");
     let dist = root.join("dist");
@@ -196,10 +206,9 @@ fn dist() -> Result<(), String> {
         ],
     )?;
     let csv = dist.join("paper_sine_inputs.csv");
-    std::fs::write(&csv, paper_sine_csv()?).map_err(|e| format!("{}: {e}", csv.display()))?;
+    std::fs::write(&csv, paper_sine_csv()?).map_err(XtaskError::io(&csv))?;
     let lib_csv = dist.join("paper_sine_library.csv");
-    std::fs::write(&lib_csv, paper_sine_library_csv()?)
-        .map_err(|e| format!("{}: {e}", lib_csv.display()))?;
+    std::fs::write(&lib_csv, paper_sine_library_csv()?).map_err(XtaskError::io(&lib_csv))?;
     for kind in ModelKind::ALL.into_iter().skip(1) {
         let id = kind.identifier();
         let lib = format!("{id}.so");
@@ -223,12 +232,11 @@ fn dist() -> Result<(), String> {
         println!("wrote {} and {}", p2.display(), p3.display());
     }
     let servo_csv = dist.join("servo_loop_library.csv");
-    std::fs::write(&servo_csv, servo_loop_library_csv(0.0)?)
-        .map_err(|e| format!("{}: {e}", servo_csv.display()))?;
+    std::fs::write(&servo_csv, servo_loop_library_csv(0.0)?).map_err(XtaskError::io(&servo_csv))?;
     // the same loop with 20 ms of tracker latency (the servo FMU wired t_capture -> t_meas)
     let latency_csv = dist.join("servo_loop_latency_library.csv");
     std::fs::write(&latency_csv, servo_loop_library_csv(0.02)?)
-        .map_err(|e| format!("{}: {e}", latency_csv.display()))?;
+        .map_err(XtaskError::io(&latency_csv))?;
     println!("wrote {}", p2.display());
     println!("wrote {}", p3.display());
     println!("wrote {}", csv.display());
@@ -261,10 +269,12 @@ fn main() -> ExitCode {
                     print!("{}", xml::fmi3_of(k));
                     Ok(())
                 }
-                None => Err("usage: cargo xtask xml2-of|xml3-of <model identifier>".into()),
+                None => Err(XtaskError::Usage(
+                    "cargo xtask xml2-of|xml3-of <model identifier>",
+                )),
             }
         }
-        _ => Err("usage: cargo xtask dist | xml2 | xml3".into()),
+        _ => Err(XtaskError::Usage("cargo xtask dist | xml2 | xml3")),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,
