@@ -1,6 +1,7 @@
 //! The cost of a 1 ms doStep through the `fmi` importer (FMI 2.0 and 3.0) against the library's own
-//! `Model::step` on the same inputs (the paper's sine with pretension, 10 s). Issue 3's criterion:
-//! the FMU costs no more than 1.2x the library.
+//! `Model::step` on the same inputs (the paper's sine with pretension, 10 s). The FMU may cost no
+//! more than 1.2x the library: an importer's overhead must stay small against the physics. Both
+//! FMUs are imported as generated, unmodified.
 //!
 //! `cargo bench -p tendon_joint_fmu --bench do_step` (release profile). Prints one line per case
 //! and the ratios; exits non-zero when a ratio exceeds 1.2.

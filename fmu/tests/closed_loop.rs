@@ -1,5 +1,5 @@
 //! Closed-loop co-simulation of the controller and sensor FMUs with the plant FMU, through the
-//! `fmi` crate's importer (FMI 2.0 and FMI 3.0), against the library's own closed loops (issue 4).
+//! `fmi` crate's importer (FMI 2.0 and FMI 3.0), against the library's own closed loops.
 //!
 //! Every FMU (`TendonJoint`, `TendonJointController`, `TendonJointServo`, `OpticalTracker`) is
 //! imported as an importing tool would: its archive is assembled in memory from the cdylib of this
