@@ -30,6 +30,30 @@ def test_validate_fmu_reports_no_problem(version):
     assert validate_fmu(str(fmu_path(version))) == []
 
 
+@pytest.mark.parametrize("model", ["TendonJoint", "TendonJointController", "TendonJointServo", "OpticalTracker"])
+def test_fmi3_units_resolve_through_declared_types_as_fmi2_declares_them(model):
+    """FMI 3.0 gives a Float64's unit, display unit and nominal by declaredType (a Float64Type of
+    TypeDefinitions); fmpy resolves every one to what the FMI 2.0 description writes on the variable."""
+    md2 = read_model_description(str(fmu_path("2.0", model)))
+    md3 = read_model_description(str(fmu_path("3.0", model)))
+    fmi2 = {v.name: v for v in md2.modelVariables}
+    with_unit = 0
+    for v in md3.modelVariables:
+        if v.type != "Float64":
+            continue
+        expected = fmi2[v.name]
+        t = v.declaredType
+        resolved = (v.unit or (t.unit if t else None), v.displayUnit or (t.displayUnit if t else None),
+                    v.nominal or (t.nominal if t else None))
+        nominal = lambda x: None if x is None else float(x)
+        assert (resolved[0], resolved[1], nominal(resolved[2])) == (
+            expected.unit, expected.displayUnit, nominal(expected.nominal)), v.name
+        if expected.unit is not None:
+            assert t is not None and t.unit == expected.unit, v.name
+            with_unit += 1
+    assert with_unit > 0
+
+
 def test_fmu_holds_both_interfaces_and_true_capabilities(version):
     md = read_model_description(str(fmu_path(version)))
     assert md.coSimulation is not None and md.modelExchange is not None
