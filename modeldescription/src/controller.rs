@@ -2,9 +2,9 @@
 //! (eq. 11).
 
 use crate::controls::{self, cvr, Setting};
+use crate::kind::{ModelKind, N_TENDONS};
 use crate::table::{Roles, Row, Rows};
 use crate::units::ty;
-use crate::{ModelKind, N_TENDONS};
 
 /// What a variable of the controller means to it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

@@ -6,10 +6,10 @@
 //! and do not support FMU state (`canGetAndSetFMUstate = false`). Parameter start values are the
 //! library's defaults ([`tendon_joint::control`]).
 
+use crate::kind::{ModelKind, N_TENDONS};
 use crate::table::{Role, Roles, Row, Rows};
 use crate::units::{ty, FloatType};
 use crate::variable::Causality;
-use crate::{ModelKind, N_TENDONS};
 
 /// Value references of the controller and sensor models.
 pub mod cvr {

@@ -1,4 +1,5 @@
-//! The models one shared library serves, and what each declares of itself.
+//! The models one shared library serves, and what they declare of themselves: identifiers,
+//! descriptions, capabilities, sizes, the default experiment and the log categories.
 
 /// The model identifier of the plant: name of its shared library and of its FMU.
 pub const MODEL_IDENTIFIER: &str = "TendonJoint";
@@ -9,6 +10,34 @@ pub const MODEL_NAME: &str = "TendonJoint";
 pub const MODEL_DESCRIPTION: &str =
     "Tendon-driven 3-DOF spherical joint (ball in socket turned by 4 elastic tendons): \
 tendon positions in, angles, angular velocity and tensions out. Co-simulation and model exchange.";
+
+/// Number of tendons the FMUs export.
+pub const N_TENDONS: usize = 4;
+/// Number of continuous states of model exchange: quaternion (4) and omega (3).
+pub const N_STATES: usize = 7;
+/// Number of event indicators of model exchange: one stretch per tendon.
+pub const N_EVENT_INDICATORS: usize = N_TENDONS;
+
+/// Default experiment (both FMI versions).
+pub const DEFAULT_START_TIME: f64 = 0.0;
+/// Default experiment stop time, s.
+pub const DEFAULT_STOP_TIME: f64 = 10.0;
+/// Default experiment step size, s.
+pub const DEFAULT_STEP_SIZE: f64 = 1e-3;
+
+/// Log categories the FMU understands: (name, description).
+pub const LOG_CATEGORIES: &[(&str, &str)] = &[
+    (
+        "logStatusError",
+        "Errors: rejected calls, bad values, refused parameters (on unless switched off)",
+    ),
+    ("logStatusWarning", "Warnings (on unless switched off)"),
+    (
+        "logEvents",
+        "Mode changes, initialization, state get/set, events",
+    ),
+    ("logCalls", "Every call of an FMI function (verbose)"),
+];
 
 /// Which model a table (and an instance) is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

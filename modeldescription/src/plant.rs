@@ -17,9 +17,9 @@
 // offsets its value reference and selects its role, so it is clearer than an iterator.
 #![allow(clippy::needless_range_loop)]
 
+use crate::kind::{ModelKind, N_STATES, N_TENDONS};
 use crate::table::{Role as RoleTrait, Roles, Row, Rows};
 use crate::units::ty;
-use crate::{ModelKind, N_STATES, N_TENDONS};
 use std::sync::OnceLock;
 
 /// A Cartesian axis, 0 = x, 1 = y, 2 = z.

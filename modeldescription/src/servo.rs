@@ -1,9 +1,9 @@
 //! `TendonJointServo`: the visual servo (eq. 12).
 
 use crate::controls::{self, cvr, Setting};
+use crate::kind::ModelKind;
 use crate::table::{Roles, Row, Rows};
 use crate::units::ty;
-use crate::ModelKind;
 use tendon_joint::control::ServoGains;
 
 /// What a variable of the servo means to it.

@@ -1,7 +1,8 @@
 //! Every model's table, by kind and by guid / instantiationToken.
 
+use crate::kind::ModelKind;
 use crate::table::Table;
-use crate::{controller, plant, servo, tracker, ModelKind};
+use crate::{controller, plant, servo, tracker};
 
 /// The plant's table.
 pub fn table() -> &'static Table {

@@ -7,9 +7,9 @@
 //! the token, so saved states stay readable.
 
 use crate::kind::ModelKind;
+use crate::kind::N_TENDONS;
 use crate::units::UNITS;
 use crate::variable::{Causality, Initial, Start, VarType, Variability};
-use crate::N_TENDONS;
 
 /// FNV-1a, 64 bit, with a given offset basis.
 pub fn fnv1a64(basis: u64, bytes: &[u8]) -> u64 {
@@ -59,7 +59,7 @@ struct Variable<'a> {
 /// The token of a table: its variables with their role keys.
 pub(crate) fn content_token(
     kind: ModelKind,
-    vars: &[crate::Variable],
+    vars: &[crate::variable::Variable],
     role_keys: &[String],
 ) -> String {
     let mut content = format!("{};N={N_TENDONS};", kind.identifier());

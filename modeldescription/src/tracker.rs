@@ -1,9 +1,9 @@
 //! `OpticalTracker`: the seeded optical tracker model.
 
 use crate::controls::{self, cvr, Setting};
+use crate::kind::ModelKind;
 use crate::table::{Roles, Row, Rows};
 use crate::units::ty;
-use crate::ModelKind;
 use tendon_joint::control::TrackerSpec;
 
 /// What a variable of the tracker means to it.
