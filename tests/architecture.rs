@@ -3,7 +3,8 @@
 //! modules listed before it (and its own submodules). That rules out import cycles and imports that
 //! run up a layer. The check reads the sources: `use` trees and inline `crate::` / `super::` paths,
 //! with comments and string literals removed; `crate::Name` re-exported at a crate's root resolves to
-//! the module it comes from.
+//! the module it comes from. Inline `mod tests { .. }` blocks are exempt: like the integration
+//! tests, a unit test may use anything of its crate.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -257,6 +258,30 @@ fn paths(code: &str) -> Vec<Vec<String>> {
                 depth = depth.saturating_sub(1);
                 i += 1;
             }
+            // an inline test module may use anything of its crate, as the integration tests do:
+            // skip it
+            Tok::Ident(s)
+                if s == "mod"
+                    && toks.get(i + 1) == Some(&Tok::Ident("tests".into()))
+                    && toks.get(i + 2) == Some(&Tok::Punct('{')) =>
+            {
+                let mut d = 0usize;
+                i += 2;
+                while i < toks.len() {
+                    match toks[i] {
+                        Tok::Punct('{') => d += 1,
+                        Tok::Punct('}') => {
+                            d -= 1;
+                            if d == 0 {
+                                i += 1;
+                                break;
+                            }
+                        }
+                        _ => {}
+                    }
+                    i += 1;
+                }
+            }
             Tok::Ident(s)
                 if s == "mod"
                     && matches!(toks.get(i + 1), Some(Tok::Ident(_)))
@@ -507,7 +532,8 @@ fn the_checker_sees_use_trees_and_inline_paths() {
         use super::state::StateVector as Y;
         // use crate::analysis::nothing;
         fn f() { let s = "crate::control::x"; crate::integrate::choose(p, 'a'); }
-        mod tests { use super::*; fn g() { super::super::z(); } }
+        mod inner { use super::*; fn g() { super::super::z(); } }
+        mod tests { use crate::analysis::anything; }
         "#,
     );
     let p: Vec<String> = paths(&code).iter().map(|p| p.join("::")).collect();

@@ -170,12 +170,6 @@ pub enum FmuError {
     },
     #[error("at t = {time} s: the inputs are refused: {0}", time = .1)]
     InputsRefusedAt(#[source] ControlError, f64),
-    #[error("at t = {time} s: input t_meas = {t_meas} s is refused: {why}")]
-    TMeasRefused {
-        time: f64,
-        t_meas: f64,
-        why: ReferenceError,
-    },
     #[error("at t = {time} s: the inputs q_w, q_x, q_y, q_z = {q:?} are refused: zero or non-finite norm")]
     QuaternionRefused { time: f64, q: [f64; 4] },
     #[error("the quaternion states x_q_w..x_q_z are all zero: no orientation")]
@@ -237,15 +231,6 @@ fn mode_list(modes: &[Mode]) -> String {
         .map(|m| format!("{m:?}"))
         .collect::<Vec<_>>()
         .join(", ")
-}
-
-/// Why the servo has no reference at a frame's capture time.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum ReferenceError {
-    #[error("it is after the servo's latest sample ({latest} s)")]
-    AfterLatest { latest: f64 },
-    #[error("it is before the oldest reference the servo keeps ({oldest} s; it keeps the last {kept} samples)")]
-    BeforeOldest { oldest: f64, kept: usize },
 }
 
 /// Why a buffer is not an FMU state of this instance.

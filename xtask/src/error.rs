@@ -13,7 +13,7 @@ pub enum XtaskError {
         #[source]
         source: std::io::Error,
     },
-    #[error("cargo build --release -p tendon_joint_fmu --lib -p tendon_joint --bin tendon-joint failed ({0})")]
+    #[error("cargo build --release -p tendon_joint_fmu --lib -p tendon_joint_cli --bin tendon-joint failed ({0})")]
     Build(std::process::ExitStatus),
     #[error("the built library {} is missing", .0.display())]
     MissingLibrary(PathBuf),

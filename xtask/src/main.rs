@@ -51,7 +51,7 @@ fn build_cdylib(root: &Path) -> Result<PathBuf, XtaskError> {
             "tendon_joint_fmu",
             "--lib",
             "-p",
-            "tendon_joint",
+            "tendon_joint_cli",
             "--bin",
             "tendon-joint",
         ])
