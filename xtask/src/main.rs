@@ -42,7 +42,24 @@ fn build_cdylib(root: &Path) -> Result<PathBuf, XtaskError> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     // The `tendon-joint` binary (the virtual rig and the twin the bridge tests run) is built in
     // the same invocation, so both share one feature resolution and one build of zenoh.
-    let status = Command::new(&cargo)
+    let mut build = Command::new(&cargo);
+    // `cargo xtask` runs this program under `cargo run`, which sets CARGO_MANIFEST_DIR, CARGO_PKG_*
+    // and the like for it. Build scripts that watch one of them (ring's, under zenoh's TLS, does)
+    // would see them change between this build and a direct `cargo build` or `cargo test`, and
+    // rebuild, and zenoh with them: give the nested build the environment a direct call has.
+    for (key, _) in std::env::vars_os() {
+        let k = key.to_string_lossy();
+        if k.starts_with("CARGO_PKG_")
+            || k.starts_with("CARGO_MANIFEST_")
+            || matches!(
+                k.as_ref(),
+                "CARGO_CRATE_NAME" | "CARGO_BIN_NAME" | "CARGO_PRIMARY_PACKAGE"
+            )
+        {
+            build.env_remove(&key);
+        }
+    }
+    let status = build
         .current_dir(root)
         .args([
             "build",
