@@ -10,7 +10,8 @@ pub mod protocol;
 
 pub use link::{open, BridgeError, Counts, Inbox, Liveliness, NodeMode, Options, Outbox};
 pub use protocol::{
-    Fault, JointSample, Keys, Malformed, Residual, TendonSample, Topic, TwinState, DEFAULT_RIG,
+    Fault, JointSample, Keys, Malformed, Residual, RigIdError, TendonSample, Topic, TwinState,
+    DEFAULT_RIG,
 };
 pub use zenoh;
 pub use zenoh::Session;

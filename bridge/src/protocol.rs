@@ -39,20 +39,37 @@ pub struct Keys {
     pub alive_twin: String,
 }
 
+/// Why a rig id was refused: it becomes one chunk of every key expression.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum RigIdError {
+    /// The id is empty.
+    #[error("rig_id is empty")]
+    Empty,
+    /// The id holds a character that is a separator, wildcard or reserved in key expressions.
+    #[error("rig_id = {rig:?} contains {c:?}: it must be one key chunk without /, *, $, ?, #, @ or spaces")]
+    Reserved {
+        /// The id.
+        rig: String,
+        /// The first character refused.
+        c: char,
+    },
+}
+
 impl Keys {
     /// The keys of rig `rig`, `tendonjoint/<rig>/...`. The id must be one non-empty key chunk
     /// without wildcards or reserved characters.
-    pub fn new(rig: &str) -> Result<Keys, String> {
+    pub fn new(rig: &str) -> Result<Keys, RigIdError> {
         if rig.is_empty() {
-            return Err("rig_id is empty".into());
+            return Err(RigIdError::Empty);
         }
         if let Some(c) = rig
             .chars()
             .find(|c| matches!(c, '/' | '*' | '$' | '?' | '#' | '@') || c.is_whitespace())
         {
-            return Err(format!(
-                "rig_id = {rig:?} contains {c:?}: it must be one key chunk without /, *, $, ?, #, @ or spaces"
-            ));
+            return Err(RigIdError::Reserved {
+                rig: rig.to_string(),
+                c,
+            });
         }
         let k = |s: &str| format!("tendonjoint/{rig}/{s}");
         Ok(Keys {
@@ -290,7 +307,7 @@ mod tests {
         assert_eq!(k.alive_twin, "tendonjoint/rig0/alive/twin");
         for bad in ["", "a/b", "r*", "x y", "$rig"] {
             let e = Keys::new(bad).unwrap_err();
-            assert!(e.contains("rig_id"), "{e}");
+            assert!(e.to_string().contains("rig_id"), "{e}");
         }
     }
 

@@ -294,8 +294,9 @@ pub enum BridgeError {
     #[error("zenoh_mode is not off, but this FMU was built without the zenoh feature")]
     NotBuilt,
     /// The rig id makes no valid key (the message names it).
-    #[error("{0}")]
-    RigId(String),
+    #[cfg(feature = "zenoh")]
+    #[error(transparent)]
+    RigId(#[from] tendon_joint_bridge::RigIdError),
     #[cfg(feature = "zenoh")]
     #[error(transparent)]
     Zenoh(#[from] tendon_joint_bridge::BridgeError),

@@ -192,10 +192,19 @@ impl<S: InputSignal> Excite for Signal<'_, S> {
     const VARYING: bool = true;
     #[inline(always)]
     fn set(&self, model: &Model, t: f64, drives: &mut Drives, tau: &mut Vec3) {
-        let mut h: SmallVec<[f64; 8]> = SmallVec::from_elem(0.0, drives.len());
-        self.0.h(t, &mut h);
+        // on the stack for up to 8 tendons: this runs at every stage of every step
+        let n = drives.len();
+        let mut stack = [0.0; 8];
+        let mut heap = Vec::new();
+        let h: &mut [f64] = if n <= stack.len() {
+            &mut stack[..n]
+        } else {
+            heap.resize(n, 0.0);
+            &mut heap
+        };
+        self.0.h(t, h);
         let p = &model.params;
-        for (d, hn) in drives.iter_mut().zip(&h) {
+        for (d, hn) in drives.iter_mut().zip(h.iter()) {
             d.h = *hn;
             d.k = stiffness(p.ea, p.l_route, d.l0, *hn);
         }
