@@ -1,0 +1,50 @@
+//! One function per subcommand, and [`run`], which picks it.
+
+mod analysis;
+mod geometry;
+mod simulate;
+
+use crate::args::{load_layout, Cli, Command, LayoutAction};
+use crate::output::CliResult;
+
+/// Runs the subcommand of `cli`.
+pub fn run(cli: Cli) -> CliResult {
+    let layout = load_layout(&cli.layout)?;
+    let json = cli.json;
+    match cli.command {
+        Command::Layout {
+            action: Some(LayoutAction::Optimize(args)),
+            plot,
+            save,
+        } => {
+            if plot.is_some() || save.is_some() {
+                return Err(
+                    "--plot/--save belong to `layout` alone; `layout optimize` writes --out".into(),
+                );
+            }
+            analysis::layout_optimize(&layout, &args, json)
+        }
+        Command::Layout {
+            action: None,
+            plot,
+            save,
+        } => geometry::layout(&layout, &plot, &save, json),
+        Command::Ik(pose) => geometry::ik(&layout, &pose, json),
+        Command::Closure {
+            pose,
+            t_min,
+            torque,
+        } => geometry::closure(&layout, &pose, t_min, &torque, json),
+        Command::Fk { h, torque } => geometry::fk(layout, &h, &torque, json),
+        Command::Simulate(args) => simulate::simulate(layout, &args, json),
+        Command::Bench { repeat, rtol, atol } => simulate::bench(layout, repeat, rtol, atol, json),
+        Command::Workspace(args) => analysis::workspace(&layout, &args, json),
+        Command::Sensitivity(args) => analysis::sensitivity(layout, &args, json),
+        #[cfg(feature = "zenoh")]
+        Command::Rig(args) => Ok(crate::services::rig::main(&args, layout)?),
+        #[cfg(feature = "zenoh")]
+        Command::Twin(args) => Ok(crate::services::twin::main(&args, json)?),
+        #[cfg(feature = "zenoh")]
+        Command::BenchZenoh(args) => Ok(crate::services::bench::main(&args)?),
+    }
+}
