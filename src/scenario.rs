@@ -1,12 +1,14 @@
 //! Scenarios: the paper's open-loop experiments driven through the model, sampled at a fixed
 //! communication step with the inputs held between samples (as an FMU importer does).
 
+use crate::dynamics::InputSignal;
 use crate::geometry::kinematics::{actuator_positions, rest_lengths};
 use crate::geometry::rotation::{quaternion_wxyz, rotation_from_angles};
 use crate::mechanics::stretch_for_tension;
 use crate::statics::{min_pretension, StaticsError};
 use crate::{Inputs, Model, State, StepError, Vec3};
 use std::io::Write;
+use std::ops::ControlFlow;
 
 /// The reference orientation of a scenario.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -97,6 +99,32 @@ pub enum ScenarioError {
     /// Duration or step not positive and finite.
     #[error("{0}")]
     Bad(String),
+    /// The caller's callback asked the run to stop.
+    #[error("at t = {time} s: the run was stopped by its caller")]
+    Cancelled {
+        /// Time reached (s).
+        time: f64,
+    },
+}
+
+/// The most steps a run may take (its samples are kept in memory).
+pub const MAX_STEPS: usize = 10_000_000;
+
+/// The number of steps of `duration` (s) in steps of `dt` (s), both finite and > 0, at least 1 and
+/// at most [`MAX_STEPS`].
+fn step_count(duration: f64, dt: f64) -> Result<usize, ScenarioError> {
+    if !(duration.is_finite() && duration > 0.0 && dt.is_finite() && dt > 0.0) {
+        return Err(ScenarioError::Bad(format!(
+            "duration ({duration} s) and dt ({dt} s) must be finite and > 0"
+        )));
+    }
+    let steps = (duration / dt).round();
+    if !(1.0..=MAX_STEPS as f64).contains(&steps) {
+        return Err(ScenarioError::Bad(format!(
+            "duration / dt = {duration} s / {dt} s must round to 1..={MAX_STEPS} steps"
+        )));
+    }
+    Ok(steps as usize)
 }
 
 /// The open-loop command for reference angles `theta` (rad): `h = h_kin(theta) + h_t` with
@@ -149,43 +177,150 @@ pub fn run(
     sc: &Scenario,
     mut progress: impl FnMut(f64),
 ) -> Result<Vec<Sample>, ScenarioError> {
-    if !(sc.duration.is_finite() && sc.duration > 0.0 && sc.dt.is_finite() && sc.dt > 0.0) {
-        return Err(ScenarioError::Bad(format!(
-            "duration ({} s) and dt ({} s) must be finite and > 0",
-            sc.duration, sc.dt
-        )));
+    run_until(model, sc, |f| {
+        progress(f);
+        ControlFlow::Continue(())
+    })
+}
+
+/// [`run`], with a progress callback that can stop the run (`ControlFlow::Break`: the run returns
+/// [`ScenarioError::Cancelled`]). It is called every 256 steps and at the end.
+pub fn run_until(
+    model: &Model,
+    sc: &Scenario,
+    keep_going: impl FnMut(f64) -> ControlFlow<()>,
+) -> Result<Vec<Sample>, ScenarioError> {
+    let steps = step_count(sc.duration, sc.dt)?;
+    let start = model.initial_state(sc.reference.theta(0.0), Vec3::zeros());
+    held_run(
+        model,
+        start,
+        sc.dt,
+        steps,
+        |_, t, inputs| {
+            let theta_ref = sc.reference.theta(t);
+            inputs.h = open_loop_command(model, theta_ref, sc.t_min)
+                .map_err(|source| ScenarioError::Statics { time: t, source })?;
+            Ok(theta_ref)
+        },
+        keep_going,
+    )
+}
+
+/// Runs `model` from `start` (time 0) under given inputs: `inputs[k]` is held over
+/// `[k dt, (k + 1) dt)`, and the last one is the input at the end (it gives the last sample's
+/// tensions). One sample per input, as [`run`] samples: a scenario's samples, fed back as inputs,
+/// give the same run. A run without a reference: `theta_ref` is NaN in every sample.
+pub fn run_inputs(
+    model: &Model,
+    start: State,
+    dt: f64,
+    inputs: &[Inputs],
+    keep_going: impl FnMut(f64) -> ControlFlow<()>,
+) -> Result<Vec<Sample>, ScenarioError> {
+    let steps = inputs.len().saturating_sub(1);
+    step_count(steps.max(1) as f64 * dt, dt)?;
+    if steps == 0 {
+        return Err(ScenarioError::Bad(
+            "a run needs at least 2 inputs (the first held over the first step, the last at its end)"
+                .into(),
+        ));
     }
-    let steps = (sc.duration / sc.dt).round() as usize;
-    let mut state: State = model.initial_state(sc.reference.theta(0.0), Vec3::zeros());
+    held_run(
+        model,
+        start,
+        dt,
+        steps,
+        |k, _, held| {
+            held.clone_from(&inputs[k]);
+            Ok([f64::NAN; 3])
+        },
+        keep_going,
+    )
+}
+
+/// The loop of [`run_until`] and [`run_inputs`]: at each `t_k = k dt`, `command(k, t_k, inputs)` sets the inputs held
+/// over the next step and returns the reference; the sample shows the state with those inputs.
+fn held_run(
+    model: &Model,
+    mut state: State,
+    dt: f64,
+    steps: usize,
+    mut command: impl FnMut(usize, f64, &mut Inputs) -> Result<[f64; 3], ScenarioError>,
+    mut keep_going: impl FnMut(f64) -> ControlFlow<()>,
+) -> Result<Vec<Sample>, ScenarioError> {
     let mut inputs = Inputs::zeros(model.n_tendons());
     let mut out = Vec::with_capacity(steps + 1);
     for k in 0..=steps {
-        let t = k as f64 * sc.dt;
-        let theta_ref = sc.reference.theta(t);
-        inputs.h = open_loop_command(model, theta_ref, sc.t_min)
-            .map_err(|source| ScenarioError::Statics { time: t, source })?;
-        let o = model.outputs(&state, &inputs);
-        out.push(Sample {
-            t,
-            theta_ref,
-            theta: o.theta,
-            omega: [o.omega.x, o.omega.y, o.omega.z],
-            q: quaternion_wxyz(&state.q),
-            tensions: o.tensions,
-            arc_lengths: o.arc_lengths,
-            h: inputs.h.clone(),
-        });
+        let t = k as f64 * dt;
+        let theta_ref = command(k, t, &mut inputs)?;
+        model
+            .check_inputs(&inputs)
+            .map_err(|source| ScenarioError::Step { time: t, source })?;
+        out.push(sample(model, &state, t, theta_ref, &inputs));
         if k == steps {
             break;
         }
         model
-            .step(&mut state, sc.dt, &inputs)
+            .step(&mut state, dt, &inputs)
             .map_err(|source| ScenarioError::Step { time: t, source })?;
-        if k % 256 == 0 {
-            progress(k as f64 / steps as f64);
+        if k % 256 == 0 && keep_going(k as f64 / steps as f64).is_break() {
+            return Err(ScenarioError::Cancelled { time: t + dt });
         }
     }
-    progress(1.0);
+    // the run is complete: the last report cannot stop it
+    let _ = keep_going(1.0);
+    Ok(out)
+}
+
+/// The sample of `state` at time `t` with `inputs` (and the reference `theta_ref`).
+fn sample(model: &Model, state: &State, t: f64, theta_ref: [f64; 3], inputs: &Inputs) -> Sample {
+    let o = model.outputs(state, inputs);
+    Sample {
+        t,
+        theta_ref,
+        theta: o.theta,
+        omega: [o.omega.x, o.omega.y, o.omega.z],
+        q: quaternion_wxyz(&state.q),
+        tensions: o.tensions,
+        arc_lengths: o.arc_lengths,
+        h: inputs.h.clone(),
+    }
+}
+
+/// A scenario under its smooth command ([`smooth_command`], the `tendon-joint bench` case): the
+/// integrator advances over each `sample` period (s) with the command evaluated at every stage
+/// ([`Model::advance`]); one sample at t = 0 and after each period, its `h` the command then.
+/// `keep_going` is called every 16 periods and at the end.
+pub fn run_smooth_until(
+    model: &Model,
+    sc: &Scenario,
+    sample_period: f64,
+    mut keep_going: impl FnMut(f64) -> ControlFlow<()>,
+) -> Result<Vec<Sample>, ScenarioError> {
+    step_count(sc.duration, sc.dt)?;
+    let periods = step_count(sc.duration, sample_period)?;
+    let command = smooth_command(model, sc)?;
+    let mut state = model.initial_state(sc.reference.theta(0.0), Vec3::zeros());
+    let mut inputs = Inputs::zeros(model.n_tendons());
+    let mut out = Vec::with_capacity(periods + 1);
+    for k in 0..=periods {
+        let t = k as f64 * sample_period;
+        command.h(t, &mut inputs.h);
+        out.push(sample(model, &state, t, sc.reference.theta(t), &inputs));
+        if k == periods {
+            break;
+        }
+        model
+            .advance(&mut state, sample_period, &command)
+            .map_err(|source| ScenarioError::Step { time: t, source })?;
+        if k % 16 == 0 && keep_going(k as f64 / periods as f64).is_break() {
+            return Err(ScenarioError::Cancelled {
+                time: t + sample_period,
+            });
+        }
+    }
+    let _ = keep_going(1.0);
     Ok(out)
 }
 
@@ -264,7 +399,8 @@ pub fn write_csv(w: &mut impl Write, samples: &[Sample]) -> std::io::Result<()> 
 /// The scenario's command as a smooth (C1) signal: cubic Hermite through the command sampled every
 /// `sc.dt`, which is the exact command to within about `dt^4 |h''''|` (far below 1e-12 m here).
 pub fn smooth_command(model: &Model, sc: &Scenario) -> Result<crate::HermiteInput, ScenarioError> {
-    let steps = (sc.duration / sc.dt).round() as usize;
+    // at least one step, so that the command has the two samples a HermiteInput needs
+    let steps = step_count(sc.duration, sc.dt)?;
     let samples = (0..=steps)
         .map(|k| {
             let t = k as f64 * sc.dt;

@@ -25,6 +25,9 @@ pub enum AnalysisError {
     /// A run of the scenario failed.
     #[error(transparent)]
     Scenario(#[from] ScenarioError),
+    /// The progress callback asked the analysis to stop ([`super::par::Stoppable`]).
+    #[error("the analysis was stopped by its caller")]
+    Cancelled,
     /// One of the above, in a named part of the analysis (`nominal run`, `tendon 2 origin
     /// displaced`, ...).
     #[error("{context}: {source}")]

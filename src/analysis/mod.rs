@@ -20,5 +20,5 @@ pub mod sensitivity;
 pub mod workspace;
 
 pub use error::AnalysisError;
-pub use par::{no_progress, Progress};
+pub use par::{no_progress, Progress, Report, Stoppable};
 pub use random::SplitMix64;

@@ -33,7 +33,7 @@
 
 use super::error::AnalysisError;
 use super::par::*;
-use super::par::{no_progress, Progress};
+use super::par::{no_progress, report, Progress};
 use super::random::SplitMix64;
 use super::workspace::WorkspaceGrid;
 use crate::geometry::kinematics::singularity_margin;
@@ -434,7 +434,7 @@ pub fn optimize(
             (sigma * 0.9).max(sig_lo)
         };
         history.push(best_eval.objective);
-        progress(1);
+        report(progress, 1)?;
     }
     Ok(OptimizeResult {
         best,

@@ -274,7 +274,7 @@ pub fn analyse(
     let cmds = commands(nominal, sc)?;
     let base =
         run(nominal, sc, &cmds).map_err(|e| AnalysisError::from(e).context("nominal run"))?;
-    progress(1);
+    super::par::report(progress, 1)?;
     let reference: Vec<nalgebra::UnitQuaternion<f64>> = (0..cmds.len())
         .map(|k| {
             crate::geometry::rotation::quaternion_from_angles(
@@ -309,7 +309,7 @@ pub fn analyse(
                     .map_err(|e| AnalysisError::from(e).context(context()))?;
                 let r = run(&plant, sc, &cmds)
                     .map_err(|e| AnalysisError::from(e).context(context()))?;
-                progress(1);
+                super::par::report(progress, 1)?;
                 Ok((angle_error(&r.q, &base.q).0, r))
             };
             let k = opts.directions;
@@ -471,4 +471,102 @@ pub fn error_along(
     let plant = with_layout(nominal.params(), l)?;
     let r = run(&plant, sc, &cmds)?;
     Ok(angle_error(&r.q, &base.q).0)
+}
+
+/// `layout` with every origin and every insertion moved by `error` (m) along a random tangent
+/// direction of its own (uniform in angle on the tangent plane, [`tangent_basis`]) and put back on
+/// the sphere. The angles are drawn in the order origin 1, insertion 1, origin 2, ... from a
+/// [`SplitMix64`](super::random::SplitMix64) seeded with `seed`: a seed gives the same layout on
+/// every machine.
+pub fn perturbed(layout: &Layout, error: f64, seed: u64) -> Result<Layout, crate::LayoutError> {
+    let mut rng = super::random::SplitMix64::new(seed);
+    let mut out = layout.clone();
+    for tendon in 0..layout.len() {
+        for which in [Point::Origin, Point::Insertion] {
+            let p = match which {
+                Point::Origin => out.origins()[tendon],
+                Point::Insertion => out.insertions()[tendon],
+            };
+            let (e1, e2) = tangent_basis(&p);
+            let psi = 2.0 * PI * rng.uniform();
+            out = displaced(
+                &out,
+                tendon,
+                which,
+                &(e1 * psi.cos() + e2 * psi.sin()),
+                error,
+            )?;
+        }
+    }
+    Ok(out)
+}
+
+/// One plant of a Monte Carlo over layout errors ([`MonteCarlo::sample`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct MonteCarloSample {
+    /// The seed of the perturbed layout ([`perturbed`]).
+    pub seed: u64,
+    /// Largest rotation angle between the perturbed and the nominal plant over the run (rad).
+    pub max_error_rad: f64,
+    /// RMS of that angle over the run (rad).
+    pub rms_error_rad: f64,
+    /// Smallest tension of any tendon over the run (N).
+    pub min_tension: f64,
+    /// Largest tension of any tendon over the run (N).
+    pub max_tension: f64,
+}
+
+/// A Monte Carlo over layout errors (section III's "about 1 mm"): plants whose every origin and
+/// insertion is off by `opts.error` in a random direction ([`perturbed`]), each driven by the
+/// nominal model's open-loop commands of `opts.scenario` and compared with the nominal plant. The
+/// commands and the nominal run are computed once, by [`MonteCarlo::new`]; each
+/// [`MonteCarlo::sample`] is one independent simulation, a pure function of its seed, so samples
+/// can be computed in any order, on any machine, with the same results.
+#[derive(Debug, Clone)]
+pub struct MonteCarlo {
+    nominal: Model,
+    opts: SensitivityOptions,
+    cmds: Vec<Vec<f64>>,
+    base: Run,
+}
+
+impl MonteCarlo {
+    /// Checks `opts` and runs the nominal plant.
+    pub fn new(nominal: &Model, opts: &SensitivityOptions) -> Result<MonteCarlo, AnalysisError> {
+        opts.validate(nominal.layout())?;
+        let cmds = commands(nominal, &opts.scenario)?;
+        let base = run(nominal, &opts.scenario, &cmds)
+            .map_err(|e| AnalysisError::from(e).context("nominal run"))?;
+        Ok(MonteCarlo {
+            nominal: nominal.clone(),
+            opts: *opts,
+            cmds,
+            base,
+        })
+    }
+
+    /// The options.
+    pub fn options(&self) -> &SensitivityOptions {
+        &self.opts
+    }
+
+    /// The plant of layout `perturbed(nominal layout, opts.error, seed)`, run and compared with the
+    /// nominal plant.
+    pub fn sample(&self, seed: u64) -> Result<MonteCarloSample, AnalysisError> {
+        let context = || format!("layout of seed {seed}");
+        let layout = perturbed(self.nominal.layout(), self.opts.error, seed)
+            .map_err(|e| AnalysisError::from(e).context(context()))?;
+        let plant = with_layout(self.nominal.params(), layout)
+            .map_err(|e| AnalysisError::from(e).context(context()))?;
+        let r = run(&plant, &self.opts.scenario, &self.cmds)
+            .map_err(|e| AnalysisError::from(e).context(context()))?;
+        let (max_error_rad, rms_error_rad) = angle_error(&r.q, &self.base.q);
+        Ok(MonteCarloSample {
+            seed,
+            max_error_rad,
+            rms_error_rad,
+            min_tension: r.min_tension.iter().copied().fold(f64::INFINITY, f64::min),
+            max_tension: r.max_tension.iter().copied().fold(0.0, f64::max),
+        })
+    }
 }

@@ -23,12 +23,13 @@
 //! `tau_g = (R c) x (m g)`).
 
 use super::error::AnalysisError;
-use super::par::Progress;
 use super::par::*;
+use super::par::{report, Progress};
 use crate::statics::{force_closure, min_pretension};
 use crate::{Layout, Vec3};
 use nalgebra::{Rotation3, Unit};
 use std::f64::consts::PI;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Tension limits and the load they must carry (wrench feasibility).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -220,10 +221,14 @@ impl WorkspaceGrid {
         let step = 2.0 * PI / n as f64;
         let half = (n / 2) as f64;
         let mut cells = vec![OUTSIDE; n * n * n];
+        let stopped = AtomicBool::new(false);
         cells
             .par_chunks_mut(n * n)
             .enumerate()
             .for_each(|(i, slab)| {
+                if stopped.load(Ordering::Relaxed) {
+                    return;
+                }
                 let x = (i as f64 - half) * step;
                 for j in 0..n {
                     let y = (j as f64 - half) * step;
@@ -242,8 +247,13 @@ impl WorkspaceGrid {
                         };
                     }
                 }
-                progress((n * n) as u64);
+                if report(progress, (n * n) as u64).is_err() {
+                    stopped.store(true, Ordering::Relaxed);
+                }
             });
+        if stopped.into_inner() {
+            return Err(AnalysisError::Cancelled);
+        }
         let mut grid = WorkspaceGrid {
             n,
             step,
@@ -542,7 +552,7 @@ pub fn tilt_maps(
             .collect();
         let rows: Vec<Vec<f64>> = (0..cells)
             .into_par_iter()
-            .map(|iy| {
+            .map(|iy| -> Result<Vec<f64>, AnalysisError> {
                 let y = -extent + (iy as f64 + 0.5) * d;
                 let row = (0..cells)
                     .map(|ix| {
@@ -561,10 +571,10 @@ pub fn tilt_maps(
                         ok as f64 / rolls.len() as f64
                     })
                     .collect();
-                progress(cells as u64);
-                row
+                report(progress, cells as u64)?;
+                Ok(row)
             })
-            .collect();
+            .collect::<Result<_, _>>()?;
         values.push(rows.into_iter().flatten().collect());
     }
     Ok(TiltMaps {
