@@ -1,0 +1,126 @@
+"""Benchmarks of the Python package against the library's own (prints JSON).
+
+* Force closure (eq. 8) over 1,000,000 poses called from Python, against the Rust criterion bench
+  `cargo bench --bench core -- "force closure"` (4096 precomputed rotations, one core): its rate is
+  read from criterion's estimates under $CARGO_TARGET_DIR/criterion when present. Measured on one
+  core (RAYON_NUM_THREADS=1, like the criterion bench) from quaternions (the library's orientation
+  state) and from angles, and on all cores from angles.
+* `simulate` of the paper's sine (theta1 = 20 deg sin(2 pi 0.5 t), 10 s, t_min = 5 N, rtol 1e-3,
+  atol 1e-5: the scenario of `tendon-joint bench`), the smooth command sampled every 10 ms and the
+  command held over 1 ms steps, against `tendon-joint bench --json` run here (its `wall_s` and
+  `held_1ms.wall_s`; it excludes computing the command, which `simulate` includes).
+
+Run: .venv/bin/python python/bench.py [--cli PATH] [--repeat 9]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+POSES = 1_000_000
+
+
+def best(f, repeat: int) -> float:
+    walls = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        f()
+        walls.append(time.perf_counter() - t0)
+    return min(walls)
+
+
+def median(f, repeat: int) -> float:
+    walls = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        f()
+        walls.append(time.perf_counter() - t0)
+    return float(np.median(walls))
+
+
+def closure_rates(repeat: int) -> dict:
+    """Poses per second of force_closure over 1M poses in this process."""
+    import tendon_joint as tj
+
+    layout = tj.Layout.prototype()
+    rng = np.random.default_rng(0)
+    theta = rng.uniform([-1.05, -1.05, -0.7], [1.05, 1.05, 0.7], size=(POSES, 3))
+    q = tj.quaternion_from_angles(theta)
+    tj.force_closure(layout, q=q)  # warm up (thread pool, pages)
+    return {
+        "from_q_per_s": POSES / best(lambda: tj.force_closure(layout, q=q), repeat),
+        "from_theta_per_s": POSES / best(lambda: tj.force_closure(layout, theta), repeat),
+    }
+
+
+def criterion_rate() -> float | None:
+    target = Path(os.environ.get("CARGO_TARGET_DIR", Path.home() / ".cache/tendon-joint/target"))
+    est = target / "criterion" / "force closure (eq. 8)" / "4096 poses, one core" / "new" / "estimates.json"
+    if not est.is_file():
+        return None
+    ns = json.loads(est.read_text())["mean"]["point_estimate"]
+    return 4096 / (ns * 1e-9)
+
+
+def simulate_walls(repeat: int) -> dict:
+    import tendon_joint as tj
+
+    model = tj.Model(tj.Params(rtol=1e-3, atol=1e-5))
+    smooth = lambda: tj.simulate(model, "sine", duration=10.0, t_min=5.0, smooth=True, sample=0.01)
+    held = lambda: tj.simulate(model, "sine", duration=10.0, t_min=5.0)
+    smooth()
+    return {"smooth_wall_s": median(smooth, repeat), "held_1ms_wall_s": median(held, repeat)}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeat", type=int, default=9)
+    ap.add_argument("--cli", default=None, help="tendon-joint binary (default: $CARGO_TARGET_DIR/release)")
+    ap.add_argument("--child", choices=["closure"], help=argparse.SUPPRESS)
+    a = ap.parse_args()
+    if a.child == "closure":
+        print(json.dumps(closure_rates(a.repeat)))
+        return
+    one = subprocess.run(
+        [sys.executable, __file__, "--child", "closure", "--repeat", str(a.repeat)],
+        env={**os.environ, "RAYON_NUM_THREADS": "1"}, check=True, capture_output=True, text=True,
+    )
+    one_core = json.loads(one.stdout)
+    all_cores = closure_rates(a.repeat)
+    crit = criterion_rate()
+    out: dict = {
+        "force_closure": {
+            "poses": POSES,
+            "one_core": one_core,
+            "all_cores": all_cores,
+            "criterion_one_core_per_s": crit,
+        }
+    }
+    if crit:
+        out["force_closure"]["ratio_one_core_from_q"] = one_core["from_q_per_s"] / crit
+        out["force_closure"]["ratio_one_core_from_theta"] = one_core["from_theta_per_s"] / crit
+        out["force_closure"]["ratio_all_cores_from_theta"] = all_cores["from_theta_per_s"] / crit
+    sim = simulate_walls(a.repeat)
+    out["simulate"] = sim
+    target = Path(os.environ.get("CARGO_TARGET_DIR", Path.home() / ".cache/tendon-joint/target"))
+    cli = Path(a.cli) if a.cli else target / "release" / "tendon-joint"
+    if cli.is_file():
+        b = json.loads(subprocess.run([str(cli), "bench", "--json", "--repeat", str(a.repeat)],
+                                      check=True, capture_output=True, text=True).stdout)
+        sim["cli_bench_wall_s"] = b["wall_s"]
+        sim["cli_bench_held_1ms_wall_s"] = b["held_1ms"]["wall_s"]
+        sim["ratio_smooth"] = sim["smooth_wall_s"] / b["wall_s"]
+        sim["ratio_held_1ms"] = sim["held_1ms_wall_s"] / b["held_1ms"]["wall_s"]
+    print(json.dumps(out, indent=2))
+
+
+if __name__ == "__main__":
+    main()
