@@ -10,7 +10,11 @@
   command held over 1 ms steps, against `tendon-joint bench --json` run here (its `wall_s` and
   `held_1ms.wall_s`; it excludes computing the command, which `simulate` includes).
 
-Run: .venv/bin/python python/bench.py [--cli PATH] [--repeat 9]
+* `--dask N`: the layout-error Monte Carlo of tendon_joint.sweep over N seeds (1 mm, 2 s runs) on
+  a LocalCluster of 1 and then 2 single-threaded worker processes on loopback: wall times and the
+  speed-up of 2 workers over 1 (cluster start-up excluded, the nominal run's broadcast included).
+
+Run: .venv/bin/python python/bench.py [--cli PATH] [--repeat 9] [--dask 200]
 """
 
 from __future__ import annotations
@@ -80,10 +84,36 @@ def simulate_walls(repeat: int) -> dict:
     return {"smooth_wall_s": median(smooth, repeat), "held_1ms_wall_s": median(held, repeat)}
 
 
+def dask_speedup(seeds: int) -> dict:
+    """Wall time of the sweep on 1 and on 2 worker processes, each the median of 3."""
+    from distributed import Client
+
+    import tendon_joint as tj
+    from tendon_joint.sweep import local_cluster, monte_carlo
+
+    mc = tj.SensitivityMonteCarlo(tj.Model.prototype(), 1e-3, duration=2.0)
+    out: dict = {"seeds": seeds, "duration_s": 2.0, "error_m": 1e-3}
+    results = {}
+    for n in (1, 2):
+        with local_cluster(n_workers=n) as cluster, Client(cluster) as client:
+            client.wait_for_workers(n, timeout=60)
+            monte_carlo(client, mc, range(2 * n))  # warm the workers (import, first run)
+            walls = []
+            for _ in range(3):
+                t0 = time.perf_counter()
+                results[n] = monte_carlo(client, mc, range(seeds), batch=10)
+                walls.append(time.perf_counter() - t0)
+        out[f"workers_{n}_wall_s"] = float(np.median(walls))
+    out["speedup_2_over_1"] = out["workers_1_wall_s"] / out["workers_2_wall_s"]
+    out["bit_identical"] = all(results[1][k].tobytes() == results[2][k].tobytes() for k in results[1])
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=9)
     ap.add_argument("--cli", default=None, help="tendon-joint binary (default: $CARGO_TARGET_DIR/release)")
+    ap.add_argument("--dask", type=int, default=0, metavar="N", help="also time the Dask sweep over N seeds")
     ap.add_argument("--child", choices=["closure"], help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.child == "closure":
@@ -119,6 +149,8 @@ def main() -> None:
         sim["cli_bench_held_1ms_wall_s"] = b["held_1ms"]["wall_s"]
         sim["ratio_smooth"] = sim["smooth_wall_s"] / b["wall_s"]
         sim["ratio_held_1ms"] = sim["held_1ms_wall_s"] / b["held_1ms"]["wall_s"]
+    if a.dask:
+        out["dask"] = dask_speedup(a.dask)
     print(json.dumps(out, indent=2))
 
 

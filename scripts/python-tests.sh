@@ -1,10 +1,14 @@
 #!/usr/bin/env bash
 # The Python acceptance tests of the FMUs:
 #   1. a venv in .venv (created if missing) with the pinned packages of tests/python/requirements.txt
-#      (fmpy 0.3.32, numpy, pytest);
+#      (fmpy 0.3.32, numpy, pytest) and requirements-bindings.txt (dask, nbclient, matplotlib);
 #   2. `cargo xtask dist`, which rebuilds dist/2.0/TendonJoint.fmu and dist/3.0/TendonJoint.fmu when
 #      the sources changed (a no-op build otherwise);
-#   3. pytest tests/python (extra arguments are passed on, e.g. -k rollback).
+#   3. the package tendon_joint from ./python (pip, maturin) and the tendon-joint binary, which
+#      tests/python/test_bindings.py compares with;
+#   4. pytest tests/python (extra arguments are passed on, e.g. -k rollback): the FMU tests, the
+#      package's tests, its Dask sweep on a loopback LocalCluster, and the tour notebook
+#      (examples/python/tour.ipynb, executed by nbclient).
 # Exits non-zero when any step or test fails.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -17,8 +21,16 @@ PYTHON=${PYTHON:-python3}
 if [ ! -x .venv/bin/python ]; then
     "$PYTHON" -m venv .venv
 fi
-.venv/bin/python -m pip install --quiet --disable-pip-version-check -r tests/python/requirements.txt
+.venv/bin/python -m pip install --quiet --disable-pip-version-check -r tests/python/requirements.txt \
+    -r tests/python/requirements-bindings.txt
 
 cargo xtask dist
+
+# The package tendon_joint (python/): pip builds it with maturin (from PyPI, through pip's build
+# isolation) in $CARGO_TARGET_DIR, so the library is not compiled again; test.sh's clippy wrapper,
+# when set, lints the bindings in the same build. The CLI is what test_bindings.py compares with.
+export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/tendon-joint/target}"
+.venv/bin/python -m pip install --quiet --disable-pip-version-check ./python
+cargo build --release --quiet -p tendon_joint_cli --bin tendon-joint
 
 exec .venv/bin/python -m pytest tests/python "$@"

@@ -28,6 +28,6 @@ cargo test --release --workspace --all-targets --no-run
 echo "== cargo test --release --workspace"
 cargo test --release --workspace
 if [ -f scripts/python-tests.sh ]; then
-  echo "== python tests (fmpy)"
+  echo "== python tests (fmpy; the tendon_joint package, its Dask sweep and the tour notebook)"
   bash scripts/python-tests.sh
 fi

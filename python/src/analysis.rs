@@ -277,6 +277,8 @@ fn optimize_options(
 }
 
 /// One evaluation of the layout search's objective (the unit of a grid of designs).
+// each argument is one of the Python function's keyword arguments
+#[allow(clippy::too_many_arguments)]
 #[pyfunction]
 #[pyo3(signature = (layout, *, grid=41, min_singularity_margin=0.25, max_tension_ratio=3.0,
     max_tilt=PI / 2.0, workspace_singularity_margin=0.1, workspace_closure_margin=0.05))]
