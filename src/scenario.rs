@@ -296,11 +296,32 @@ pub fn run_smooth_until(
     model: &Model,
     sc: &Scenario,
     sample_period: f64,
-    mut keep_going: impl FnMut(f64) -> ControlFlow<()>,
+    keep_going: impl FnMut(f64) -> ControlFlow<()>,
 ) -> Result<Vec<Sample>, ScenarioError> {
     step_count(sc.duration, sc.dt)?;
-    let periods = step_count(sc.duration, sample_period)?;
+    step_count(sc.duration, sample_period)?;
     let command = smooth_command(model, sc)?;
+    run_smooth_command_until(model, sc, &command, sample_period, keep_going)
+}
+
+/// [`run_smooth_until`] under a command computed before ([`smooth_command`] of `sc`, for this
+/// model or another with as many tendons): one command serves many runs, as in
+/// `tendon-joint bench`, which times this part alone.
+pub fn run_smooth_command_until(
+    model: &Model,
+    sc: &Scenario,
+    command: &crate::HermiteInput,
+    sample_period: f64,
+    mut keep_going: impl FnMut(f64) -> ControlFlow<()>,
+) -> Result<Vec<Sample>, ScenarioError> {
+    let periods = step_count(sc.duration, sample_period)?;
+    if command.width() != model.n_tendons() {
+        return Err(ScenarioError::Bad(format!(
+            "the command drives {} actuators; the model has {} tendons",
+            command.width(),
+            model.n_tendons()
+        )));
+    }
     let mut state = model.initial_state(sc.reference.theta(0.0), Vec3::zeros());
     let mut inputs = Inputs::zeros(model.n_tendons());
     let mut out = Vec::with_capacity(periods + 1);
@@ -312,7 +333,7 @@ pub fn run_smooth_until(
             break;
         }
         model
-            .advance(&mut state, sample_period, &command)
+            .advance(&mut state, sample_period, command)
             .map_err(|source| ScenarioError::Step { time: t, source })?;
         if k % 16 == 0 && keep_going(k as f64 / periods as f64).is_break() {
             return Err(ScenarioError::Cancelled {

@@ -9,11 +9,12 @@ use numpy::{AllowTypeChange, IntoPyArray, PyArrayDyn, PyArrayLikeDyn};
 use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 use rayon::prelude::*;
+use std::borrow::Cow;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::Duration;
-use tj::geometry::rotation::rotation_from_angles;
-use tj::Vec3;
+use tj::geometry::rotation::{angles_from_quaternion, angles_from_rotation, rotation_from_angles};
+use tj::{Mat3, Vec3};
 
 /// Any array-like of floats (a list, a tuple, a numpy array of any float or int type).
 pub type Floats<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
@@ -28,16 +29,23 @@ pub fn finite(name: &str, v: f64) -> PyResult<f64> {
 }
 
 /// The values of `a` (any shape), each finite, with its shape; a value that is not finite is named
-/// with its index, `theta[3, 1] = nan`.
-pub fn values(name: &str, a: &Floats<'_>) -> PyResult<(Vec<f64>, Vec<usize>)> {
-    let view = a.as_array();
-    let shape = view.shape().to_vec();
-    // contiguous (the usual case): one copy; otherwise element by element
-    let data: Vec<f64> = match view.as_slice() {
-        Some(s) => s.to_vec(),
-        None => view.iter().copied().collect(),
+/// with its index, `theta[3, 1] = nan`. A contiguous array (the usual case) is read in place.
+pub fn values_in<'a>(name: &str, a: &'a Floats<'_>) -> PyResult<(Cow<'a, [f64]>, Vec<usize>)> {
+    let shape = a.as_array().shape().to_vec();
+    let data = match a.as_slice() {
+        Ok(s) => Cow::Borrowed(s),
+        Err(_) => Cow::Owned(a.as_array().iter().copied().collect()),
     };
-    if let Some(i) = data.iter().position(|v| !v.is_finite()) {
+    // blocks without a branch a value (vectorised), then the position of the first bad value
+    let all_finite = data
+        .chunks(64)
+        .all(|c| c.iter().fold(true, |ok, v| ok & v.is_finite()));
+    let first_bad = if all_finite {
+        None
+    } else {
+        data.iter().position(|v| !v.is_finite())
+    };
+    if let Some(i) = first_bad {
         let mut idx = Vec::with_capacity(shape.len());
         let mut rest = i;
         for d in shape.iter().rev() {
@@ -53,6 +61,11 @@ pub fn values(name: &str, a: &Floats<'_>) -> PyResult<(Vec<f64>, Vec<usize>)> {
         )));
     }
     Ok((data, shape))
+}
+
+/// [`values_in`], copied out.
+pub fn values(name: &str, a: &Floats<'_>) -> PyResult<(Vec<f64>, Vec<usize>)> {
+    values_in(name, a).map(|(v, shape)| (v.into_owned(), shape))
 }
 
 /// A vector of `len` finite values (`len = None`: any length).
@@ -81,7 +94,16 @@ pub fn array3(name: &str, a: &Floats<'_>) -> PyResult<[f64; 3]> {
 
 /// Rows of `cols` finite values: a `(cols,)` array is one row (`one = true`), `(M, cols)` is M.
 pub fn rows(name: &str, a: &Floats<'_>, cols: usize) -> PyResult<(Vec<f64>, usize, bool)> {
-    let (v, shape) = values(name, a)?;
+    rows_in(name, a, cols).map(|(v, m, one)| (v.into_owned(), m, one))
+}
+
+/// [`rows`], read in place when contiguous.
+fn rows_in<'a>(
+    name: &str,
+    a: &'a Floats<'_>,
+    cols: usize,
+) -> PyResult<(Cow<'a, [f64]>, usize, bool)> {
+    let (v, shape) = values_in(name, a)?;
     match shape.as_slice() {
         [c] if *c == cols => Ok((v, 1, true)),
         [m, c] if *c == cols => Ok((v, *m, false)),
@@ -91,76 +113,125 @@ pub fn rows(name: &str, a: &Floats<'_>, cols: usize) -> PyResult<(Vec<f64>, usiz
     }
 }
 
-/// Poses, given as angles `theta` (rad, `(3,)` or `(M, 3)`) or as unit quaternions `q`
-/// (`[w, x, y, z]`, `(4,)` or `(M, 4)`, normalised here); exactly one of the two.
-pub struct Poses {
+/// Poses, given as angles `theta` (rad, `(3,)` or `(M, 3)`), as unit quaternions `q`
+/// (`[w, x, y, z]`, `(4,)` or `(M, 4)`, normalised here) or as rotation matrices `rotation`
+/// (`(3, 3)` or `(M, 3, 3)`, M to F, orthonormal with det +1 to [`ROTATION_TOLERANCE`]); exactly
+/// one of the three. A contiguous float64 array is read in place, each pose converted when it is
+/// used, so a vectorised call makes no copy of its input.
+pub struct Poses<'a> {
+    data: Cow<'a, [f64]>,
     given: Given,
+    len: usize,
     /// A single pose (outputs lose their first axis).
     pub one: bool,
 }
 
+#[derive(Clone, Copy, PartialEq)]
 enum Given {
-    Angles(Vec<[f64; 3]>),
-    Quaternions(Vec<UnitQuaternion<f64>>),
+    Angles,
+    Quaternions,
+    Rotations,
 }
 
-impl Poses {
-    /// Reads `theta` or `q`.
-    pub fn read(theta: Option<&Floats<'_>>, q: Option<&Floats<'_>>) -> PyResult<Poses> {
-        match (theta, q) {
-            (Some(t), None) => {
-                let (v, _, one) = rows("theta", t, 3)?;
-                let theta = v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
-                Ok(Poses {
-                    given: Given::Angles(theta),
-                    one,
-                })
+/// How far from orthonormal a given rotation matrix may be: max |R^T R - I|.
+pub const ROTATION_TOLERANCE: f64 = 1e-9;
+
+impl<'a> Poses<'a> {
+    /// Reads `theta`, `q` or `rotation`.
+    pub fn read(
+        theta: Option<&'a Floats<'_>>,
+        q: Option<&'a Floats<'_>>,
+        rotation: Option<&'a Floats<'_>>,
+    ) -> PyResult<Poses<'a>> {
+        let (data, len, one, given) = match (theta, q, rotation) {
+            (Some(t), None, None) => {
+                let (data, len, one) = rows_in("theta", t, 3)?;
+                (data, len, one, Given::Angles)
             }
-            (None, Some(q)) => {
-                let (v, _, one) = rows("q", q, 4)?;
-                let mut qs = Vec::with_capacity(v.len() / 4);
-                for (i, c) in v.chunks_exact(4).enumerate() {
-                    let raw = Quaternion::new(c[0], c[1], c[2], c[3]);
-                    let n = raw.norm();
-                    if n == 0.0 {
-                        return Err(bad(format!("q[{i}] has zero norm: not an orientation")));
-                    }
-                    qs.push(UnitQuaternion::new_unchecked(raw / n));
+            (None, Some(q), None) => {
+                let (data, len, one) = rows_in("q", q, 4)?;
+                if let Some(i) = data
+                    .chunks_exact(4)
+                    .position(|c| raw_quaternion(c).norm() == 0.0)
+                {
+                    return Err(bad(format!("q[{i}] has zero norm: not an orientation")));
                 }
-                Ok(Poses {
-                    given: Given::Quaternions(qs),
-                    one,
-                })
+                (data, len, one, Given::Quaternions)
             }
-            _ => Err(bad(
-                "give the poses as theta (rad) or as q ([w, x, y, z]), one of the two",
-            )),
-        }
+            (None, None, Some(r)) => {
+                let (data, shape) = values_in("rotation", r)?;
+                let (len, one) = match shape.as_slice() {
+                    [3, 3] => (1, true),
+                    [m, 3, 3] => (*m, false),
+                    _ => {
+                        return Err(bad(format!(
+                            "rotation must have shape (3, 3) or (M, 3, 3); got {shape:?}"
+                        )))
+                    }
+                };
+                if let Some(i) = data.chunks_exact(9).position(|c| !is_rotation(c)) {
+                    let m = Mat3::from_row_slice(&data[9 * i..9 * i + 9]);
+                    let off = (m * m.transpose() - Mat3::identity()).abs().max();
+                    return Err(bad(format!(
+                        "rotation[{i}] is not a rotation matrix: max |R R^T - I| = {off:.3e} \
+                         (at most {ROTATION_TOLERANCE:e}), det R = {:.6}",
+                        m.determinant()
+                    )));
+                }
+                (data, len, one, Given::Rotations)
+            }
+            _ => {
+                return Err(bad(
+                    "give the poses as theta (rad), as q ([w, x, y, z]) or as rotation (3 x 3, M to F), one of the three",
+                ))
+            }
+        };
+        Ok(Poses {
+            data,
+            given,
+            len,
+            one,
+        })
+    }
+
+    /// The unit quaternion of pose `i` of `q`.
+    #[inline]
+    fn quaternion(&self, i: usize) -> UnitQuaternion<f64> {
+        let raw = raw_quaternion(&self.data[4 * i..4 * i + 4]);
+        UnitQuaternion::new_unchecked(raw / raw.norm())
+    }
+
+    /// The angles of pose `i` of `theta`.
+    #[inline]
+    fn theta(&self, i: usize) -> [f64; 3] {
+        let c = &self.data[3 * i..3 * i + 3];
+        [c[0], c[1], c[2]]
     }
 
     /// The rotation `R` (M to F) of pose `i`.
     #[inline]
     pub fn rotation(&self, i: usize) -> Rotation3<f64> {
-        match &self.given {
-            Given::Angles(t) => rotation_from_angles(t[i]),
-            Given::Quaternions(q) => q[i].to_rotation_matrix(),
+        match self.given {
+            Given::Angles => rotation_from_angles(self.theta(i)),
+            Given::Quaternions => self.quaternion(i).to_rotation_matrix(),
+            Given::Rotations => {
+                Rotation3::from_matrix_unchecked(Mat3::from_row_slice(&self.data[9 * i..9 * i + 9]))
+            }
         }
     }
 
     /// The angles `[theta1, theta2, theta3]` (rad) of pose `i`.
     pub fn angles(&self, i: usize) -> [f64; 3] {
-        match &self.given {
-            Given::Angles(t) => t[i],
-            Given::Quaternions(q) => tj::geometry::rotation::angles_from_quaternion(&q[i]),
+        match self.given {
+            Given::Angles => self.theta(i),
+            Given::Quaternions => angles_from_quaternion(&self.quaternion(i)),
+            Given::Rotations => angles_from_rotation(&self.rotation(i)),
         }
     }
 
     /// Number of poses.
     pub fn len(&self) -> usize {
-        match &self.given {
-            Given::Angles(t) => t.len(),
-            Given::Quaternions(q) => q.len(),
-        }
+        self.len
     }
 
     /// The output shape for per-pose values of shape `inner`.
@@ -169,6 +240,29 @@ impl Poses {
         s.extend_from_slice(inner);
         s
     }
+}
+
+/// Whether the row-major 3 x 3 `c` is orthonormal to [`ROTATION_TOLERANCE`] with det +1: its rows
+/// unit and orthogonal (R R^T = I), and r0 . (r1 x r2) > 0. Written out, without a branch until the
+/// end, because a vectorised call checks every pose.
+#[inline]
+fn is_rotation(c: &[f64]) -> bool {
+    let r = |k: usize| Vec3::new(c[3 * k], c[3 * k + 1], c[3 * k + 2]);
+    let (a, b, d) = (r(0), r(1), r(2));
+    let off = (a.dot(&a) - 1.0)
+        .abs()
+        .max((b.dot(&b) - 1.0).abs())
+        .max((d.dot(&d) - 1.0).abs())
+        .max(a.dot(&b).abs())
+        .max(a.dot(&d).abs())
+        .max(b.dot(&d).abs());
+    off <= ROTATION_TOLERANCE && a.dot(&b.cross(&d)) > 0.0
+}
+
+/// `[w, x, y, z]` as a quaternion.
+#[inline]
+fn raw_quaternion(c: &[f64]) -> Quaternion<f64> {
+    Quaternion::new(c[0], c[1], c[2], c[3])
 }
 
 /// A float array of `shape` from row-major `data`.
@@ -242,13 +336,16 @@ pub const CHUNK: usize = 1 << 15;
 /// thread, larger ones through [`interruptible`].
 pub fn map_poses<T: Send>(
     py: Python<'_>,
-    poses: &Poses,
+    poses: &Poses<'_>,
     f: impl Fn(usize, &Rotation3<f64>) -> T + Sync + Send,
 ) -> PyResult<Vec<T>> {
     let m = poses.len();
     if m <= 1024 {
         return Ok((0..m).map(|i| f(i, &poses.rotation(i))).collect());
     }
+    // one core (RAYON_NUM_THREADS=1): the chunks in order on the worker thread, without handing
+    // each one to the pool and waking a thread for it
+    let serial = rayon::current_num_threads() == 1;
     let all = interruptible(py, |stop| {
         let mut out = Vec::with_capacity(m);
         for start in (0..m).step_by(CHUNK) {
@@ -256,11 +353,12 @@ pub fn map_poses<T: Send>(
                 return None;
             }
             let end = (start + CHUNK).min(m);
-            out.par_extend(
-                (start..end)
-                    .into_par_iter()
-                    .map(|i| f(i, &poses.rotation(i))),
-            );
+            let pose = |i| f(i, &poses.rotation(i));
+            if serial {
+                out.extend((start..end).map(pose));
+            } else {
+                out.par_extend((start..end).into_par_iter().map(pose));
+            }
         }
         Some(out)
     })?;

@@ -20,7 +20,7 @@ type Array<'py> = Bound<'py, PyArrayDyn<f64>>;
 /// Per-pose vectors of length `n`, flattened.
 fn per_pose<'py>(
     py: Python<'py>,
-    poses: &Poses,
+    poses: &Poses<'_>,
     n: usize,
     f: impl Fn(usize, &nalgebra::Rotation3<f64>) -> Vec<f64> + Sync + Send,
 ) -> PyResult<Array<'py>> {
@@ -37,14 +37,15 @@ fn rows3(m: &Matrix3xX<f64>) -> Vec<f64> {
 
 /// Arc lengths `L_n = r phi_n` (m), eq. 1: `(N,)` or `(M, N)`.
 #[pyfunction]
-#[pyo3(signature = (layout, theta=None, *, q=None))]
+#[pyo3(signature = (layout, theta=None, *, q=None, rotation=None))]
 pub fn arc_lengths<'py>(
     py: Python<'py>,
     layout: &PyLayout,
     theta: Option<Floats<'py>>,
     q: Option<Floats<'py>>,
+    rotation: Option<Floats<'py>>,
 ) -> PyResult<Array<'py>> {
-    let poses = Poses::read(theta.as_ref(), q.as_ref())?;
+    let poses = Poses::read(theta.as_ref(), q.as_ref(), rotation.as_ref())?;
     let l = &layout.inner;
     per_pose(py, &poses, l.len(), |_, r| ik_l(l, r))
 }
@@ -52,28 +53,30 @@ pub fn arc_lengths<'py>(
 /// Actuator positions `h_n = L0_n - L_n(R)` (m), eq. 2 (inverse kinematics of inextensible
 /// tendons): `(N,)` or `(M, N)`.
 #[pyfunction]
-#[pyo3(signature = (layout, theta=None, *, q=None))]
+#[pyo3(signature = (layout, theta=None, *, q=None, rotation=None))]
 pub fn actuator_positions<'py>(
     py: Python<'py>,
     layout: &PyLayout,
     theta: Option<Floats<'py>>,
     q: Option<Floats<'py>>,
+    rotation: Option<Floats<'py>>,
 ) -> PyResult<Array<'py>> {
-    let poses = Poses::read(theta.as_ref(), q.as_ref())?;
+    let poses = Poses::read(theta.as_ref(), q.as_ref(), rotation.as_ref())?;
     let l = &layout.inner;
     per_pose(py, &poses, l.len(), |_, r| ik_h(l, r))
 }
 
 /// Moment arms `A(R) = [r u_1 ... r u_N]` (m, in F), eqs. 3, 6: `(3, N)` or `(M, 3, N)`.
 #[pyfunction]
-#[pyo3(signature = (layout, theta=None, *, q=None))]
+#[pyo3(signature = (layout, theta=None, *, q=None, rotation=None))]
 pub fn moment_arms<'py>(
     py: Python<'py>,
     layout: &PyLayout,
     theta: Option<Floats<'py>>,
     q: Option<Floats<'py>>,
+    rotation: Option<Floats<'py>>,
 ) -> PyResult<Array<'py>> {
-    let poses = Poses::read(theta.as_ref(), q.as_ref())?;
+    let poses = Poses::read(theta.as_ref(), q.as_ref(), rotation.as_ref())?;
     let l = &layout.inner;
     let v = map_poses(py, &poses, |_, r| rows3(&ik_a(l, r)))?;
     Ok(out(py, poses.shape(&[3, l.len()]), v.concat()))
@@ -82,14 +85,15 @@ pub fn moment_arms<'py>(
 /// The tendon Jacobian `P(theta) = dh/dtheta = E(theta)^T A` (m/rad), eq. 4: `(3, N)` or
 /// `(M, 3, N)`.
 #[pyfunction]
-#[pyo3(signature = (layout, theta=None, *, q=None))]
+#[pyo3(signature = (layout, theta=None, *, q=None, rotation=None))]
 pub fn tendon_jacobian<'py>(
     py: Python<'py>,
     layout: &PyLayout,
     theta: Option<Floats<'py>>,
     q: Option<Floats<'py>>,
+    rotation: Option<Floats<'py>>,
 ) -> PyResult<Array<'py>> {
-    let poses = Poses::read(theta.as_ref(), q.as_ref())?;
+    let poses = Poses::read(theta.as_ref(), q.as_ref(), rotation.as_ref())?;
     let l = &layout.inner;
     let v = map_poses(py, &poses, |i, _| rows3(&ik_p(l, poses.angles(i))))?;
     Ok(out(py, poses.shape(&[3, l.len()]), v.concat()))
@@ -97,14 +101,15 @@ pub fn tendon_jacobian<'py>(
 
 /// The singularity margin `min_n sin(phi_n)` (section II.B): `()` or `(M,)`.
 #[pyfunction]
-#[pyo3(signature = (layout, theta=None, *, q=None))]
+#[pyo3(signature = (layout, theta=None, *, q=None, rotation=None))]
 pub fn singularity_margin<'py>(
     py: Python<'py>,
     layout: &PyLayout,
     theta: Option<Floats<'py>>,
     q: Option<Floats<'py>>,
+    rotation: Option<Floats<'py>>,
 ) -> PyResult<Array<'py>> {
-    let poses = Poses::read(theta.as_ref(), q.as_ref())?;
+    let poses = Poses::read(theta.as_ref(), q.as_ref(), rotation.as_ref())?;
     let l = &layout.inner;
     let v = map_poses(py, &poses, |_, r| ik_sing(l, r))?;
     Ok(out(py, poses.shape(&[]), v))
@@ -113,14 +118,15 @@ pub fn singularity_margin<'py>(
 /// Everything `tendon-joint ik` prints, for one pose or M: theta, q, L, h, moment_arms, P,
 /// singularity_margin.
 #[pyfunction]
-#[pyo3(signature = (layout, theta=None, *, q=None))]
+#[pyo3(signature = (layout, theta=None, *, q=None, rotation=None))]
 pub fn inverse_kinematics<'py>(
     py: Python<'py>,
     layout: &PyLayout,
     theta: Option<Floats<'py>>,
     q: Option<Floats<'py>>,
+    rotation: Option<Floats<'py>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let poses = Poses::read(theta.as_ref(), q.as_ref())?;
+    let poses = Poses::read(theta.as_ref(), q.as_ref(), rotation.as_ref())?;
     let l = &layout.inner;
     let n = l.len();
     let rows = map_poses(py, &poses, |i, r| {
@@ -155,14 +161,15 @@ pub fn inverse_kinematics<'py>(
 
 /// Force closure (eq. 8): tensions `t > 0` with `A t = 0` exist, A of rank 3: `bool` or `(M,)`.
 #[pyfunction]
-#[pyo3(signature = (layout, theta=None, *, q=None))]
+#[pyo3(signature = (layout, theta=None, *, q=None, rotation=None))]
 pub fn force_closure<'py>(
     py: Python<'py>,
     layout: &PyLayout,
     theta: Option<Floats<'py>>,
     q: Option<Floats<'py>>,
+    rotation: Option<Floats<'py>>,
 ) -> PyResult<Bound<'py, PyArrayDyn<bool>>> {
-    let poses = Poses::read(theta.as_ref(), q.as_ref())?;
+    let poses = Poses::read(theta.as_ref(), q.as_ref(), rotation.as_ref())?;
     let l = &layout.inner;
     let v = map_poses(py, &poses, |_, r| statics::force_closure(l, r))?;
     Ok(out_bool(py, poses.shape(&[]), v))
@@ -170,14 +177,15 @@ pub fn force_closure<'py>(
 
 /// The force-closure margin (dimensionless, positive exactly with force closure): `()` or `(M,)`.
 #[pyfunction]
-#[pyo3(signature = (layout, theta=None, *, q=None))]
+#[pyo3(signature = (layout, theta=None, *, q=None, rotation=None))]
 pub fn closure_margin<'py>(
     py: Python<'py>,
     layout: &PyLayout,
     theta: Option<Floats<'py>>,
     q: Option<Floats<'py>>,
+    rotation: Option<Floats<'py>>,
 ) -> PyResult<Array<'py>> {
-    let poses = Poses::read(theta.as_ref(), q.as_ref())?;
+    let poses = Poses::read(theta.as_ref(), q.as_ref(), rotation.as_ref())?;
     let l = &layout.inner;
     let v = map_poses(py, &poses, |_, r| statics::closure_margin(l, r))?;
     Ok(out(py, poses.shape(&[]), v))
@@ -186,7 +194,7 @@ pub fn closure_margin<'py>(
 /// Minimum-pretension tensions (N), eqs. 9-10: `A t + load = 0`, `min t = t_min`: `(N,)` or
 /// `(M, N)`. A pose without force closure raises ValueError naming the pose.
 #[pyfunction]
-#[pyo3(signature = (layout, theta=None, t_min=0.0, load=None, *, q=None))]
+#[pyo3(signature = (layout, theta=None, t_min=0.0, load=None, *, q=None, rotation=None))]
 pub fn min_pretension<'py>(
     py: Python<'py>,
     layout: &PyLayout,
@@ -194,8 +202,9 @@ pub fn min_pretension<'py>(
     t_min: f64,
     load: Option<Floats<'py>>,
     q: Option<Floats<'py>>,
+    rotation: Option<Floats<'py>>,
 ) -> PyResult<Array<'py>> {
-    let poses = Poses::read(theta.as_ref(), q.as_ref())?;
+    let poses = Poses::read(theta.as_ref(), q.as_ref(), rotation.as_ref())?;
     let load = vec3("load", load.as_ref())?;
     finite("t_min", t_min)?;
     let l = &layout.inner;
@@ -209,15 +218,32 @@ pub fn min_pretension<'py>(
 /// Unit quaternions `[w, x, y, z]` (`w >= 0`) of angles `theta` (rad): `(4,)` or `(M, 4)`.
 #[pyfunction]
 pub fn quaternion_from_angles<'py>(py: Python<'py>, theta: Floats<'py>) -> PyResult<Array<'py>> {
-    let poses = Poses::read(Some(&theta), None)?;
+    let poses = Poses::read(Some(&theta), None, None)?;
     let v = map_poses(py, &poses, |i, _| quaternion_wxyz(&q_of(poses.angles(i))))?;
     Ok(out(py, poses.shape(&[4]), v.concat()))
+}
+
+/// Rotation matrices `R` (M to F, row-major) of angles `theta` (rad) or quaternions `q`: `(3, 3)` or
+/// `(M, 3, 3)`; what the `rotation=` argument of the pose functions takes.
+#[pyfunction]
+#[pyo3(signature = (theta=None, *, q=None))]
+pub fn rotation_matrix<'py>(
+    py: Python<'py>,
+    theta: Option<Floats<'py>>,
+    q: Option<Floats<'py>>,
+) -> PyResult<Array<'py>> {
+    let poses = Poses::read(theta.as_ref(), q.as_ref(), None)?;
+    let v = map_poses(py, &poses, |_, r| {
+        let m = r.matrix();
+        (0..9).map(|k| m[(k / 3, k % 3)]).collect::<Vec<f64>>()
+    })?;
+    Ok(out(py, poses.shape(&[3, 3]), v.concat()))
 }
 
 /// Angles `[theta1, theta2, theta3]` (rad) of quaternions `q` (`[w, x, y, z]`, normalised here).
 #[pyfunction]
 pub fn angles_from_quaternion<'py>(py: Python<'py>, q: Floats<'py>) -> PyResult<Array<'py>> {
-    let poses = Poses::read(None, Some(&q))?;
+    let poses = Poses::read(None, Some(&q), None)?;
     let v = map_poses(py, &poses, |i, _| poses.angles(i))?;
     Ok(out(py, poses.shape(&[3]), v.concat()))
 }

@@ -20,6 +20,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<model::PyParams>()?;
     m.add_class::<model::PyModel>()?;
     m.add_class::<model::PySimulator>()?;
+    m.add_class::<model::PySmoothCommand>()?;
     m.add_function(wrap_pyfunction!(model::simulate, m)?)?;
     for f in [
         wrap_pyfunction!(kinematics::arc_lengths, m)?,
@@ -32,6 +33,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
         wrap_pyfunction!(kinematics::closure_margin, m)?,
         wrap_pyfunction!(kinematics::min_pretension, m)?,
         wrap_pyfunction!(kinematics::quaternion_from_angles, m)?,
+        wrap_pyfunction!(kinematics::rotation_matrix, m)?,
         wrap_pyfunction!(kinematics::angles_from_quaternion, m)?,
     ] {
         m.add_function(f)?;

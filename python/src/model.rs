@@ -360,7 +360,7 @@ impl PyModel {
         theta: Floats<'py>,
         t_min: f64,
     ) -> PyResult<Array<'py>> {
-        let poses = Poses::read(Some(&theta), None)?;
+        let poses = Poses::read(Some(&theta), None, None)?;
         finite("t_min", t_min)?;
         let m = &self.inner;
         let v = map_poses(py, &poses, |i, _| {
@@ -575,6 +575,52 @@ fn until(stop: &AtomicBool) -> impl FnMut(f64) -> ControlFlow<()> + '_ {
     }
 }
 
+/// A built-in scenario from the arguments of [`simulate`] and [`PySmoothCommand`].
+#[allow(clippy::too_many_arguments)]
+fn scenario_of(
+    scenario: Option<&str>,
+    axis: usize,
+    amplitude: f64,
+    frequency: f64,
+    theta: Option<&Floats<'_>>,
+    duration: f64,
+    dt: f64,
+    t_min: f64,
+) -> PyResult<Scenario> {
+    let reference = match scenario {
+        Some("sine") => {
+            if !(1..=3).contains(&axis) {
+                return Err(bad(format!(
+                    "axis = {axis}: must be 1, 2 or 3 (theta1..theta3)"
+                )));
+            }
+            Reference::Sine {
+                axis: axis - 1,
+                amplitude: finite("amplitude", amplitude)?,
+                frequency: finite("frequency", frequency)?,
+            }
+        }
+        Some("step") => Reference::Step {
+            theta: array3(
+                "theta",
+                theta.ok_or_else(|| bad("scenario \"step\" needs theta (rad, 3 values)"))?,
+            )?,
+        },
+        Some(other) => {
+            return Err(bad(format!(
+                "scenario = {other:?}: must be \"sine\" or \"step\" (or give h)"
+            )))
+        }
+        None => return Err(bad("give a scenario (\"sine\", \"step\") or h")),
+    };
+    Ok(Scenario {
+        reference,
+        duration,
+        dt,
+        t_min: finite("t_min", t_min)?,
+    })
+}
+
 /// Runs a built-in scenario or an arbitrary `h(t)` (see the stub for every argument).
 #[pyfunction]
 #[pyo3(signature = (model, scenario="sine", *, h=None, tau_ext=None, axis=1,
@@ -648,40 +694,16 @@ pub fn simulate<'py>(
             "tau_ext, theta0 and omega0 go with h: a scenario starts from rest at its reference",
         ));
     }
-    let reference = match scenario {
-        Some("sine") => {
-            if !(1..=3).contains(&axis) {
-                return Err(bad(format!(
-                    "axis = {axis}: must be 1, 2 or 3 (theta1..theta3)"
-                )));
-            }
-            Reference::Sine {
-                axis: axis - 1,
-                amplitude: finite("amplitude", amplitude)?,
-                frequency: finite("frequency", frequency)?,
-            }
-        }
-        Some("step") => Reference::Step {
-            theta: array3(
-                "theta",
-                theta
-                    .as_ref()
-                    .ok_or_else(|| bad("scenario \"step\" needs theta (rad, 3 values)"))?,
-            )?,
-        },
-        Some(other) => {
-            return Err(bad(format!(
-                "scenario = {other:?}: must be \"sine\" or \"step\" (or give h)"
-            )))
-        }
-        None => return Err(bad("give a scenario (\"sine\", \"step\") or h")),
-    };
-    let sc = Scenario {
-        reference,
+    let sc = scenario_of(
+        scenario,
+        axis,
+        amplitude,
+        frequency,
+        theta.as_ref(),
         duration,
         dt,
-        t_min: finite("t_min", t_min)?,
-    };
+        t_min,
+    )?;
     let samples = interruptible(py, |stop| {
         if smooth {
             scenario::run_smooth_until(m, &sc, sample, until(stop))
@@ -691,4 +713,103 @@ pub fn simulate<'py>(
     })?
     .py()?;
     samples_dict(py, &samples, true)
+}
+
+/// A scenario's open-loop command (eqs. 1-2, 9-10) as a smooth C1 signal, computed once: the
+/// command of `simulate(..., smooth=True)`, to run on many models (`run`) without computing it
+/// again, as `tendon-joint bench` times the integrator alone.
+#[pyclass(name = "SmoothCommand", module = "tendon_joint", frozen)]
+pub struct PySmoothCommand {
+    scenario: Scenario,
+    command: tj::HermiteInput,
+}
+
+#[pymethods]
+impl PySmoothCommand {
+    #[new]
+    #[pyo3(signature = (model, scenario="sine", *, axis=1, amplitude=20f64.to_radians(),
+        frequency=0.5, theta=None, duration=10.0, dt=1e-3, t_min=0.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        model: &PyModel,
+        scenario: Option<&str>,
+        axis: usize,
+        amplitude: f64,
+        frequency: f64,
+        theta: Option<Floats<'_>>,
+        duration: f64,
+        dt: f64,
+        t_min: f64,
+    ) -> PyResult<Self> {
+        let sc = scenario_of(
+            scenario,
+            axis,
+            amplitude,
+            frequency,
+            theta.as_ref(),
+            duration,
+            dt,
+            t_min,
+        )?;
+        let m = &model.inner;
+        let command = interruptible(py, |_| scenario::smooth_command(m, &sc))?.py()?;
+        Ok(PySmoothCommand {
+            scenario: sc,
+            command,
+        })
+    }
+
+    /// The run of `model` under this command, sampled every `sample` s: the arrays of
+    /// `simulate(model, ..., smooth=True, sample=sample)`, bit for bit.
+    #[pyo3(signature = (model, sample=0.01))]
+    fn run<'py>(
+        &self,
+        py: Python<'py>,
+        model: &PyModel,
+        sample: f64,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let m = &model.inner;
+        let samples = interruptible(py, |stop| {
+            scenario::run_smooth_command_until(
+                m,
+                &self.scenario,
+                &self.command,
+                sample,
+                until(stop),
+            )
+        })?
+        .py()?;
+        samples_dict(py, &samples, true)
+    }
+
+    /// `h(t)` (m), `(N,)`, or `(M, N)` for M times.
+    fn h<'py>(&self, py: Python<'py>, t: Floats<'py>) -> PyResult<Array<'py>> {
+        let (times, shape) = values("t", &t)?;
+        let n = self.command.width();
+        let mut v = vec![0.0; times.len() * n];
+        // `values` has rejected non-finite times, naming the index
+        for (&ti, row) in times.iter().zip(v.chunks_exact_mut(n)) {
+            tj::InputSignal::h(&self.command, ti, row);
+        }
+        let mut out_shape = shape;
+        out_shape.push(n);
+        Ok(out(py, out_shape, v))
+    }
+
+    /// The scenario's duration (s).
+    #[getter]
+    fn duration(&self) -> f64 {
+        self.scenario.duration
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "SmoothCommand(duration={}, dt={}, t_min={}, n_tendons={})",
+            self.scenario.duration,
+            self.scenario.dt,
+            self.scenario.t_min,
+            self.command.width()
+        )
+    }
 }

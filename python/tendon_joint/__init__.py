@@ -9,7 +9,8 @@ The library's physics with numpy arrays in and out, SI units everywhere (m, N, N
 * statics: :func:`force_closure` (eq. 8), :func:`closure_margin`, :func:`min_pretension`
   (eqs. 9-10), :meth:`Model.static_forward_kinematics`;
 * dynamics: :class:`Params`, :class:`Model`, :class:`Simulator` (``step(dt, h, tau_ext)``) and
-  :func:`simulate` (eq. 7, generalised);
+  :func:`simulate` (eq. 7, generalised), :class:`SmoothCommand` (a command computed once, run on
+  many models);
 * control: :class:`OpenLoop` (eqs. 1-2, 9-10), :class:`LoadCompensation` (eq. 11),
   :class:`VisualServo` (eq. 12), :class:`OpticalTracker`, :func:`run_visual_servo`;
 * analysis: :func:`workspace_grid`, :func:`tilt_maps`, :func:`tilt_cone`,
@@ -32,6 +33,7 @@ from ._native import (
     Params,
     SensitivityMonteCarlo,
     Simulator,
+    SmoothCommand,
     TensionBounds,
     VisualServo,
     actuator_positions,
@@ -45,6 +47,7 @@ from ._native import (
     moment_arms,
     optimize_layout,
     quaternion_from_angles,
+    rotation_matrix,
     run_visual_servo,
     sensitivity,
     simulate,
@@ -65,6 +68,7 @@ __all__ = [
     "Params",
     "SensitivityMonteCarlo",
     "Simulator",
+    "SmoothCommand",
     "TensionBounds",
     "VisualServo",
     "actuator_positions",
@@ -78,6 +82,7 @@ __all__ = [
     "moment_arms",
     "optimize_layout",
     "quaternion_from_angles",
+    "rotation_matrix",
     "run_visual_servo",
     "sensitivity",
     "simulate",

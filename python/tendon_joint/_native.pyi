@@ -2,8 +2,9 @@
 those of "A tendon-driven spherical joint"). Angles ``theta = [theta1, theta2, theta3]`` (rad),
 ``R = Rz(theta2) Ry(theta1) Rx(theta3)`` about fixed axes, mapping the moving frame M to the fixed
 frame F; quaternions ``[w, x, y, z]``, ``w >= 0``. Functions of poses take ``theta`` of shape
-``(3,)`` or ``(M, 3)``, or ``q=`` of shape ``(4,)`` or ``(M, 4)``; a single pose gives outputs
-without the leading M axis. Bad input raises ValueError with the library's message (naming the
+``(3,)`` or ``(M, 3)``, or ``q=`` of shape ``(4,)`` or ``(M, 4)``, or ``rotation=`` (R, row-major)
+of shape ``(3, 3)`` or ``(M, 3, 3)``, orthonormal with det +1 to 1e-9 (the fastest form: the
+library's own, read in place); a single pose gives outputs without the leading M axis. Bad input raises ValueError with the library's message (naming the
 argument, parameter or tendon; non-finite values by index); a numerical failure on valid input
 raises RuntimeError; long calls release the GIL and raise KeyboardInterrupt on Ctrl-C."""
 
@@ -57,15 +58,20 @@ class Layout:
     def __len__(self) -> int: ...
     def __eq__(self, other: object) -> bool: ...
 
-def arc_lengths(layout: Layout, theta: Optional[ArrayLike] = None, *, q: Optional[ArrayLike] = None) -> FloatArray:
+def arc_lengths(layout: Layout, theta: Optional[ArrayLike] = None, *, q: Optional[ArrayLike] = None,
+    rotation: Optional[ArrayLike] = None) -> FloatArray:
     """Arc lengths L_n = r phi_n (m), eq. 1: (N,) or (M, N)."""
-def actuator_positions(layout: Layout, theta: Optional[ArrayLike] = None, *, q: Optional[ArrayLike] = None) -> FloatArray:
+def actuator_positions(layout: Layout, theta: Optional[ArrayLike] = None, *, q: Optional[ArrayLike] = None,
+    rotation: Optional[ArrayLike] = None) -> FloatArray:
     """Inverse kinematics h_n = L0_n - L_n(R) (m, a pull positive), eq. 2: (N,) or (M, N)."""
-def moment_arms(layout: Layout, theta: Optional[ArrayLike] = None, *, q: Optional[ArrayLike] = None) -> FloatArray:
+def moment_arms(layout: Layout, theta: Optional[ArrayLike] = None, *, q: Optional[ArrayLike] = None,
+    rotation: Optional[ArrayLike] = None) -> FloatArray:
     """A(R) = [r u_1 ... r u_N] (m, F), tau = A t (eqs. 3 normalised, 6): (3, N) or (M, 3, N)."""
-def tendon_jacobian(layout: Layout, theta: Optional[ArrayLike] = None, *, q: Optional[ArrayLike] = None) -> FloatArray:
+def tendon_jacobian(layout: Layout, theta: Optional[ArrayLike] = None, *, q: Optional[ArrayLike] = None,
+    rotation: Optional[ArrayLike] = None) -> FloatArray:
     """P(theta) = dh/dtheta = E(theta)^T A (m/rad), eq. 4: (3, N) or (M, 3, N)."""
-def singularity_margin(layout: Layout, theta: Optional[ArrayLike] = None, *, q: Optional[ArrayLike] = None) -> FloatArray:
+def singularity_margin(layout: Layout, theta: Optional[ArrayLike] = None, *, q: Optional[ArrayLike] = None,
+    rotation: Optional[ArrayLike] = None) -> FloatArray:
     """min_n sin(phi_n) (section II.B): () or (M,)."""
 
 class InverseKinematics(TypedDict):
@@ -77,17 +83,23 @@ class InverseKinematics(TypedDict):
     P: FloatArray
     singularity_margin: FloatArray
 
-def inverse_kinematics(layout: Layout, theta: Optional[ArrayLike] = None, *, q: Optional[ArrayLike] = None) -> InverseKinematics:
+def inverse_kinematics(layout: Layout, theta: Optional[ArrayLike] = None, *, q: Optional[ArrayLike] = None,
+    rotation: Optional[ArrayLike] = None) -> InverseKinematics:
     """Everything ``tendon-joint ik --json`` prints (eqs. 1-2, 4-5), for one pose or M."""
-def force_closure(layout: Layout, theta: Optional[ArrayLike] = None, *, q: Optional[ArrayLike] = None) -> BoolArray:
+def force_closure(layout: Layout, theta: Optional[ArrayLike] = None, *, q: Optional[ArrayLike] = None,
+    rotation: Optional[ArrayLike] = None) -> BoolArray:
     """Force closure (eq. 8): tensions t > 0 with A t = 0 exist and A has rank 3: () or (M,)."""
-def closure_margin(layout: Layout, theta: Optional[ArrayLike] = None, *, q: Optional[ArrayLike] = None) -> FloatArray:
+def closure_margin(layout: Layout, theta: Optional[ArrayLike] = None, *, q: Optional[ArrayLike] = None,
+    rotation: Optional[ArrayLike] = None) -> FloatArray:
     """Distance from the origin to the boundary of the hull of the u_n (> 0 exactly with force
     closure; tensions summing to T resist any torque up to margin r T): () or (M,)."""
 def min_pretension(layout: Layout, theta: Optional[ArrayLike] = None, t_min: float = 0.0,
-                   load: Optional[ArrayLike] = None, *, q: Optional[ArrayLike] = None) -> FloatArray:
+                   load: Optional[ArrayLike] = None, *, q: Optional[ArrayLike] = None,
+    rotation: Optional[ArrayLike] = None) -> FloatArray:
     """Minimum-pretension tensions (N), eqs. 9-10: A t + load = 0 (load in N.m, F) with smallest
     entry t_min: (N,) or (M, N). A pose without force closure raises ValueError naming it."""
+def rotation_matrix(theta: Optional[ArrayLike] = None, *, q: Optional[ArrayLike] = None) -> FloatArray:
+    """R (M to F, row-major) of angles or quaternions: (3, 3) or (M, 3, 3), what ``rotation=`` takes."""
 def quaternion_from_angles(theta: ArrayLike) -> FloatArray:
     """[w, x, y, z] (w >= 0) of theta (rad): (4,) or (M, 4)."""
 def angles_from_quaternion(q: ArrayLike) -> FloatArray:
@@ -210,6 +222,24 @@ def simulate(model: Model, scenario: Optional[str] = "sine", *, h: Optional[Arra
     a C1 signal, sampled every ``sample`` s (``tendon-joint bench``). ``h`` of shape (K + 1, N)
     (with ``scenario=None``): row k held over [k dt, (k + 1) dt), from theta0/omega0, with
     ``tau_ext`` (3,) or (K + 1, 3). At most 1e7 steps."""
+
+class SmoothCommand:
+    """A scenario's open-loop command (eqs. 1-2, plus t_min of eqs. 9-10) as a C1 signal (cubic
+    Hermite through the command every dt), computed once: the command of ``simulate(...,
+    smooth=True)``, to run on many models without computing it again (the work ``tendon-joint
+    bench`` times). The scenario arguments are those of :func:`simulate`."""
+
+    def __init__(self, model: Model, scenario: Optional[str] = "sine", *, axis: int = 1,
+                 amplitude: float = ..., frequency: float = 0.5, theta: Optional[ArrayLike] = None,
+                 duration: float = 10.0, dt: float = 1e-3, t_min: float = 0.0) -> None: ...
+    def run(self, model: Model, sample: float = 0.01) -> Run:
+        """The run of ``model`` (as many tendons as the command's) from rest at the reference,
+        sampled every ``sample`` s: ``simulate(model, ..., smooth=True, sample=sample)``, bit for
+        bit, when ``model`` is the one the command was computed for."""
+    def h(self, t: ArrayLike) -> FloatArray:
+        """h_n(t) (m): (N,) for one time, (M, N) for M times (s)."""
+    @property
+    def duration(self) -> float: ...
 
 class TensionBounds:
     """Wrench feasibility: tensions in [t_min, t_max] (N) balance load (N.m, F) plus gravity on the

@@ -25,7 +25,7 @@ installed), and ``Client("tcp://SCHEDULER:8786")`` in place of the local cluster
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Dict, Iterable, List, Sequence
+from typing import TYPE_CHECKING, Any, Dict, Iterable, List, Optional, Sequence
 
 import numpy as np
 
@@ -74,14 +74,23 @@ def monte_carlo(
     mc: SensitivityMonteCarlo,
     seeds: Iterable[int],
     batch: int = 25,
+    timeout: Optional[float] = None,
 ) -> Dict[str, np.ndarray]:
     """The samples of ``seeds`` computed on the cluster of ``client``, in batches of ``batch``
     seeds a task, gathered in the order of ``seeds``. ``mc`` is sent to every worker once (it
-    pickles as its model and options; each worker recomputes the nominal run)."""
+    pickles as its model and options; each worker recomputes the nominal run). With ``timeout``
+    (s), a sweep that has not finished by then raises ``TimeoutError``."""
     all_seeds = _seeds(seeds)
-    shared = client.scatter(mc, broadcast=True)
+    # hash=False: a key of its own for every call. Scattered by content, a second sweep of the same
+    # `mc` would reuse the key of the first, whose release (when its future is dropped) can reach
+    # the scheduler after the new scatter and cancel the new sweep's tasks ("lost dependencies").
+    shared = client.scatter(mc, broadcast=True, hash=False)
     work = batches(all_seeds, batch)
     futures = client.map(_sample, [shared] * len(work), work, pure=False)
+    if timeout is not None:
+        from distributed import wait
+
+        wait(futures, timeout=timeout)
     parts = client.gather(futures)
     return _concat(parts)
 

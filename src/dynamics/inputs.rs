@@ -145,6 +145,11 @@ impl HermiteInput {
             slopes,
         }
     }
+
+    /// The number of signals (N, one per actuator).
+    pub fn width(&self) -> usize {
+        self.values[0].len()
+    }
 }
 
 impl InputSignal for HermiteInput {

@@ -137,6 +137,36 @@ def test_vectorised_calls_equal_one_at_a_time(f):
     by_q = f(layout, q=q)
     if f is not tj.tendon_jacobian:  # P is defined on the angles, which q gives back to 1e-15
         np.testing.assert_allclose(by_q, many, rtol=1e-12, atol=1e-12)
+    # and as rotation matrices: the same matrices the angles give, so the same values, bit for bit
+    by_r = f(layout, rotation=tj.rotation_matrix(theta))
+    if f is not tj.tendon_jacobian:
+        np.testing.assert_array_equal(by_r, many)
+
+
+def test_rotation_matrices_in_and_out():
+    theta = random_poses(2000)
+    r = tj.rotation_matrix(theta)
+    assert r.shape == (2000, 3, 3) and tj.rotation_matrix(theta[5]).shape == (3, 3)
+    np.testing.assert_allclose(r @ r.transpose(0, 2, 1), np.broadcast_to(np.eye(3), r.shape), atol=1e-15)
+    np.testing.assert_allclose(tj.rotation_matrix(q=tj.quaternion_from_angles(theta)), r, atol=1e-15)
+    # R = Rz(theta2) Ry(theta1) Rx(theta3): a pure theta1 turns about y
+    c, s = np.cos(0.3), np.sin(0.3)
+    np.testing.assert_allclose(tj.rotation_matrix([0.3, 0.0, 0.0]), [[c, 0, s], [0, 1, 0], [-s, 0, c]], atol=1e-16)
+    layout = tj.Layout.prototype()
+    bad = r.copy()
+    bad[7] *= 1.001
+    with pytest.raises(ValueError, match=r"rotation\[7\] is not a rotation matrix: max \|R R\^T - I\| = 2.001e-3 \(at most 1e-9\)"):
+        tj.force_closure(layout, rotation=bad)
+    mirror = r.copy()
+    mirror[3, 0] *= -1.0
+    with pytest.raises(ValueError, match=r"rotation\[3\].*det R = -1"):
+        tj.arc_lengths(layout, rotation=mirror)
+    with pytest.raises(ValueError, match=r"rotation must have shape \(3, 3\) or \(M, 3, 3\)"):
+        tj.force_closure(layout, rotation=r.reshape(-1, 9))
+    with pytest.raises(ValueError, match="one of the three"):
+        tj.force_closure(layout, theta, rotation=r)
+    # a non-contiguous array is read too (copied), with the same result
+    np.testing.assert_array_equal(tj.force_closure(layout, rotation=r[::2]), tj.force_closure(layout, theta[::2]))
 
 
 def test_vectorised_pretension_and_commands_equal_one_at_a_time():
@@ -183,6 +213,28 @@ def test_smooth_simulate_and_the_controllers_run():
     assert loop["theta"].shape == (500, 3)
     # no latency: the frame of t = 0 is delivered at once, and every sample has a measurement
     assert np.isfinite(loop["theta_meas"]).all() and servo.integral.shape == (4,)
+
+
+def test_a_smooth_command_computed_once_runs_as_simulate_does():
+    model = tj.Model(tj.Params(rtol=1e-3, atol=1e-5))
+    r = tj.simulate(model, "sine", duration=0.5, t_min=5.0, smooth=True, sample=0.01)
+    cmd = tj.SmoothCommand(model, "sine", duration=0.5, t_min=5.0)
+    again = cmd.run(model, sample=0.01)
+    for key in ["time", "theta_ref", "theta", "omega", "q", "t", "L", "h"]:
+        np.testing.assert_array_equal(again[key], r[key], err_msg=key)
+    # the signal passes through the open-loop command at the samples, and between them varies
+    # smoothly (one row a time)
+    np.testing.assert_allclose(cmd.h(0.25), model.open_loop_command([np.radians(20) * np.sin(np.pi / 4), 0, 0], 5.0),
+                               rtol=0, atol=1e-12)
+    assert cmd.h([0.0, 0.1, 0.2]).shape == (3, 4)
+    # another plant under the same command: a stiffer tendon gives another run
+    stiff = tj.Model(tj.Params(rtol=1e-3, atol=1e-5, ea=2 * tj.Params().ea))
+    other = cmd.run(stiff, sample=0.01)
+    assert np.abs(other["theta"] - again["theta"]).max() > 0
+    with pytest.raises(ValueError, match="command drives 4 actuators; the model has 6 tendons"):
+        cmd.run(tj.Model(tj.Params(tj.Layout.symmetric(0.0125, 6, np.radians(105), np.radians(40), np.radians(40)))))
+    with pytest.raises(ValueError, match=r"t\[1\]"):
+        cmd.h([0.0, float("nan")])
 
 
 def test_bad_input_raises_value_error_with_the_librarys_message():
@@ -319,3 +371,22 @@ def test_the_gil_is_released_during_a_long_call():
     # a thread that sleeps 1 ms between ticks ticks hundreds of times in the call's 0.3-1 s; with
     # the GIL held by the call it could not tick at all
     assert elapsed > 0.1 and during > 0.2 * elapsed / 0.002, (during, elapsed)
+
+
+def test_the_stubs_declare_every_public_name():
+    import ast
+    import tendon_joint._native as native
+
+    # the installed package ships its stubs (and py.typed)
+    stub = Path(tj.__file__).with_name("_native.pyi")
+    assert stub.is_file() and stub.with_name("py.typed").is_file()
+    tree = ast.parse(stub.read_text())
+    declared = {x.name: x for x in tree.body if isinstance(x, (ast.FunctionDef, ast.ClassDef))}
+    public = {k for k in dir(native) if not k.startswith("_")}
+    assert public - set(declared) == set(), "not in _native.pyi"
+    for name, node in declared.items():
+        if isinstance(node, ast.ClassDef) and hasattr(native, name):
+            members = {y.name for y in node.body if isinstance(y, ast.FunctionDef)}
+            members |= {y.target.id for y in node.body if isinstance(y, ast.AnnAssign)}
+            missing = {k for k in dir(getattr(native, name)) if not k.startswith("_")} - members
+            assert missing == set(), f"{name}: {missing} not in _native.pyi"

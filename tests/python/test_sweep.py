@@ -40,6 +40,16 @@ def test_the_dask_monte_carlo_equals_the_serial_one_bit_for_bit(client, batch):
     assert (serial["max_error_rad"] > 0).all()
 
 
+def test_the_same_sweep_runs_again_and_again_on_one_client(client):
+    # back to back, with nothing between them: the release of one call's scattered model must not
+    # cancel the next call's tasks
+    mc = tj.SensitivityMonteCarlo(tj.Model.prototype(), 1e-3, duration=0.05)
+    first = monte_carlo(client, mc, range(4), batch=1, timeout=60)
+    for _ in range(5):
+        again = monte_carlo(client, mc, range(4), batch=1, timeout=60)
+        assert again["max_error_rad"].tobytes() == first["max_error_rad"].tobytes()
+
+
 def test_batches_cover_the_seeds_in_order():
     assert batches([1, 2, 3, 4, 5], 2) == [[1, 2], [3, 4], [5]]
     with pytest.raises(ValueError):

@@ -3,18 +3,20 @@
 * Force closure (eq. 8) over 1,000,000 poses called from Python, against the Rust criterion bench
   `cargo bench --bench core -- "force closure"` (4096 precomputed rotations, one core): its rate is
   read from criterion's estimates under $CARGO_TARGET_DIR/criterion when present. Measured on one
-  core (RAYON_NUM_THREADS=1, like the criterion bench) from quaternions (the library's orientation
-  state) and from angles, and on all cores from angles.
+  core (RAYON_NUM_THREADS=1, like the criterion bench) from rotation matrices (the bench's own
+  input), quaternions and angles, and on all cores.
 * `simulate` of the paper's sine (theta1 = 20 deg sin(2 pi 0.5 t), 10 s, t_min = 5 N, rtol 1e-3,
   atol 1e-5: the scenario of `tendon-joint bench`), the smooth command sampled every 10 ms and the
   command held over 1 ms steps, against `tendon-joint bench --json` run here (its `wall_s` and
-  `held_1ms.wall_s`; it excludes computing the command, which `simulate` includes).
+  `held_1ms.wall_s`). The CLI times the integrator under a command computed before; the same work
+  from Python is `SmoothCommand.run` and `simulate(model, h=...)`, which the ratios compare. The
+  whole `simulate` calls, which compute the command too, are reported beside them.
 
 * `--dask N`: the layout-error Monte Carlo of tendon_joint.sweep over N seeds (1 mm, 2 s runs) on
   a LocalCluster of 1 and then 2 single-threaded worker processes on loopback: wall times and the
   speed-up of 2 workers over 1 (cluster start-up excluded, the nominal run's broadcast included).
 
-Run: .venv/bin/python python/bench.py [--cli PATH] [--repeat 9] [--dask 200]
+Run: .venv/bin/python python/benches/bench.py [--cli PATH] [--repeat 9] [--dask 200]
 """
 
 from __future__ import annotations
@@ -58,8 +60,10 @@ def closure_rates(repeat: int) -> dict:
     rng = np.random.default_rng(0)
     theta = rng.uniform([-1.05, -1.05, -0.7], [1.05, 1.05, 0.7], size=(POSES, 3))
     q = tj.quaternion_from_angles(theta)
+    r = tj.rotation_matrix(theta)
     tj.force_closure(layout, q=q)  # warm up (thread pool, pages)
     return {
+        "from_rotation_per_s": POSES / best(lambda: tj.force_closure(layout, rotation=r), repeat),
         "from_q_per_s": POSES / best(lambda: tj.force_closure(layout, q=q), repeat),
         "from_theta_per_s": POSES / best(lambda: tj.force_closure(layout, theta), repeat),
     }
@@ -80,8 +84,18 @@ def simulate_walls(repeat: int) -> dict:
     model = tj.Model(tj.Params(rtol=1e-3, atol=1e-5))
     smooth = lambda: tj.simulate(model, "sine", duration=10.0, t_min=5.0, smooth=True, sample=0.01)
     held = lambda: tj.simulate(model, "sine", duration=10.0, t_min=5.0)
+    # the work `tendon-joint bench` times: the integrator under a command computed before
+    command = tj.SmoothCommand(model, "sine", duration=10.0, t_min=5.0)
+    h = held()["h"]
+    smooth_only = lambda: command.run(model, sample=0.01)
+    held_only = lambda: tj.simulate(model, h=h)
     smooth()
-    return {"smooth_wall_s": median(smooth, repeat), "held_1ms_wall_s": median(held, repeat)}
+    return {
+        "smooth_wall_s": median(smooth, repeat),
+        "held_1ms_wall_s": median(held, repeat),
+        "smooth_command_given_wall_s": median(smooth_only, repeat),
+        "held_1ms_command_given_wall_s": median(held_only, repeat),
+    }
 
 
 def dask_speedup(seeds: int) -> dict:
@@ -121,7 +135,10 @@ def main() -> None:
         return
     one = subprocess.run(
         [sys.executable, __file__, "--child", "closure", "--repeat", str(a.repeat)],
-        env={**os.environ, "RAYON_NUM_THREADS": "1"}, check=True, capture_output=True, text=True,
+        # one core for the library, and none for numpy's OpenBLAS threads, which otherwise spin
+        # beside it after numpy's own work
+        env={**os.environ, "RAYON_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"},
+        check=True, capture_output=True, text=True,
     )
     one_core = json.loads(one.stdout)
     all_cores = closure_rates(a.repeat)
@@ -135,6 +152,8 @@ def main() -> None:
         }
     }
     if crit:
+        # the criterion bench's own form: rotation matrices computed before
+        out["force_closure"]["ratio_one_core_from_rotation"] = one_core["from_rotation_per_s"] / crit
         out["force_closure"]["ratio_one_core_from_q"] = one_core["from_q_per_s"] / crit
         out["force_closure"]["ratio_one_core_from_theta"] = one_core["from_theta_per_s"] / crit
         out["force_closure"]["ratio_all_cores_from_theta"] = all_cores["from_theta_per_s"] / crit
@@ -147,8 +166,12 @@ def main() -> None:
                                       check=True, capture_output=True, text=True).stdout)
         sim["cli_bench_wall_s"] = b["wall_s"]
         sim["cli_bench_held_1ms_wall_s"] = b["held_1ms"]["wall_s"]
-        sim["ratio_smooth"] = sim["smooth_wall_s"] / b["wall_s"]
-        sim["ratio_held_1ms"] = sim["held_1ms_wall_s"] / b["held_1ms"]["wall_s"]
+        # the same work: the run under a given command, against the CLI's timed part
+        sim["ratio_smooth"] = sim["smooth_command_given_wall_s"] / b["wall_s"]
+        sim["ratio_held_1ms"] = sim["held_1ms_command_given_wall_s"] / b["held_1ms"]["wall_s"]
+        # the whole call, computing the command (10,001 open-loop commands) included
+        sim["ratio_smooth_with_command"] = sim["smooth_wall_s"] / b["wall_s"]
+        sim["ratio_held_1ms_with_command"] = sim["held_1ms_wall_s"] / b["held_1ms"]["wall_s"]
     if a.dask:
         out["dask"] = dask_speedup(a.dask)
     print(json.dumps(out, indent=2))
