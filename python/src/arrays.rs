@@ -28,38 +28,50 @@ pub fn finite(name: &str, v: f64) -> PyResult<f64> {
     }
 }
 
-/// The values of `a` (any shape), each finite, with its shape; a value that is not finite is named
-/// with its index, `theta[3, 1] = nan`. A contiguous array (the usual case) is read in place.
-pub fn values_in<'a>(name: &str, a: &'a Floats<'_>) -> PyResult<(Cow<'a, [f64]>, Vec<usize>)> {
+/// The values of `a` (any shape) with its shape, unchecked; a contiguous array (the usual case)
+/// is read in place.
+fn raw_in<'a>(a: &'a Floats<'_>) -> (Cow<'a, [f64]>, Vec<usize>) {
     let shape = a.as_array().shape().to_vec();
     let data = match a.as_slice() {
         Ok(s) => Cow::Borrowed(s),
         Err(_) => Cow::Owned(a.as_array().iter().copied().collect()),
     };
+    (data, shape)
+}
+
+/// The first value of `data` that is not finite, as an error naming `name[index]` within `shape`
+/// (`data` starts at flat index `offset` of the array).
+fn check_finite(name: &str, shape: &[usize], offset: usize, data: &[f64]) -> Result<(), String> {
     // blocks without a branch a value (vectorised), then the position of the first bad value
     let all_finite = data
         .chunks(64)
         .all(|c| c.iter().fold(true, |ok, v| ok & v.is_finite()));
-    let first_bad = if all_finite {
-        None
-    } else {
-        data.iter().position(|v| !v.is_finite())
-    };
-    if let Some(i) = first_bad {
-        let mut idx = Vec::with_capacity(shape.len());
-        let mut rest = i;
-        for d in shape.iter().rev() {
-            idx.push(rest % d);
-            rest /= d;
-        }
-        idx.reverse();
-        let idx: Vec<String> = idx.iter().map(|k| k.to_string()).collect();
-        return Err(bad(format!(
-            "{name}[{}] = {} is not finite",
-            idx.join(", "),
-            data[i]
-        )));
+    if all_finite {
+        return Ok(());
     }
+    let Some(i) = data.iter().position(|v| !v.is_finite()) else {
+        return Ok(());
+    };
+    let mut idx = Vec::with_capacity(shape.len());
+    let mut rest = offset + i;
+    for d in shape.iter().rev() {
+        idx.push(rest % d);
+        rest /= d;
+    }
+    idx.reverse();
+    let idx: Vec<String> = idx.iter().map(|k| k.to_string()).collect();
+    Err(format!(
+        "{name}[{}] = {} is not finite",
+        idx.join(", "),
+        data[i]
+    ))
+}
+
+/// The values of `a` (any shape), each finite, with its shape; a value that is not finite is named
+/// with its index, `theta[3, 1] = nan`. A contiguous array (the usual case) is read in place.
+pub fn values_in<'a>(name: &str, a: &'a Floats<'_>) -> PyResult<(Cow<'a, [f64]>, Vec<usize>)> {
+    let (data, shape) = raw_in(a);
+    check_finite(name, &shape, 0, &data).map_err(bad)?;
     Ok((data, shape))
 }
 
@@ -94,16 +106,7 @@ pub fn array3(name: &str, a: &Floats<'_>) -> PyResult<[f64; 3]> {
 
 /// Rows of `cols` finite values: a `(cols,)` array is one row (`one = true`), `(M, cols)` is M.
 pub fn rows(name: &str, a: &Floats<'_>, cols: usize) -> PyResult<(Vec<f64>, usize, bool)> {
-    rows_in(name, a, cols).map(|(v, m, one)| (v.into_owned(), m, one))
-}
-
-/// [`rows`], read in place when contiguous.
-fn rows_in<'a>(
-    name: &str,
-    a: &'a Floats<'_>,
-    cols: usize,
-) -> PyResult<(Cow<'a, [f64]>, usize, bool)> {
-    let (v, shape) = values_in(name, a)?;
+    let (v, shape) = values(name, a)?;
     match shape.as_slice() {
         [c] if *c == cols => Ok((v, 1, true)),
         [m, c] if *c == cols => Ok((v, *m, false)),
@@ -116,10 +119,12 @@ fn rows_in<'a>(
 /// Poses, given as angles `theta` (rad, `(3,)` or `(M, 3)`), as unit quaternions `q`
 /// (`[w, x, y, z]`, `(4,)` or `(M, 4)`, normalised here) or as rotation matrices `rotation`
 /// (`(3, 3)` or `(M, 3, 3)`, M to F, orthonormal with det +1 to [`ROTATION_TOLERANCE`]); exactly
-/// one of the three. A contiguous float64 array is read in place, each pose converted when it is
-/// used, so a vectorised call makes no copy of its input.
+/// one of the three. A contiguous float64 array is read in place, and [`map_poses`] checks and
+/// converts the poses chunk by chunk as it uses them (one pass over memory, no copy): the
+/// accessors are for its closures, after the check.
 pub struct Poses<'a> {
     data: Cow<'a, [f64]>,
+    shape: Vec<usize>,
     given: Given,
     len: usize,
     /// A single pose (outputs lose their first axis).
@@ -133,65 +138,118 @@ enum Given {
     Rotations,
 }
 
-/// How far from orthonormal a given rotation matrix may be: max |R^T R - I|.
+impl Given {
+    fn name(self) -> &'static str {
+        match self {
+            Given::Angles => "theta",
+            Given::Quaternions => "q",
+            Given::Rotations => "rotation",
+        }
+    }
+    /// Values a pose.
+    fn width(self) -> usize {
+        match self {
+            Given::Angles => 3,
+            Given::Quaternions => 4,
+            Given::Rotations => 9,
+        }
+    }
+}
+
+/// How far from orthonormal a given rotation matrix may be: max |R R^T - I|.
 pub const ROTATION_TOLERANCE: f64 = 1e-9;
 
 impl<'a> Poses<'a> {
-    /// Reads `theta`, `q` or `rotation`.
+    /// Reads `theta`, `q` or `rotation` (their shapes; the values are checked by [`map_poses`]).
     pub fn read(
         theta: Option<&'a Floats<'_>>,
         q: Option<&'a Floats<'_>>,
         rotation: Option<&'a Floats<'_>>,
     ) -> PyResult<Poses<'a>> {
-        let (data, len, one, given) = match (theta, q, rotation) {
-            (Some(t), None, None) => {
-                let (data, len, one) = rows_in("theta", t, 3)?;
-                (data, len, one, Given::Angles)
-            }
-            (None, Some(q), None) => {
-                let (data, len, one) = rows_in("q", q, 4)?;
-                if let Some(i) = data
-                    .chunks_exact(4)
-                    .position(|c| raw_quaternion(c).norm() == 0.0)
-                {
-                    return Err(bad(format!("q[{i}] has zero norm: not an orientation")));
-                }
-                (data, len, one, Given::Quaternions)
-            }
-            (None, None, Some(r)) => {
-                let (data, shape) = values_in("rotation", r)?;
-                let (len, one) = match shape.as_slice() {
-                    [3, 3] => (1, true),
-                    [m, 3, 3] => (*m, false),
-                    _ => {
-                        return Err(bad(format!(
-                            "rotation must have shape (3, 3) or (M, 3, 3); got {shape:?}"
-                        )))
-                    }
-                };
-                if let Some(i) = data.chunks_exact(9).position(|c| !is_rotation(c)) {
-                    let m = Mat3::from_row_slice(&data[9 * i..9 * i + 9]);
-                    let off = (m * m.transpose() - Mat3::identity()).abs().max();
-                    return Err(bad(format!(
-                        "rotation[{i}] is not a rotation matrix: max |R R^T - I| = {off:.3e} \
-                         (at most {ROTATION_TOLERANCE:e}), det R = {:.6}",
-                        m.determinant()
-                    )));
-                }
-                (data, len, one, Given::Rotations)
-            }
+        let (a, given) = match (theta, q, rotation) {
+            (Some(t), None, None) => (t, Given::Angles),
+            (None, Some(q), None) => (q, Given::Quaternions),
+            (None, None, Some(r)) => (r, Given::Rotations),
             _ => {
                 return Err(bad(
                     "give the poses as theta (rad), as q ([w, x, y, z]) or as rotation (3 x 3, M to F), one of the three",
                 ))
             }
         };
+        let (data, shape) = raw_in(a);
+        let name = given.name();
+        let (len, one) = match (given, shape.as_slice()) {
+            (Given::Rotations, [3, 3]) => (1, true),
+            (Given::Rotations, [m, 3, 3]) => (*m, false),
+            (Given::Rotations, _) => {
+                return Err(bad(format!(
+                    "rotation must have shape (3, 3) or (M, 3, 3); got {shape:?}"
+                )))
+            }
+            (_, [c]) if *c == given.width() => (1, true),
+            (_, [m, c]) if *c == given.width() => (*m, false),
+            (_, _) => {
+                let c = given.width();
+                return Err(bad(format!(
+                    "{name} must have shape ({c},) or (M, {c}); got {shape:?}"
+                )));
+            }
+        };
         Ok(Poses {
             data,
+            shape,
             given,
             len,
             one,
         })
+    }
+
+    /// Checks poses `range`: finite values, quaternions of non-zero norm, rotation matrices
+    /// orthonormal with det +1. The error names the first bad one. Quaternions and matrices are
+    /// checked in one pass: a value that is not finite fails their own test too, and is then named
+    /// as such.
+    fn check(&self, range: std::ops::Range<usize>) -> Result<(), String> {
+        let w = self.given.width();
+        let name = self.given.name();
+        let data = &self.data[w * range.start..w * range.end];
+        let pose_values = |k: usize| (w * (range.start + k), &data[w * k..w * k + w]);
+        match self.given {
+            Given::Angles => check_finite(name, &self.shape, w * range.start, data),
+            Given::Quaternions => {
+                let n2 = |c: &[f64]| raw_quaternion(c).norm_squared();
+                match data
+                    .chunks_exact(4)
+                    .position(|c| !(n2(c) > 0.0 && n2(c).is_finite()))
+                {
+                    None => Ok(()),
+                    Some(k) => {
+                        let (offset, c) = pose_values(k);
+                        check_finite(name, &self.shape, offset, c)?;
+                        let i = range.start + k;
+                        Err(if n2(c) == 0.0 {
+                            format!("q[{i}] has zero norm: not an orientation")
+                        } else {
+                            format!("q[{i}] is too large to normalise: |q|^2 overflows")
+                        })
+                    }
+                }
+            }
+            Given::Rotations => match data.chunks_exact(9).position(|c| !is_rotation(c)) {
+                None => Ok(()),
+                Some(k) => {
+                    let (offset, c) = pose_values(k);
+                    check_finite(name, &self.shape, offset, c)?;
+                    let m = Mat3::from_row_slice(c);
+                    let off = (m * m.transpose() - Mat3::identity()).abs().max();
+                    Err(format!(
+                        "rotation[{}] is not a rotation matrix: max |R R^T - I| = {off:.3e} \
+                         (at most {ROTATION_TOLERANCE:e}), det R = {:.6}",
+                        range.start + k,
+                        m.determinant()
+                    ))
+                }
+            },
+        }
     }
 
     /// The unit quaternion of pose `i` of `q`.
@@ -244,7 +302,8 @@ impl<'a> Poses<'a> {
 
 /// Whether the row-major 3 x 3 `c` is orthonormal to [`ROTATION_TOLERANCE`] with det +1: its rows
 /// unit and orthogonal (R R^T = I), and r0 . (r1 x r2) > 0. Written out, without a branch until the
-/// end, because a vectorised call checks every pose.
+/// end, because a vectorised call checks every pose. False for any value that is not finite (NaN
+/// fails every comparison, an infinity the bound).
 #[inline]
 fn is_rotation(c: &[f64]) -> bool {
     let r = |k: usize| Vec3::new(c[3 * k], c[3 * k + 1], c[3 * k + 2]);
@@ -330,10 +389,11 @@ pub fn interruptible<T: Send>(
 }
 
 /// Poses per chunk of a vectorised call: the GIL-free work between two looks at the stop flag.
-pub const CHUNK: usize = 1 << 15;
+pub const CHUNK: usize = 1 << 14;
 
-/// `f(i, R_i)` of every pose, in order, on all cores, in chunks; small calls run on the calling
-/// thread, larger ones through [`interruptible`].
+/// `f(i, R_i)` of every pose, in order, on all cores, in chunks, each chunk checked first
+/// ([`Poses::check`]: the first bad pose is refused by name, and the chunk is in cache when it is
+/// used); small calls run on the calling thread, larger ones through [`interruptible`].
 pub fn map_poses<T: Send>(
     py: Python<'_>,
     poses: &Poses<'_>,
@@ -341,6 +401,7 @@ pub fn map_poses<T: Send>(
 ) -> PyResult<Vec<T>> {
     let m = poses.len();
     if m <= 1024 {
+        poses.check(0..m).map_err(bad)?;
         return Ok((0..m).map(|i| f(i, &poses.rotation(i))).collect());
     }
     // one core (RAYON_NUM_THREADS=1): the chunks in order on the worker thread, without handing
@@ -353,6 +414,9 @@ pub fn map_poses<T: Send>(
                 return None;
             }
             let end = (start + CHUNK).min(m);
+            if let Err(e) = poses.check(start..end) {
+                return Some(Err(e));
+            }
             let pose = |i| f(i, &poses.rotation(i));
             if serial {
                 out.extend((start..end).map(pose));
@@ -360,9 +424,12 @@ pub fn map_poses<T: Send>(
                 out.par_extend((start..end).into_par_iter().map(pose));
             }
         }
-        Some(out)
+        Some(Ok(out))
     })?;
-    all.ok_or_else(|| pyo3::exceptions::PyKeyboardInterrupt::new_err("stopped"))
+    match all {
+        None => Err(pyo3::exceptions::PyKeyboardInterrupt::new_err("stopped")),
+        Some(r) => r.map_err(bad),
+    }
 }
 
 /// The first error of per-pose results, as `pose i: message`.

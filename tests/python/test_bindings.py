@@ -165,6 +165,20 @@ def test_rotation_matrices_in_and_out():
         tj.force_closure(layout, rotation=r.reshape(-1, 9))
     with pytest.raises(ValueError, match="one of the three"):
         tj.force_closure(layout, theta, rotation=r)
+    # values that are not finite are named as such, in every pose form, in any chunk
+    for k in (2, 1500):
+        nan_r = r.copy()
+        nan_r[k, 1, 0] = np.nan
+        with pytest.raises(ValueError, match=rf"rotation\[{k}, 1, 0\] = NaN is not finite"):
+            tj.force_closure(layout, rotation=nan_r)
+        inf_q = tj.quaternion_from_angles(theta)
+        inf_q[k, 2] = np.inf
+        with pytest.raises(ValueError, match=rf"q\[{k}, 2\] = inf is not finite"):
+            tj.force_closure(layout, q=inf_q)
+    with pytest.raises(ValueError, match=r"q\[1\] is too large to normalise"):
+        tj.force_closure(layout, q=[[1.0, 0, 0, 0], [1e200, 0, 0, 0]])
+    with pytest.raises(ValueError, match=r"q\[0\] has zero norm"):
+        tj.force_closure(layout, q=[0.0, 0, 0, 0])
     # a non-contiguous array is read too (copied), with the same result
     np.testing.assert_array_equal(tj.force_closure(layout, rotation=r[::2]), tj.force_closure(layout, theta[::2]))
 
