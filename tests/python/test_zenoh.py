@@ -20,7 +20,7 @@ import zenoh
 from fmpy import simulate_fmu
 
 from conftest import OUTPUTS, Plant, fmu_path, read_inputs
-from zenoh_util import ROOT, Alive, Collector, Rig, free_port, keys, put, session, thread_count
+from zenoh_util import ROOT, Alive, Collector, Rig, free_port, keys, put, session, thread_count, thread_ids
 
 K = keys()
 DT = 1e-3
@@ -34,15 +34,18 @@ def sine(n: int) -> np.ndarray:
     return read_inputs()[:n]
 
 
-def open_sockets() -> int:
-    n = 0
+def open_sockets() -> set:
+    """The sockets this process holds (as `socket:[inode]`): compare which are new, since
+    sockets of earlier tests may close meanwhile."""
+    out = set()
     for fd in os.listdir("/proc/self/fd"):
         try:
-            if os.readlink(f"/proc/self/fd/{fd}").startswith("socket:"):
-                n += 1
+            link = os.readlink(f"/proc/self/fd/{fd}")
         except OSError:
-            pass
-    return n
+            continue
+        if link.startswith("socket:"):
+            out.add(link)
+    return out
 
 
 def drive(version, port, n_steps, extra=None, inputs=None, output=None, **kw):
@@ -88,14 +91,14 @@ class Publisher(threading.Thread):
 
 
 def test_off_mode_opens_no_socket_and_starts_no_thread(version):
-    before_sockets, before_threads = open_sockets(), thread_count()
+    before_sockets, before_threads = open_sockets(), thread_ids()
     p = Plant(version)
     p.init()
     assert p.get_string("zenoh_mode") == ["off"]
     for _ in range(10):
         p.step(DT)
-    assert open_sockets() == before_sockets
-    assert thread_count() == before_threads
+    assert open_sockets() - before_sockets == set(), "the FMU opened a socket"
+    assert thread_ids() - before_threads == set(), "the FMU started a thread"
     assert p.get("meas_age", "meas_theta1") == [0.0, 0.0]
     assert p.get_bool("rig_alive") == [False]
     p.fmu.terminate()

@@ -144,3 +144,9 @@ class Rig:
 
 def thread_count() -> int:
     return len(os.listdir("/proc/self/task"))
+
+
+def thread_ids() -> set:
+    """The ids of this process's threads (threads of earlier tests may end meanwhile: compare
+    which threads are new, not how many there are)."""
+    return set(os.listdir("/proc/self/task"))
