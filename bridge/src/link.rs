@@ -3,7 +3,7 @@
 //! Everything is blocking (zenoh's `Wait`), so callers need no async runtime. Subscribers run
 //! their callback on zenoh's threads and hand samples over through an [`Inbox`]: the latest
 //! sample with its arrival time, an optional bounded queue, and counts of received, malformed,
-//! lost (gaps in `seq`) and restarted (`seq` going back) samples.
+//! lost (gaps in `seq`), restarted (`seq` going back, then on by one) and out-of-order samples.
 
 use crate::protocol::{decode, encode, qos, Payload, Topic};
 use std::collections::VecDeque;
@@ -207,8 +207,11 @@ pub struct Counts {
     pub malformed: u64,
     /// Samples missing by `seq` (gaps).
     pub lost: u64,
-    /// Times `seq` went back (the publisher restarted).
+    /// Times `seq` went back and the stream went on from there (the publisher restarted).
     pub restarts: u64,
+    /// Samples that went back in `seq` while the stream went on after them as before (replayed
+    /// or out of order): ignored.
+    pub out_of_order: u64,
     /// Samples dropped because the queue was full.
     pub overflow: u64,
     /// The last decoding error.
@@ -219,7 +222,29 @@ struct InboxState<T> {
     latest: Option<(T, Instant)>,
     queue: VecDeque<T>,
     last_seq: Option<u64>,
+    /// A sample whose seq went back, held until the next sample says whether the publisher
+    /// restarted (the next one is seq + 1) or it was a stray (the stream goes on as before).
+    candidate: Option<T>,
     counts: Counts,
+}
+
+/// What a sample is, given the last seq and a sample that went back before it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Order {
+    /// Goes on from `last` (possibly after a gap).
+    Next,
+    /// Goes back: a restart or a stray, which the next sample tells.
+    Back,
+    /// Goes on by one from the candidate: the publisher restarted.
+    Restart,
+}
+
+fn order(last: Option<u64>, candidate: Option<u64>, seq: u64) -> Order {
+    match (last, candidate) {
+        (_, Some(c)) if seq == c.wrapping_add(1) => Order::Restart,
+        (Some(last), _) if seq <= last => Order::Back,
+        _ => Order::Next,
+    }
 }
 
 struct InboxShared<T> {
@@ -258,6 +283,7 @@ impl<T: Payload + Clone + Send + 'static> Inbox<T> {
                     latest: None,
                     queue: VecDeque::new(),
                     last_seq: None,
+                    candidate: None,
                     counts: Counts::default(),
                 }),
                 cond: Condvar::new(),
@@ -266,35 +292,58 @@ impl<T: Payload + Clone + Send + 'static> Inbox<T> {
         }
     }
 
-    /// Take one payload (what the subscriber callback calls).
+    /// Take one payload (what the subscriber callback calls). A sample whose seq goes back is
+    /// held until the next one: if that one goes on by one from it, the publisher restarted and
+    /// both are taken; otherwise it was replayed or out of order, and is counted and dropped (a
+    /// restarted publisher's first sample thus arrives with its second).
     pub fn deliver(&self, key: &str, bytes: &[u8]) {
         let mut s = lock(&self.shared.state);
-        match decode::<T>(key, bytes) {
+        let p = match decode::<T>(key, bytes) {
             Err(e) => {
                 s.counts.malformed += 1;
                 s.counts.last_error = Some(e.to_string());
+                return;
             }
-            Ok(p) => {
-                let seq = p.seq();
-                match s.last_seq {
-                    Some(last) if seq > last + 1 => s.counts.lost += seq - last - 1,
-                    Some(last) if seq <= last => s.counts.restarts += 1,
-                    _ => {}
+            Ok(p) => p,
+        };
+        let seq = p.seq();
+        match order(s.last_seq, s.candidate.as_ref().map(|c| c.seq()), seq) {
+            Order::Back => {
+                if s.candidate.replace(p).is_some() {
+                    s.counts.out_of_order += 1;
                 }
-                s.last_seq = Some(seq);
-                s.counts.received += 1;
-                if self.shared.queue_limit > 0 {
-                    if s.queue.len() >= self.shared.queue_limit {
-                        s.counts.overflow += 1;
-                    } else {
-                        s.queue.push_back(p.clone());
-                    }
+                return;
+            }
+            Order::Restart => {
+                let first = s.candidate.take().expect("a restart follows a candidate");
+                s.counts.restarts += 1;
+                self.accept(&mut s, first);
+            }
+            Order::Next => {
+                if s.candidate.take().is_some() {
+                    s.counts.out_of_order += 1;
                 }
-                s.latest = Some((p, Instant::now()));
-                drop(s);
-                self.shared.cond.notify_all();
+                if let Some(last) = s.last_seq {
+                    s.counts.lost += seq.saturating_sub(last + 1);
+                }
             }
         }
+        s.last_seq = Some(seq);
+        self.accept(&mut s, p);
+        drop(s);
+        self.shared.cond.notify_all();
+    }
+
+    fn accept(&self, s: &mut InboxState<T>, p: T) {
+        s.counts.received += 1;
+        if self.shared.queue_limit > 0 {
+            if s.queue.len() >= self.shared.queue_limit {
+                s.counts.overflow += 1;
+            } else {
+                s.queue.push_back(p.clone());
+            }
+        }
+        s.latest = Some((p, Instant::now()));
     }
 
     /// Subscribe this inbox to `key`. Keep the returned subscriber alive as long as samples
@@ -351,6 +400,18 @@ impl<T: Payload + Clone + Send + 'static> Inbox<T> {
                 .unwrap_or_else(|p| p.into_inner())
                 .0;
         }
+    }
+
+    /// `look(queue)`, with the queue locked (it is not consumed).
+    pub fn peek<R>(&self, look: impl FnOnce(&VecDeque<T>) -> R) -> R {
+        look(&lock(&self.shared.state).queue)
+    }
+
+    /// Remove and return the `n` oldest queued samples (fewer if fewer are queued).
+    pub fn pop_n(&self, n: usize) -> Vec<T> {
+        let mut s = lock(&self.shared.state);
+        let n = n.min(s.queue.len());
+        s.queue.drain(..n).collect()
     }
 
     /// The oldest queued sample, left in the queue.
@@ -448,17 +509,45 @@ mod tests {
             inbox.deliver("k", &sample(s));
         }
         inbox.deliver("k", b"{bad");
+        // the publisher restarts: 0 is held until 1 shows that the stream goes on from it
         inbox.deliver("k", &sample(0));
+        assert_eq!(inbox.counts().received, 5);
+        inbox.deliver("k", &sample(1));
         let c = inbox.counts();
-        assert_eq!(c.received, 6);
+        assert_eq!(c.received, 7);
         assert_eq!(c.lost, 2);
         assert_eq!(c.restarts, 1);
+        assert_eq!(c.out_of_order, 0);
         assert_eq!(c.malformed, 1);
         assert!(c.last_error.unwrap().starts_with("k: "));
         let first = inbox.pop_while(|s| s.seq < 3);
         assert_eq!(first.iter().map(|s| s.seq).collect::<Vec<_>>(), [0, 1, 2]);
-        assert_eq!(inbox.drain().len(), 3);
+        assert_eq!(
+            inbox.pop_n(2).iter().map(|s| s.seq).collect::<Vec<_>>(),
+            [5, 6]
+        );
+        assert_eq!(inbox.peek(|q| q.len()), 2);
+        assert_eq!(inbox.drain().len(), 2);
         assert!(!inbox.wait_for(Duration::from_millis(5), |q| !q.is_empty()));
+    }
+
+    #[test]
+    fn replayed_and_out_of_order_samples_are_counted_and_dropped() {
+        let inbox = Inbox::<TendonSample>::new(true);
+        // 10 and 12 replayed into a stream at 50..: neither goes on by one, both are strays;
+        // 20 then 30 neither; the stream's own samples arrive without a gap counted
+        for s in [48, 49, 50, 10, 51, 52, 20, 30, 53, 12, 54] {
+            inbox.deliver("k", &sample(s));
+        }
+        let c = inbox.counts();
+        assert_eq!(c.out_of_order, 4, "{c:?}");
+        assert_eq!(c.restarts, 0);
+        assert_eq!(c.lost, 0);
+        assert_eq!(
+            inbox.drain().iter().map(|s| s.seq).collect::<Vec<_>>(),
+            [48, 49, 50, 51, 52, 53, 54]
+        );
+        assert_eq!(inbox.latest().unwrap().0.seq, 54);
     }
 
     #[test]

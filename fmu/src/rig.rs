@@ -112,6 +112,24 @@ mod live {
 
     /// Rig times within this of a step's end count as at the end (float noise of t + dt).
     const TIME_EPS: f64 = 1e-9;
+
+    /// The index of the first queued sample that starts a restarted stream: its seq or t goes
+    /// back from the sample before it (the held sample, for the first one). The samples before
+    /// it are the old stream's last. Anywhere in the queue, not only at its front: a rig that
+    /// restarts at once sends its first samples behind the old stream's last.
+    pub(crate) fn restart_index(
+        hold: Option<TendonSample>,
+        queue: &VecDeque<TendonSample>,
+    ) -> Option<usize> {
+        let mut prev = hold?;
+        for (i, s) in queue.iter().enumerate() {
+            if s.seq <= prev.seq || s.t < prev.t {
+                return Some(i);
+            }
+            prev = *s;
+        }
+        None
+    }
     /// Predictions kept for late measured/joint samples (a few seconds at 1 kHz).
     const HISTORY: usize = 4096;
 
@@ -139,8 +157,13 @@ mod live {
         anchor: Option<f64>,
         /// The sample being held and the last seq seen.
         hold: Option<TendonSample>,
-        /// Joint samples not yet compared.
-        pending_joint: VecDeque<JointSample>,
+        /// Joint samples not yet compared, each with the number of the rig stream it belongs to.
+        pending_joint: VecDeque<(u64, JointSample)>,
+        /// Restarts of the rig's measured/tendon stream followed so far (the stream's number).
+        tendon_stream: u64,
+        /// Restarts seen in the measured/joint stream, and its last seq.
+        joint_stream: u64,
+        last_joint_seq: Option<u64>,
         /// (FMU time, theta, q) of recent predictions, for late joint samples.
         history: VecDeque<(f64, [f64; 3], [f64; 4])>,
         waiting: bool,
@@ -192,6 +215,9 @@ mod live {
                 anchor: None,
                 hold: None,
                 pending_joint: VecDeque::new(),
+                tendon_stream: 0,
+                joint_stream: 0,
+                last_joint_seq: None,
                 history: VecDeque::new(),
                 waiting: false,
                 notes: Vec::new(),
@@ -449,33 +475,37 @@ mod live {
             let mut waited_out = false;
             for _ in 0..2 {
                 let hold = self.hold;
-                // a sample that goes back in seq or time: the rig's stream restarted
-                let restarted =
-                    move |s: &TendonSample| hold.is_some_and(|h| s.seq <= h.seq || s.t < h.t);
                 let target = self.rig_time(end);
                 // wait for a sample at or after the step's end (then every sample before it is
                 // known) or for a restart
                 let ready = |q: &VecDeque<TendonSample>| {
-                    q.iter().any(|s| s.t >= target - TIME_EPS) || q.front().is_some_and(restarted)
+                    q.iter().any(|s| s.t >= target - TIME_EPS) || restart_index(hold, q).is_some()
                 };
                 waited_out = !self.tendon.wait_for(self.timeout, ready);
-                match self.tendon.front() {
-                    Some(front) if restarted(&front) => {
-                        let prev = hold.expect("a restart follows a held sample");
-                        self.notes.push(format!(
-                            "shadow: the rig's stream restarted (seq {} -> {}, t {} -> {}); its time is re-anchored at t = {} s",
-                            prev.seq, front.seq, prev.t, front.t, sim.time
-                        ));
-                        self.anchor = Some(front.t - (sim.time - self.start_time));
-                        // the restarted stream's first sample takes effect now
-                        let s0 = self.tendon.pop_front().expect("front exists");
-                        inputs.h.copy_from_slice(&s0.h);
-                        self.hold = Some(s0);
-                        if waited_out {
-                            break;
-                        }
-                    }
-                    _ => break,
+                let Some(first) = self.tendon.peek(|q| restart_index(hold, q)) else {
+                    break;
+                };
+                // the old stream's last samples are all there will be of it: the last one
+                // takes effect now, then the restarted stream's first
+                if let Some(last) = self.tendon.pop_n(first).pop() {
+                    inputs.h.copy_from_slice(&last.h);
+                    self.hold = Some(last);
+                }
+                let prev = self.hold.expect("a restart follows a held sample");
+                let s0 = self.tendon.pop_front().expect("the restart is queued");
+                self.notes.push(format!(
+                    "shadow: the rig's stream restarted (seq {} -> {}, t {} -> {}); its time is re-anchored at t = {} s",
+                    prev.seq, s0.seq, prev.t, s0.t, sim.time
+                ));
+                self.anchor = Some(s0.t - (sim.time - self.start_time));
+                self.tendon_stream += 1;
+                // the old stream's joint samples cannot be placed in the new stream's time
+                let stream = self.tendon_stream;
+                self.pending_joint.retain(|(n, _)| *n >= stream);
+                inputs.h.copy_from_slice(&s0.h);
+                self.hold = Some(s0);
+                if waited_out {
+                    break;
                 }
             }
             let target = self.rig_time(end);
@@ -493,7 +523,16 @@ mod live {
             // samples before the step's end take effect within it; one at the end takes effect
             // from the end on (held over the next step, as a master holds an input)
             let samples = self.tendon.pop_while(|s| s.t < target - TIME_EPS);
-            self.pending_joint.extend(self.joint.drain());
+            for j in self.joint.drain() {
+                // the joint stream restarts with the tendon stream (one rig publishes both)
+                if self.last_joint_seq.is_some_and(|last| j.seq <= last) {
+                    self.joint_stream += 1;
+                }
+                self.last_joint_seq = Some(j.seq);
+                if self.joint_stream >= self.tendon_stream {
+                    self.pending_joint.push_back((self.joint_stream, j));
+                }
+            }
             for s in samples {
                 let at = self.fmu_time(s.t).max(sim.time).min(end);
                 self.compare_joints_until(model, sim, inputs, at, (t, dt))?;
@@ -517,9 +556,10 @@ mod live {
             until: f64,
             step: (f64, f64),
         ) -> FmuResult {
-            while let Some(j) = self.pending_joint.front().copied() {
+            while let Some((stream, j)) = self.pending_joint.front().copied() {
                 let at = self.fmu_time(j.t);
-                if at > until + TIME_EPS {
+                // a sample of a restarted stream the tendon stream has not followed yet waits
+                if stream > self.tendon_stream || at > until + TIME_EPS {
                     break;
                 }
                 self.pending_joint.pop_front();
@@ -565,3 +605,34 @@ mod live {
 }
 
 pub use live::Link;
+
+#[cfg(all(test, feature = "zenoh"))]
+mod tests {
+    use super::live::restart_index;
+    use std::collections::VecDeque;
+    use tendon_joint_bridge::TendonSample;
+
+    fn s(seq: u64, t: f64) -> TendonSample {
+        TendonSample {
+            seq,
+            t,
+            h: [0.0; 4],
+        }
+    }
+
+    #[test]
+    fn a_restart_is_found_behind_the_old_streams_last_samples() {
+        let hold = Some(s(100, 0.1));
+        let going_on: VecDeque<_> = [s(101, 0.101), s(102, 0.102)].into();
+        assert_eq!(restart_index(hold, &going_on), None);
+        // the rig restarted at once: its first samples queue behind the old stream's last one
+        let behind: VecDeque<_> = [s(101, 0.101), s(0, 0.001), s(1, 0.002)].into();
+        assert_eq!(restart_index(hold, &behind), Some(1));
+        let at_front: VecDeque<_> = [s(0, 0.001)].into();
+        assert_eq!(restart_index(hold, &at_front), Some(0));
+        // time going back is a restart too; nothing held, nothing to restart from
+        let clock: VecDeque<_> = [s(101, 0.05)].into();
+        assert_eq!(restart_index(hold, &clock), Some(0));
+        assert_eq!(restart_index(None, &behind), None);
+    }
+}

@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import random
 import subprocess
 import sys
 import textwrap
@@ -379,6 +380,79 @@ def test_shadow_holds_through_a_gap_and_follows_a_restarted_stream(version):
     assert res["meas_h1"][-1] == 2e-3, "the restarted stream is followed"
     assert res["meas_age"].max() > 0.15, "the gap shows in meas_age"
     assert not res["rig_alive"].astype(bool).all()
+
+
+def live_stream(s, seconds, restart_at=None, replay_at=None, limit_s=20.0):
+    """A rig's measured/tendon stream at 1 kHz on the wall clock, with h = 1 mm * seq / 1000 so
+    that each sample says where it came from; at sample `restart_at` it restarts at once (seq and t
+    from 0, no gap), at `replay_at` a stranger's session replays 30 older samples out of order."""
+    assert Alive(s, K["alive_twin"]).wait(True, 10), "the twin never declared its token"
+    pt = s.declare_publisher(K["mtendon"], congestion_control=zenoh.CongestionControl.BLOCK)
+    stranger = s.declare_publisher(K["mtendon"])
+    sent, seq, t0 = [], 0, time.monotonic()
+    for k in range(int(seconds / DT)):
+        if time.monotonic() - t0 > limit_s:
+            break
+        if k == restart_at:
+            seq, t0 = 0, time.monotonic()
+        d = {"seq": seq, "t": seq * DT, "h": [1e-6 * seq, 0.0, 0.0, 0.0]}
+        put(pt, d)
+        sent.append(d)
+        if k == replay_at:
+            for old in random.Random(3).sample(sent[-800:-10], 30):
+                put(stranger, old)
+        seq += 1
+        delay = t0 + seq * DT - time.monotonic()
+        if delay > 0:
+            time.sleep(delay)
+
+
+def shadow_live(version, seconds, **stream):
+    """The shadow FMU stepped by hand at 1 ms against `live_stream`: twin/state's t, the meas_h1
+    held after each step, the log, the wall time."""
+    port = free_port()
+    s = session(listen=[endpoint(port)])
+    states = Collector(s, K["state"])
+    plant = Plant(version, logging_on=True)
+    try:
+        th = threading.Thread(target=live_stream, args=(s, seconds + 0.5), kwargs=stream, daemon=True)
+        th.start()
+        plant.init(zenoh_mode="shadow", zenoh_connect=endpoint(port), rig_timeout=1.0)
+        t0 = time.monotonic()
+        held = []
+        for _ in range(int(seconds / DT)):
+            plant.step(DT)
+            held.append(plant.get("meas_h1")[0])
+        wall = time.monotonic() - t0
+        plant.fmu.terminate()
+        th.join(10)
+    finally:
+        plant.free()
+        s.close()
+    notes = [m for _, c, m in plant.messages if c != "logCalls"]
+    return [d["t"] for d in states.snapshot()], held, notes, wall
+
+
+def test_shadow_follows_a_rig_that_restarts_at_once(version):
+    # regression (soak): the restarted stream's first samples queued behind the old stream's last
+    # one, the twin looked only at the front of the queue and crawled at one step per rig_timeout
+    # until the new stream's time reached the old one's
+    t, _, notes, wall = shadow_live(version, 3.0, restart_at=1500)
+    assert any("stream restarted" in n for n in notes), notes
+    assert not any("holding the last sample" in n for n in notes), notes
+    assert wall < 4.0, f"3 s of stream took {wall:.2f} s"
+    # re-anchored: twin/state follows the restarted stream's time, which starts from 0
+    assert t[-1] < 2.0, t[-1]
+
+
+def test_shadow_ignores_replayed_and_out_of_order_measurements(version):
+    # regression (soak): a replayed older sample looked like a rig restart and re-anchored the twin
+    t, held, notes, wall = shadow_live(version, 2.0, replay_at=1000)
+    assert not any("stream restarted" in n for n in notes), notes
+    # never held: h grows with seq, so a replayed sample taking effect would show as a step back
+    assert all(b >= a for a, b in zip(held, held[1:])), "a replayed sample was held"
+    assert all(b > a for a, b in zip(t, t[1:])), "twin/state t goes back"
+    assert wall < 3.0, wall
 
 
 # ---------------------------------------------------------------- lifecycle

@@ -175,6 +175,9 @@ pub struct Summary {
     pub rejected_rate_limit: u64,
     /// Payloads on cmd/tendon that failed to decode (bad JSON, lengths, non-finite numbers).
     pub malformed: u64,
+    /// Commands that went back in seq while the driver's stream went on as before (replayed or
+    /// out of order): ignored, never held.
+    pub out_of_order: u64,
     /// Commands missing by seq.
     pub lost: u64,
     /// Times the command seq went back (the driver restarted).
@@ -249,8 +252,9 @@ struct Rig<'a> {
     /// Wall time of the last valid command (the watchdog is armed once there is one).
     last_cmd_wall: Option<Instant>,
     tripped: bool,
-    malformed_reported: u64,
-    last_malformed_fault: Option<Instant>,
+    /// Malformed and out-of-order commands reported on `fault` so far, and when last.
+    reported: [u64; 2],
+    last_counted_fault: [Option<Instant>; 2],
     summary: Summary,
 }
 
@@ -397,28 +401,39 @@ impl Rig<'_> {
         self.summary.commands_accepted += 1;
     }
 
-    /// Report malformed payloads counted since the last report, at most 10 per second.
+    /// Report malformed and out-of-order commands counted since the last report, each kind at
+    /// most 10 times per second.
     fn report_malformed(&mut self, force: bool) {
         let counts = self.cmd.counts();
         self.summary.malformed = counts.malformed;
-        if counts.malformed == self.malformed_reported {
-            return;
+        self.summary.out_of_order = counts.out_of_order;
+        let kinds = [
+            ("malformed", counts.malformed),
+            ("out_of_order", counts.out_of_order),
+        ];
+        for (k, (kind, total)) in kinds.into_iter().enumerate() {
+            if total == self.reported[k] {
+                continue;
+            }
+            let due = self.last_counted_fault[k].is_none_or(|t| {
+                t.elapsed() >= Duration::from_secs_f64(1.0 / MALFORMED_FAULTS_PER_S)
+            });
+            if !(due || force) {
+                continue;
+            }
+            let new = total - self.reported[k];
+            self.reported[k] = total;
+            self.last_counted_fault[k] = Some(Instant::now());
+            let detail = if k == 0 {
+                format!(
+                    "{new} malformed command payload(s) ignored ({total} so far); last: {}",
+                    counts.last_error.clone().unwrap_or_default()
+                )
+            } else {
+                format!("{new} replayed or out-of-order command(s) ignored ({total} so far)")
+            };
+            self.fault(kind, detail, total);
         }
-        let due = self
-            .last_malformed_fault
-            .is_none_or(|t| t.elapsed() >= Duration::from_secs_f64(1.0 / MALFORMED_FAULTS_PER_S));
-        if !(due || force) {
-            return;
-        }
-        let new = counts.malformed - self.malformed_reported;
-        self.malformed_reported = counts.malformed;
-        self.last_malformed_fault = Some(Instant::now());
-        let detail = format!(
-            "{new} malformed command payload(s) ignored ({} so far); last: {}",
-            counts.malformed,
-            counts.last_error.unwrap_or_default()
-        );
-        self.fault("malformed", detail, counts.malformed);
     }
 
     fn check_watchdog(&mut self) {
@@ -554,8 +569,8 @@ pub fn run(
             last_seq: None,
             last_cmd_wall: None,
             tripped: false,
-            malformed_reported: 0,
-            last_malformed_fault: None,
+            reported: [0; 2],
+            last_counted_fault: [None; 2],
             summary: Summary {
                 rig_id: keys.rig.clone(),
                 lockstep: args.lockstep,
@@ -641,6 +656,7 @@ pub fn run(
         rig.report_malformed(true);
         let counts = rig.cmd.counts();
         rig.summary.malformed = counts.malformed;
+        rig.summary.out_of_order = counts.out_of_order;
         rig.summary.duration = rig.started.elapsed().as_secs_f64();
         rig.summary.rig_time = rig.state.time;
         rig.summary.h = std::array::from_fn(|n| rig.inputs.h[n]);
