@@ -29,6 +29,8 @@ fn err(msg: impl Into<String>) -> BridgeError {
 pub enum NodeMode {
     Peer,
     Client,
+    /// Routes between the sessions connected to it (`tendon-joint router`).
+    Router,
 }
 
 /// How to open a session.
@@ -58,6 +60,13 @@ impl Default for Options {
         }
     }
 }
+
+/// How often a session tries to connect again to an endpoint it lost (or could not reach yet):
+/// every 100 ms at first, then every 200 ms. A connection attempt on a dead endpoint costs one
+/// refused TCP handshake; the period bounds how long after a router or rig comes back the
+/// session is linked again.
+pub const RETRY: &str =
+    r#"{"period_init_ms": 100, "period_max_ms": 200, "period_increase_factor": 2.0}"#;
 
 /// Endpoints from a comma- or whitespace-separated list; empty entries are dropped.
 pub fn parse_endpoints(s: &str) -> Vec<String> {
@@ -91,6 +100,7 @@ pub fn config(opts: &Options) -> Result<zenoh::Config, BridgeError> {
         let mode = match opts.mode {
             NodeMode::Peer => "\"peer\"",
             NodeMode::Client => "\"client\"",
+            NodeMode::Router => "\"router\"",
         };
         set(&mut c, "mode", mode.into())?;
     }
@@ -106,6 +116,12 @@ pub fn config(opts: &Options) -> Result<zenoh::Config, BridgeError> {
     }
     let ms = opts.timeout.as_millis().max(1) as i64;
     set(&mut c, "connect/timeout_ms", ms.to_string())?;
+    // zenoh retries a lost link at 1, 2, 4, 4, ... s, so a session came back up to 4 s after
+    // its router or rig did (measured in the soak): RETRY instead, unless the file sets one
+    let default_retry = zenoh::Config::default().get_json("connect/retry").ok();
+    if c.get_json("connect/retry").ok() == default_retry {
+        set(&mut c, "connect/retry", RETRY.into())?;
+    }
     set(&mut c, "connect/exit_on_failure", "true".into())?;
     set(&mut c, "scouting/multicast/enabled", "false".into())?;
     set(&mut c, "scouting/gossip/enabled", "false".into())?;
@@ -563,6 +579,7 @@ mod tests {
         assert_eq!(json["connect"]["endpoints"][0], "tcp/127.0.0.1:7447");
         assert_eq!(json["listen"]["endpoints"], serde_json::json!([]));
         assert_eq!(json["connect"]["exit_on_failure"], true);
+        assert_eq!(json["connect"]["retry"]["period_max_ms"], 200);
         assert_eq!(
             parse_endpoints(" tcp/a:1, tcp/b:2 ,,"),
             ["tcp/a:1", "tcp/b:2"]
@@ -587,9 +604,14 @@ mod tests {
         .unwrap();
         // zenoh's default would listen on every interface; the bridge listens nowhere instead
         assert_eq!(c.get_json("listen/endpoints").unwrap(), "[]");
+        assert_eq!(
+            serde_json::from_str::<serde_json::Value>(&c.get_json("connect/retry").unwrap())
+                .unwrap()["period_init_ms"],
+            100
+        );
         std::fs::write(
             &path,
-            r#"{ listen: { endpoints: ["tcp/127.0.0.1:17447"] } }"#,
+            r#"{ listen: { endpoints: ["tcp/127.0.0.1:17447"] }, connect: { retry: { period_init_ms: 500 } } }"#,
         )
         .unwrap();
         let c = config(&Options {
@@ -601,6 +623,8 @@ mod tests {
             .get_json("listen/endpoints")
             .unwrap()
             .contains("tcp/127.0.0.1:17447"));
+        // a retry period the file sets is the file's
+        assert!(c.get_json("connect/retry").unwrap().contains("500"));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

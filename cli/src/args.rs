@@ -22,7 +22,8 @@ Examples:
   tendon-joint sensitivity --error 0.001      trajectory error for 1 mm layout errors
   tendon-joint rig                            a virtual rig on tcp/127.0.0.1:7447 (zenoh)
   tendon-joint twin --fmu dist/2.0/TendonJoint.fmu   the FMU shadowing that rig
-  tendon-joint bench-zenoh --seconds 10       loopback latency at 1 kHz, as JSON";
+  tendon-joint bench-zenoh --seconds 10       loopback latency at 1 kHz, as JSON
+  tendon-joint router --listen tcp/127.0.0.1:7450   a zenoh router for the rig, drivers and twins";
 
 /// Tendon-driven spherical joint: kinematics, statics and dynamics of the paper's 3-DOF joint.
 ///
@@ -107,6 +108,10 @@ pub enum Command {
     /// measured/tendon -> twin/state (an FMU in shadow mode); prints JSON.
     #[cfg(feature = "zenoh")]
     BenchZenoh(crate::services::bench::BenchArgs),
+    /// A zenoh router on explicit (loopback) endpoints, scouting off, that the rig, drivers and
+    /// twins connect to so that each sees the others' samples.
+    #[cfg(feature = "zenoh")]
+    Router(crate::services::router::RouterArgs),
 }
 
 #[derive(Subcommand)]

@@ -46,5 +46,7 @@ pub fn run(cli: Cli) -> CliResult {
         Command::Twin(args) => Ok(crate::services::twin::main(&args, json)?),
         #[cfg(feature = "zenoh")]
         Command::BenchZenoh(args) => Ok(crate::services::bench::main(&args)?),
+        #[cfg(feature = "zenoh")]
+        Command::Router(args) => Ok(crate::services::router::main(&args, json)?),
     }
 }

@@ -577,16 +577,10 @@ pub fn run(
                 ..Summary::default()
             },
         };
-        let where_ = if listen.is_empty() {
-            format!(
-                "the endpoints of {}",
-                args.config
-                    .as_ref()
-                    .map(|p| p.display().to_string())
-                    .unwrap_or_default()
-            )
-        } else {
-            listen.clone()
+        let where_ = match (&args.config, listen.is_empty()) {
+            (_, false) => listen.clone(),
+            (Some(p), true) => format!("the endpoints of {}", p.display()),
+            (None, true) => format!("no endpoint (connected to {:?})", opts.connect),
         };
         ready(&format!(
             "rig {} listening on {}{}",
