@@ -992,3 +992,19 @@ fn servo_compares_a_late_frame_with_the_reference_at_its_capture_time() {
         "correction {correction} m: the servo reacts to the reference's motion during the latency ({stale} m)"
     );
 }
+
+/// Found by the fmi_api fuzz target (fuzz/regressions/fmi_api): a tracker FMU started at
+/// t = 1e300 s made the frame index saturate and `+ 1` overflow. A time beyond 2^53 frames is
+/// refused, naming it, and the tracker still works at ordinary times.
+#[test]
+fn a_time_beyond_the_frame_clock_is_refused_by_name() {
+    let mut tracker = OpticalTracker::new(TrackerSpec::paper(), 1).unwrap();
+    let q = UnitQuaternion::identity();
+    for t in [1e300, 1e16, f64::MAX] {
+        let e = tracker.capture(t, &q).unwrap_err();
+        assert_eq!(e.parameter().as_deref(), Some("time"), "{e}");
+        assert!(e.to_string().contains("2^53"), "{e}");
+    }
+    assert!(tracker.capture(0.0, &q).unwrap());
+    assert!(!tracker.capture(0.01, &q).unwrap());
+}

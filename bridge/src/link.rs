@@ -5,15 +5,39 @@
 //! sample with its arrival time, an optional bounded queue, and counts of received, malformed,
 //! lost (gaps in `seq`) and restarted (`seq` going back) samples.
 
-use crate::protocol::{decode, encode, qos, Payload, Topic};
+use crate::protocol::{decode, encode, Payload, Topic};
 use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 use zenoh::bytes::Encoding;
+use zenoh::qos::{CongestionControl, Priority};
 use zenoh::sample::SampleKind;
 use zenoh::{Session, Wait};
+
+/// Publisher QoS of a topic: (congestion control, priority, express).
+///
+/// - Commands: `Block` (a command is never dropped by zenoh; a gap in `seq` is then a real
+///   loss the rig reports), priority `RealTime`, express (sent at once, not batched).
+/// - Measurements: `Drop` (a late measurement is worth less than a fresh one; the publisher
+///   must never stall the rig's loop), `DataHigh`, express.
+/// - Twin outputs: `Block`, `Data`, express: the predictions are the twin's product; a shadow
+///   run that replays a recorded stream publishes them in bursts, and `Drop` lost a tenth of
+///   them (measured). A twin the network cannot keep up with falls behind instead.
+/// - Faults: `Block`, `InteractiveHigh`: rare, and each one matters.
+///
+/// Reliability is the link's: TCP and TLS links are reliable.
+pub fn qos(topic: Topic) -> (CongestionControl, Priority, bool) {
+    match topic {
+        Topic::CmdTendon => (CongestionControl::Block, Priority::RealTime, true),
+        Topic::MeasuredTendon | Topic::MeasuredJoint => {
+            (CongestionControl::Drop, Priority::DataHigh, true)
+        }
+        Topic::TwinState | Topic::TwinResidual => (CongestionControl::Block, Priority::Data, true),
+        Topic::Fault => (CongestionControl::Block, Priority::InteractiveHigh, false),
+    }
+}
 
 /// An error of the bridge, with the whole explanation in its message.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -7,7 +7,6 @@
 
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
-use zenoh::qos::{CongestionControl, Priority};
 
 /// The rig id when none is given.
 pub const DEFAULT_RIG: &str = "rig0";
@@ -96,29 +95,6 @@ pub enum Topic {
     TwinState,
     TwinResidual,
     Fault,
-}
-
-/// Publisher QoS of a topic: (congestion control, priority, express).
-///
-/// - Commands: `Block` (a command is never dropped by zenoh; a gap in `seq` is then a real
-///   loss the rig reports), priority `RealTime`, express (sent at once, not batched).
-/// - Measurements: `Drop` (a late measurement is worth less than a fresh one; the publisher
-///   must never stall the rig's loop), `DataHigh`, express.
-/// - Twin outputs: `Block`, `Data`, express: the predictions are the twin's product; a shadow
-///   run that replays a recorded stream publishes them in bursts, and `Drop` lost a tenth of
-///   them (measured). A twin the network cannot keep up with falls behind instead.
-/// - Faults: `Block`, `InteractiveHigh`: rare, and each one matters.
-///
-/// Reliability is the link's: TCP and TLS links are reliable.
-pub fn qos(topic: Topic) -> (CongestionControl, Priority, bool) {
-    match topic {
-        Topic::CmdTendon => (CongestionControl::Block, Priority::RealTime, true),
-        Topic::MeasuredTendon | Topic::MeasuredJoint => {
-            (CongestionControl::Drop, Priority::DataHigh, true)
-        }
-        Topic::TwinState | Topic::TwinResidual => (CongestionControl::Block, Priority::Data, true),
-        Topic::Fault => (CongestionControl::Block, Priority::InteractiveHigh, false),
-    }
 }
 
 /// `cmd/tendon` and `measured/tendon`: actuator positions h_n, m.

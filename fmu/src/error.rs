@@ -264,6 +264,12 @@ pub enum StateError {
     NotFinite { what: &'static str, value: f64 },
     #[error("{0} unexpected bytes after the payload")]
     Trailing(usize),
+    /// A slot whose flag says it is unused holds something: the buffer is not one this FMU wrote
+    /// (it would write 0), and accepting it would let two buffers mean the same state.
+    #[error(
+        "the {what} slot holds {value:e} but its flag says there is none (an unused slot is 0)"
+    )]
+    UnusedSlot { what: &'static str, value: f64 },
     #[error("it belongs to an FMI {saved_version:?} {saved_interface:?} instance, this is FMI {version:?} {interface:?}")]
     Instance {
         saved_version: FmiVersion,

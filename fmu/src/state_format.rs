@@ -207,6 +207,12 @@ pub fn decode(bytes: &[u8], token: &str, fields: Fields) -> Result<Snapshot, Sta
     let start_time = r.finite("start time")?;
     let stop = r.finite("stop time")?;
     let tol = r.finite("tolerance")?;
+    // an unused slot is written as +0.0, and only that is read back: one state, one buffer
+    for (what, flag, value) in [("stop time", 2, stop), ("tolerance", 4, tol)] {
+        if flags & flag == 0 && value.to_bits() != 0 {
+            return Err(StateError::UnusedSlot { what, value });
+        }
+    }
     if r.at != r.b.len() {
         return Err(StateError::Trailing(r.b.len() - r.at));
     }
@@ -342,6 +348,44 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// The buffer with its length and checksum made to fit, as a forger (or the fuzzer) would.
+    fn resealed(mut b: Vec<u8>) -> Vec<u8> {
+        let payload = (b.len() - HEADER - TRAILER) as u64;
+        b[12..20].copy_from_slice(&payload.to_le_bytes());
+        let body = b.len() - TRAILER;
+        let sum = fnv1a64(FNV64_BASIS, &b[..body]);
+        b[body..].copy_from_slice(&sum.to_le_bytes());
+        b
+    }
+
+    #[test]
+    fn an_unused_slot_must_hold_zero() {
+        // found by the state_format fuzz target (fuzz/regressions/state_format): with its flag
+        // unset, the tolerance slot was read and ignored, so this buffer decoded and re-encoded
+        // to other bytes
+        let s = sample();
+        assert!(s.tolerance.is_none());
+        let b = encode(&s, "tok");
+        let at = b.len() - TRAILER - 8; // the tolerance slot, last of the payload
+        let mut forged = b.clone();
+        forged[at..at + 8].copy_from_slice(&1e-6f64.to_le_bytes());
+        let e = decode(&resealed(forged), "tok", FIELDS).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                StateError::UnusedSlot {
+                    what: "tolerance",
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        // -0.0 is not 0 either: it would come back as +0.0
+        let mut forged = b;
+        forged[at..at + 8].copy_from_slice(&(-0.0f64).to_le_bytes());
+        assert!(decode(&resealed(forged), "tok", FIELDS).is_err());
     }
 
     #[test]

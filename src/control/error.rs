@@ -32,6 +32,18 @@ pub enum ControlError {
         /// Its value.
         value: f64,
     },
+    /// A time beyond what a sample or frame clock counts: its index would not be exact.
+    #[error("{name} = {value:e} s is out of range: the {clock} counts at most 2^53 periods of {period} s")]
+    ClockRange {
+        /// Which input (`time`).
+        name: String,
+        /// Its value (s).
+        value: f64,
+        /// Which clock (`tracker's frame clock`, `servo's sample clock`).
+        clock: &'static str,
+        /// Its period (s).
+        period: f64,
+    },
     /// A vector input of the wrong length.
     #[error("{name}: expected {expected} values, got {got}")]
     WrongLength {
@@ -95,6 +107,7 @@ impl ControlError {
         match self {
             ControlError::Parameter { name, .. }
             | ControlError::NotFinite { name, .. }
+            | ControlError::ClockRange { name, .. }
             | ControlError::WrongLength { name, .. } => Some(name.clone()),
             ControlError::UnstableLoadGain(_) => Some("Kg".into()),
             ControlError::Infeasible { .. } => Some("t_max".into()),
@@ -128,4 +141,28 @@ pub(crate) fn check_finite(name: &str, values: &[f64]) -> Result<(), ControlErro
         }
     }
     Ok(())
+}
+
+/// The largest period count a sample or frame clock keeps exactly (2^53: every integer up to it
+/// is an f64).
+pub(crate) const MAX_PERIODS: f64 = 9_007_199_254_740_992.0;
+
+/// The index of the period that `periods` (a time in periods, >= 0) falls in, refusing a time
+/// beyond [`MAX_PERIODS`], where the index would lose its last digits and the clock would skip or
+/// repeat samples.
+pub(crate) fn period_index(
+    periods: f64,
+    time: f64,
+    clock: &'static str,
+    period: f64,
+) -> Result<u64, ControlError> {
+    if !(periods < MAX_PERIODS) {
+        return Err(ControlError::ClockRange {
+            name: "time".into(),
+            value: time,
+            clock,
+            period,
+        });
+    }
+    Ok(periods.floor().max(0.0) as u64)
 }

@@ -12,7 +12,7 @@
 //!   instant) from the one at or before the latest frame's capture time on, and answers with the
 //!   recorded sample at the capture time, or the linear interpolation of the samples around it.
 
-use super::error::ControlError;
+use super::error::{period_index, ControlError};
 use std::collections::VecDeque;
 
 /// How many references a frame-triggered clock keeps at most: a frame's capture time must still be
@@ -56,14 +56,24 @@ impl ServoClock {
 
     /// On the servo's own clock: `Some(theta_ref)` when a sample is due at `time` (s), the
     /// reference to update with; `None` between samples. Several overdue samples make one update.
-    pub fn tick(&mut self, time: f64, theta_ref: [f64; 3]) -> Option<[f64; 3]> {
+    /// Err for a time beyond the clock's range (2^53 periods from the start).
+    pub fn tick(
+        &mut self,
+        time: f64,
+        theta_ref: [f64; 3],
+    ) -> Result<Option<[f64; 3]>, ControlError> {
         let due = self.start + self.next as f64 * self.period;
         if time < due - self.tolerance() {
-            return None;
+            return Ok(None);
         }
-        let k_now = ((time - self.start) / self.period + 1e-9).floor().max(0.0) as u64;
+        let k_now = period_index(
+            (time - self.start) / self.period + 1e-9,
+            time,
+            "servo's sample clock",
+            self.period,
+        )?;
         self.next = k_now.max(self.next) + 1;
-        Some(theta_ref)
+        Ok(Some(theta_ref))
     }
 
     /// Frame-triggered: records the reference `theta_ref` (rad) at `time` (s), once per instant.
@@ -137,16 +147,19 @@ mod tests {
         let mut c = ServoClock::new(0.05, 0.0);
         let r = [0.1, 0.2, 0.3];
         let due: Vec<bool> = (0..12)
-            .map(|k| c.tick(k as f64 * 0.01, r).is_some())
+            .map(|k| c.tick(k as f64 * 0.01, r).unwrap().is_some())
             .collect();
         assert_eq!(
             due,
             [true, false, false, false, false, true, false, false, false, false, true, false]
         );
         // three periods overdue: one update, then the next due time is after `time`
-        assert!(c.tick(0.26, r).is_some());
-        assert!(c.tick(0.27, r).is_none());
-        assert!(c.tick(0.30, r).is_some());
+        assert!(c.tick(0.26, r).unwrap().is_some());
+        assert!(c.tick(0.27, r).unwrap().is_none());
+        assert!(c.tick(0.30, r).unwrap().is_some());
+        // beyond 2^53 periods the index would not be exact: refused, naming the time
+        let e = c.tick(1e300, r).unwrap_err();
+        assert!(e.to_string().contains("time = 1e300"), "{e}");
     }
 
     #[test]

@@ -36,7 +36,7 @@
 //! A self-contained xoshiro256++ generator (Blackman & Vigna) seeded through SplitMix64, with
 //! Box-Muller normals: the same seed gives the same stream on every platform, with no dependency.
 
-use super::error::ControlError;
+use super::error::{period_index, ControlError};
 use crate::geometry::rotation::{angles_from_quaternion, quaternion_from_angles};
 use nalgebra::UnitQuaternion;
 use std::collections::VecDeque;
@@ -222,6 +222,12 @@ impl OpticalTracker {
         if time < due - 1e-9 * period {
             return Ok(false);
         }
+        let k_now = period_index(
+            (time + 1e-9 * period) * self.spec.rate,
+            time,
+            "tracker's frame clock",
+            period,
+        )?;
         let (theta, q) = self.measure(q_true);
         // the frame shows `q_true`, the pose at `time`: stamp it with that instant (which is the
         // due time when the caller's step divides the frame period), so that a frame delivered at
@@ -234,7 +240,6 @@ impl OpticalTracker {
             q,
         });
         // next frame strictly after `time`
-        let k_now = ((time + 1e-9 * period) * self.spec.rate).floor() as u64;
         self.next_frame = k_now.max(self.next_frame) + 1;
         Ok(true)
     }

@@ -56,7 +56,9 @@ impl Control for Servo {
         let t_meas = v.of(Role::TMeas);
         let due = if t_meas == T_MEAS_UNWIRED {
             // on the servo's own clock
-            self.clock.tick(time, theta_ref)
+            self.clock
+                .tick(time, theta_ref)
+                .map_err(|e| input_refused(time, e))?
         } else if self.clock.record(time, theta_ref) {
             // frame-triggered, once per instant: the reference at the frame's capture time
             self.clock
