@@ -31,3 +31,5 @@ if [ -f scripts/python-tests.sh ]; then
   echo "== python tests (fmpy)"
   bash scripts/python-tests.sh
 fi
+echo "== fuzz targets, 30 s each, after replaying every kept crash input (scripts/fuzz.sh)"
+bash scripts/fuzz.sh

@@ -4,6 +4,7 @@ captures the FMU's log messages, and the input signals written by `cargo xtask d
 from __future__ import annotations
 
 import ctypes
+import os
 import shutil
 import tempfile
 from pathlib import Path
@@ -22,7 +23,9 @@ from fmpy.fmi2 import (
 from fmpy.fmi3 import FMU3Model, FMU3Slave
 
 ROOT = Path(__file__).resolve().parents[2]
-DIST = ROOT / "dist"
+# the FMUs under test: dist/, or another build of them (scripts/memcheck.sh points this at FMUs
+# whose library is built with AddressSanitizer)
+DIST = Path(os.environ.get("TENDON_JOINT_DIST", ROOT / "dist"))
 VERSIONS = ["2.0", "3.0"]
 
 
