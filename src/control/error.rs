@@ -156,7 +156,8 @@ pub(crate) fn period_index(
     clock: &'static str,
     period: f64,
 ) -> Result<u64, ControlError> {
-    if !(periods < MAX_PERIODS) {
+    // NaN (a time that is not a number) is refused with the rest
+    if periods.is_nan() || periods >= MAX_PERIODS {
         return Err(ControlError::ClockRange {
             name: "time".into(),
             value: time,
