@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Memory checks of the FMU library as an importer loads it (fmpy, in Python):
-#   1. valgrind memcheck over the fmpy tests of all eight FMUs (tests/python/test_fmu.py and
-#      test_controllers.py) and over 200 instantiate / run / free cycles (tests/memory/cycles.py);
-#   2. the same under AddressSanitizer (with LeakSanitizer): the library built with
+#   1. valgrind memcheck over 200 instantiate / run / free cycles of all eight FMUs
+#      (tests/memory/cycles.py), and with --valgrind-pytest over their fmpy tests
+#      (tests/python/test_fmu.py and test_controllers.py);
+#   2. the fmpy tests and the cycles under AddressSanitizer (with LeakSanitizer): the library built with
 #      -Zsanitizer=address on the nightly toolchain, packed into copies of the eight FMUs
 #      (dist-asan/), the sanitizer's runtime preloaded into Python.
 # It prints, per run, the errors valgrind or the sanitizer reports, split into those whose stack
@@ -10,15 +11,20 @@
 # the FMU library has any invalid read or write, use of uninitialised memory, or bytes definitely
 # lost.
 #
-#   scripts/memcheck.sh [--cycles N] [--quick]    (--quick: the cycles only, no pytest)
+#   scripts/memcheck.sh [--cycles N] [--quick] [--valgrind-pytest]
+#     --quick            the cycles only, no pytest
+#     --valgrind-pytest  the fmpy tests under valgrind too (the sanitizer runs them always): over an
+#                        hour on a 2-core machine, where valgrind ran 16 of the 101 tests in 13 min
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cycles=200
 quick=0
+vg_pytest=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --cycles) cycles="$2"; shift 2 ;;
     --quick) quick=1; shift ;;
+    --valgrind-pytest) vg_pytest=1; shift ;;
     *) echo "memcheck: unknown argument $1" >&2; exit 2 ;;
   esac
 done
@@ -75,7 +81,7 @@ tail -1 "$out/plain-cycles.log"
 vg=(valgrind --tool=memcheck --leak-check=full --show-leak-kinds=definite --errors-for-leak-kinds=definite
     --track-origins=no --num-callers=40 --xml=yes)
 export PYTHONMALLOC=malloc
-if [ "$quick" -eq 0 ]; then
+if [ "$quick" -eq 0 ] && [ "$vg_pytest" -eq 1 ]; then
   echo "== valgrind: the fmpy tests of all eight FMUs"
   "${vg[@]}" --xml-file="$out/vg-pytest.xml" "$PY" -m pytest -q -p no:cacheprovider "${tests[@]}" > "$out/vg-pytest.log" 2>&1 || { tail -20 "$out/vg-pytest.log"; status=1; }
   tail -1 "$out/vg-pytest.log"

@@ -31,5 +31,9 @@ if [ -f scripts/python-tests.sh ]; then
   echo "== python tests (fmpy; the tendon_joint package, its Dask sweep and the tour notebook)"
   bash scripts/python-tests.sh
 fi
-echo "== fuzz targets, 30 s each, after replaying every kept crash input (scripts/fuzz.sh)"
-bash scripts/fuzz.sh
+echo "== fuzz targets, 30 s each from their committed seeds, after replaying every kept crash input (scripts/fuzz.sh)"
+# a corpus of its own for each run: the grown corpus of the long runs (in ~/.cache) holds slow
+# inputs (README, "Fuzzing and memory checks") that would make a 30 s run neither 30 s nor repeatable
+fuzz_corpus=$(mktemp -d)
+FUZZ_CORPUS="$fuzz_corpus" bash scripts/fuzz.sh
+rm -rf "$fuzz_corpus"

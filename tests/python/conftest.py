@@ -88,6 +88,23 @@ _free = _libc.free
 _free.argtypes = [ctypes.c_void_p]
 
 
+# Plants instantiated and not yet freed: freed after each test (an autouse fixture below), so that
+# a test that stops early, or one that leaves its instance on purpose, does not leak it; the memory
+# checks (scripts/memcheck.sh) then see only what the FMU itself loses.
+_LIVE: list = []
+
+
+@pytest.fixture(autouse=True)
+def _free_leftover_instances():
+    yield
+    while _LIVE:
+        p = _LIVE.pop()
+        try:
+            p.fmu.freeInstance()
+        except Exception:  # noqa: BLE001 - a test may have broken its instance on purpose
+            pass
+
+
 class Plant:
     """One instance of TendonJoint (or of another model of dist/, by model identifier) through
     fmpy's FMU classes, FMI 2.0 or 3.0, CS or ME. Log messages go to `self.messages` as
@@ -116,6 +133,16 @@ class Plant:
             cls = FMU3Slave if kind == "CS" else FMU3Model
             self.fmu = cls(**args)
             self.fmu.instantiate(loggingOn=logging_on, logMessage=self._log3)
+        # whoever frees it (free(), or fmpy's simulate_fmu given this instance), it leaves _LIVE
+        free_instance = self.fmu.freeInstance
+
+        def free_once():
+            if self in _LIVE:
+                _LIVE.remove(self)
+            free_instance()
+
+        self.fmu.freeInstance = free_once
+        _LIVE.append(self)
         self.time = 0.0
 
     # logger callbacks
@@ -205,6 +232,12 @@ class Plant:
 
     def free(self):
         self.fmu.freeInstance()
+
+    def freed_by_the_test(self):
+        """The test frees this instance itself, through the raw fmi*FreeInstance (and may make new
+        ones on the same library): the fixture must not free it again."""
+        if self in _LIVE:
+            _LIVE.remove(self)
 
 
 OUTPUTS = ["theta1", "theta2", "theta3", "omega_x", "omega_y", "omega_z", "q_w", "q_x", "q_y", "q_z",

@@ -374,6 +374,7 @@ def malloc_in_use() -> int:
 def test_two_hundred_instantiate_free_cycles_leak_nothing(version):
     p = Plant(version)  # loads the library once; cycles reuse it
     p.fmu.fmi2FreeInstance(p.fmu.component) if version == "2.0" else p.fmu.fmi3FreeInstance(p.fmu.component)
+    p.freed_by_the_test()
 
     def cycle():
         if version == "2.0":
