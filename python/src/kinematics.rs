@@ -17,15 +17,17 @@ use tj::statics;
 
 type Array<'py> = Bound<'py, PyArrayDyn<f64>>;
 
-/// Per-pose vectors of length `n`, flattened.
-fn per_pose<'py>(
+/// Per-pose values of shape `inner` (row-major, `f` gives each pose's), as one array with the
+/// poses' axis in front.
+fn per_pose<'py, V: AsRef<[f64]> + Send>(
     py: Python<'py>,
     poses: &Poses<'_>,
-    n: usize,
-    f: impl Fn(usize, &nalgebra::Rotation3<f64>) -> Vec<f64> + Sync + Send,
+    inner: &[usize],
+    f: impl Fn(usize, &nalgebra::Rotation3<f64>) -> V + Sync + Send,
 ) -> PyResult<Array<'py>> {
     let v = map_poses(py, poses, f)?;
-    Ok(out(py, poses.shape(&[n]), v.concat()))
+    let flat = v.iter().flat_map(|x| x.as_ref().iter().copied()).collect();
+    Ok(out(py, poses.shape(inner), flat))
 }
 
 /// A 3 x N matrix, row-major.
@@ -47,7 +49,7 @@ pub fn arc_lengths<'py>(
 ) -> PyResult<Array<'py>> {
     let poses = Poses::read(theta.as_ref(), q.as_ref(), rotation.as_ref())?;
     let l = &layout.inner;
-    per_pose(py, &poses, l.len(), |_, r| ik_l(l, r))
+    per_pose(py, &poses, &[l.len()], |_, r| ik_l(l, r))
 }
 
 /// Actuator positions `h_n = L0_n - L_n(R)` (m), eq. 2 (inverse kinematics of inextensible
@@ -63,7 +65,7 @@ pub fn actuator_positions<'py>(
 ) -> PyResult<Array<'py>> {
     let poses = Poses::read(theta.as_ref(), q.as_ref(), rotation.as_ref())?;
     let l = &layout.inner;
-    per_pose(py, &poses, l.len(), |_, r| ik_h(l, r))
+    per_pose(py, &poses, &[l.len()], |_, r| ik_h(l, r))
 }
 
 /// Moment arms `A(R) = [r u_1 ... r u_N]` (m, in F), eqs. 3, 6: `(3, N)` or `(M, 3, N)`.
@@ -78,8 +80,7 @@ pub fn moment_arms<'py>(
 ) -> PyResult<Array<'py>> {
     let poses = Poses::read(theta.as_ref(), q.as_ref(), rotation.as_ref())?;
     let l = &layout.inner;
-    let v = map_poses(py, &poses, |_, r| rows3(&ik_a(l, r)))?;
-    Ok(out(py, poses.shape(&[3, l.len()]), v.concat()))
+    per_pose(py, &poses, &[3, l.len()], |_, r| rows3(&ik_a(l, r)))
 }
 
 /// The tendon Jacobian `P(theta) = dh/dtheta = E(theta)^T A` (m/rad), eq. 4: `(3, N)` or
@@ -95,8 +96,9 @@ pub fn tendon_jacobian<'py>(
 ) -> PyResult<Array<'py>> {
     let poses = Poses::read(theta.as_ref(), q.as_ref(), rotation.as_ref())?;
     let l = &layout.inner;
-    let v = map_poses(py, &poses, |i, _| rows3(&ik_p(l, poses.angles(i))))?;
-    Ok(out(py, poses.shape(&[3, l.len()]), v.concat()))
+    per_pose(py, &poses, &[3, l.len()], |i, _| {
+        rows3(&ik_p(l, poses.angles(i)))
+    })
 }
 
 /// The singularity margin `min_n sin(phi_n)` (section II.B): `()` or `(M,)`.
@@ -111,8 +113,7 @@ pub fn singularity_margin<'py>(
 ) -> PyResult<Array<'py>> {
     let poses = Poses::read(theta.as_ref(), q.as_ref(), rotation.as_ref())?;
     let l = &layout.inner;
-    let v = map_poses(py, &poses, |_, r| ik_sing(l, r))?;
-    Ok(out(py, poses.shape(&[]), v))
+    per_pose(py, &poses, &[], |_, r| [ik_sing(l, r)])
 }
 
 /// Everything `tendon-joint ik` prints, for one pose or M: theta, q, L, h, moment_arms, P,
@@ -187,8 +188,7 @@ pub fn closure_margin<'py>(
 ) -> PyResult<Array<'py>> {
     let poses = Poses::read(theta.as_ref(), q.as_ref(), rotation.as_ref())?;
     let l = &layout.inner;
-    let v = map_poses(py, &poses, |_, r| statics::closure_margin(l, r))?;
-    Ok(out(py, poses.shape(&[]), v))
+    per_pose(py, &poses, &[], |_, r| [statics::closure_margin(l, r)])
 }
 
 /// Minimum-pretension tensions (N), eqs. 9-10: `A t + load = 0`, `min t = t_min`: `(N,)` or
@@ -219,8 +219,9 @@ pub fn min_pretension<'py>(
 #[pyfunction]
 pub fn quaternion_from_angles<'py>(py: Python<'py>, theta: Floats<'py>) -> PyResult<Array<'py>> {
     let poses = Poses::read(Some(&theta), None, None)?;
-    let v = map_poses(py, &poses, |i, _| quaternion_wxyz(&q_of(poses.angles(i))))?;
-    Ok(out(py, poses.shape(&[4]), v.concat()))
+    per_pose(py, &poses, &[4], |i, _| {
+        quaternion_wxyz(&q_of(poses.angles(i)))
+    })
 }
 
 /// Rotation matrices `R` (M to F, row-major) of angles `theta` (rad) or quaternions `q`: `(3, 3)` or
@@ -233,17 +234,15 @@ pub fn rotation_matrix<'py>(
     q: Option<Floats<'py>>,
 ) -> PyResult<Array<'py>> {
     let poses = Poses::read(theta.as_ref(), q.as_ref(), None)?;
-    let v = map_poses(py, &poses, |_, r| {
+    per_pose(py, &poses, &[3, 3], |_, r| {
         let m = r.matrix();
-        (0..9).map(|k| m[(k / 3, k % 3)]).collect::<Vec<f64>>()
-    })?;
-    Ok(out(py, poses.shape(&[3, 3]), v.concat()))
+        std::array::from_fn::<f64, 9, _>(|k| m[(k / 3, k % 3)])
+    })
 }
 
 /// Angles `[theta1, theta2, theta3]` (rad) of quaternions `q` (`[w, x, y, z]`, normalised here).
 #[pyfunction]
 pub fn angles_from_quaternion<'py>(py: Python<'py>, q: Floats<'py>) -> PyResult<Array<'py>> {
     let poses = Poses::read(None, Some(&q), None)?;
-    let v = map_poses(py, &poses, |i, _| poses.angles(i))?;
-    Ok(out(py, poses.shape(&[3]), v.concat()))
+    per_pose(py, &poses, &[3], |i, _| poses.angles(i))
 }
