@@ -16,7 +16,12 @@ struct Run {
 
 fn model(method: Method, rtol: f64, atol: f64) -> Model {
     Model::new(Params {
-        tolerance: Tolerance { rtol, atol, method },
+        tolerance: Tolerance {
+            rtol,
+            atol,
+            method,
+            ..Default::default()
+        },
         ..Params::prototype()
     })
     .unwrap()

@@ -37,6 +37,22 @@ pub struct Tolerance {
     /// default).
     #[serde(default)]
     pub method: Method,
+    /// The work budget of one integrator call ([`Model::step`](crate::Model::step) or
+    /// [`Model::advance`](crate::Model::advance)): at most this many internal steps, accepted
+    /// plus rejected, >= 1; a call that needs more is refused with
+    /// [`StepError::TooManySteps`](crate::StepError::TooManySteps) and leaves the state as it
+    /// was (default [`MAX_INTERNAL_STEPS`]; the FMU sets its
+    /// own from its parameter `max_steps`; absent in serialised parameters = the default).
+    #[serde(default = "default_max_steps")]
+    pub max_steps: u32,
+}
+
+/// The default work budget of one integrator call ([`Tolerance::max_steps`]): accepted +
+/// rejected internal steps, some seconds of work.
+pub const MAX_INTERNAL_STEPS: u32 = 10_000_000;
+
+fn default_max_steps() -> u32 {
+    MAX_INTERNAL_STEPS
 }
 
 impl Default for Tolerance {
@@ -45,6 +61,7 @@ impl Default for Tolerance {
             rtol: DEFAULT_RTOL,
             atol: DEFAULT_ATOL,
             method: Method::default(),
+            max_steps: default_max_steps(),
         }
     }
 }
@@ -272,6 +289,12 @@ impl Model {
             "must be in (0, 0.1]",
         )?;
         check("atol", tol.atol, tol.atol > 0.0, "must be finite and > 0")?;
+        check(
+            "max_steps",
+            tol.max_steps as f64,
+            tol.max_steps >= 1,
+            "the integrator's budget of internal steps per call must be >= 1",
+        )?;
         let j = &p.inertia;
         let names = [
             ((0, 0), "J_xx"),

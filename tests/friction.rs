@@ -20,6 +20,7 @@ fn fmodel(mu_s: f64, mu_k: f64, rtol: f64) -> Model {
             rtol,
             atol: rtol * 1e-2,
             method: Method::Auto,
+            ..Default::default()
         },
         ..Params::prototype()
     })
@@ -151,6 +152,7 @@ fn friction_dissipates_energy_without_damping() {
                 rtol: 1e-9,
                 atol: 1e-11,
                 method: Method::Auto,
+                ..Default::default()
             },
             ..Params::prototype()
         })
@@ -315,6 +317,7 @@ fn frictionless_default_is_bit_identical_to_before() {
                 rtol: 1e-4,
                 atol: 1e-4 * 1e-2, // as recorded
                 method,
+                ..Default::default()
             },
             ..Params::prototype()
         })

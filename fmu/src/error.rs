@@ -197,6 +197,8 @@ pub enum FmuError {
     ForeignStateOut,
     #[error("*FMUstate is not an FMU state of this FMU")]
     ForeignStateFreed,
+    #[error("*FMUstate was handed out by another instance: free it with that instance (its freeInstance frees it otherwise)")]
+    StateOfAnotherInstance,
     #[error("size = {size} bytes is too small: the serialized state has {needed} bytes")]
     BufferTooSmall { size: usize, needed: usize },
     #[error("the FMU state is refused: {0}")]

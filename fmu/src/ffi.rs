@@ -255,7 +255,7 @@ pub mod fmu_state {
     use super::{slice, slice_mut, write_out};
     use crate::error::{FmuError, FmuResult};
     use crate::instance::Fmu;
-    use crate::state_format::SavedState;
+    use crate::state_format::{FreeRefused, SavedState};
     use std::ffi::c_void;
 
     /// get(FMU)State: into `*state` (reused when it is one of ours, else newly allocated).
@@ -275,7 +275,7 @@ pub mod fmu_state {
             Some(s) => s.bytes = bytes,
             None if existing.is_null() => {
                 // SAFETY: non-null output pointer.
-                unsafe { *state = SavedState::into_raw(bytes) }
+                unsafe { *state = inst.saved_states().hand_out(bytes) }
             }
             None => return Err(FmuError::ForeignStateOut),
         }
@@ -294,11 +294,12 @@ pub mod fmu_state {
         inst.restore_bytes(&bytes)
     }
 
-    /// free(FMU)State: frees `*state` and sets it to null; a null `*state` is a no-op.
+    /// free(FMU)State: frees `*state` and sets it to null; a null `*state` is a no-op. Only the
+    /// instance that handed a state out frees it (freeInstance frees those left).
     ///
     /// # Safety
     /// `state` must be null or valid for reads and writes.
-    pub unsafe fn free(state: *mut *mut c_void) -> FmuResult {
+    pub unsafe fn free(inst: &mut dyn Fmu, state: *mut *mut c_void) -> FmuResult {
         if state.is_null() {
             return Err(FmuError::null("FMUstate"));
         }
@@ -308,12 +309,14 @@ pub mod fmu_state {
             return Ok(());
         }
         // SAFETY: per the standard a state we handed out.
-        if unsafe { SavedState::free(p) } {
-            // SAFETY: non-null.
-            unsafe { *state = std::ptr::null_mut() };
-            Ok(())
-        } else {
-            Err(FmuError::ForeignStateFreed)
+        match unsafe { inst.saved_states().free(p) } {
+            Ok(()) => {
+                // SAFETY: non-null.
+                unsafe { *state = std::ptr::null_mut() };
+                Ok(())
+            }
+            Err(FreeRefused::NotAState) => Err(FmuError::ForeignStateFreed),
+            Err(FreeRefused::OtherInstance) => Err(FmuError::StateOfAnotherInstance),
         }
     }
 
@@ -374,7 +377,7 @@ pub mod fmu_state {
         match unsafe { SavedState::from_ptr(existing) } {
             Some(s) => s.bytes = b.to_vec(),
             // SAFETY: non-null output pointer.
-            None => unsafe { *state = SavedState::into_raw(b.to_vec()) },
+            None => unsafe { *state = inst.saved_states().hand_out(b.to_vec()) },
         }
         Ok(())
     }

@@ -351,7 +351,11 @@ pub unsafe extern "C" fn fmi2FreeFMUstate(
     c: fmi2Component,
     FMUstate: *mut fmi2FMUstate,
 ) -> fmi2Status {
-    unsafe { run(c, "fmi2FreeFMUstate", |_| fmu_state::free(FMUstate)) }
+    unsafe {
+        run(c, "fmi2FreeFMUstate", |inst| {
+            fmu_state::free(inst, FMUstate)
+        })
+    }
 }
 
 #[no_mangle]

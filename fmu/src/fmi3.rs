@@ -544,7 +544,11 @@ pub unsafe extern "C" fn fmi3FreeFMUState(
     instance: fmi3Instance,
     FMUState: *mut fmi3FMUState,
 ) -> fmi3Status {
-    unsafe { run(instance, "fmi3FreeFMUState", |_| fmu_state::free(FMUState)) }
+    unsafe {
+        run(instance, "fmi3FreeFMUState", |inst| {
+            fmu_state::free(inst, FMUState)
+        })
+    }
 }
 
 #[no_mangle]

@@ -9,7 +9,7 @@ use crate::error::{FmuError, FmuResult, StateError};
 use crate::log::{LogSink, Logger};
 use crate::machine::{self, At, Call};
 use crate::model::{Context, Experiment, FmuModel};
-use crate::state_format::{self, Snapshot};
+use crate::state_format::{self, SavedStates, Snapshot};
 use crate::status::{FmiVersion, Interface, Mode};
 use crate::values::Values;
 use modeldescription::{Causality, Role, Table, VarType, Variable};
@@ -35,6 +35,8 @@ pub struct Instance<M: FmuModel> {
     string_out: Vec<CString>,
     /// A panic was caught in an earlier call: the instance may be inconsistent; only free is allowed.
     poisoned: bool,
+    /// The FMU states handed out and not freed yet (freed with the instance).
+    saved: SavedStates,
 }
 
 /// An FMU instance of any model, as the FFI layer calls it: one method per FMI function (both
@@ -110,6 +112,8 @@ pub trait Fmu {
     fn restore_bytes(&mut self, bytes: &[u8]) -> FmuResult;
     /// Refuse a serialized state this instance could not restore.
     fn check_serialized(&self, bytes: &[u8]) -> FmuResult;
+    /// The FMU states this instance handed out and the importer has not freed.
+    fn saved_states(&mut self) -> &mut SavedStates;
 }
 
 /// The value-reference and value counts of a get/set call must agree.
@@ -159,6 +163,7 @@ impl<M: FmuModel> Instance<M> {
             model,
             string_out: Vec::new(),
             poisoned: false,
+            saved: SavedStates::default(),
         }
     }
 
@@ -249,6 +254,10 @@ impl<M: FmuModel> Fmu for Instance<M> {
 
     fn poison(&mut self) {
         self.poisoned = true;
+    }
+
+    fn saved_states(&mut self) -> &mut SavedStates {
+        &mut self.saved
     }
 
     fn table(&self) -> &'static Table {
@@ -660,6 +669,40 @@ mod tests {
     }
 
     #[test]
+    fn a_step_beyond_the_work_budget_is_refused_naming_max_steps_and_loses_nothing() {
+        let mut i = cs();
+        i.enter_initialization_mode().unwrap();
+        i.set_real(&[vr::MAX_STEPS], &[20.0]).unwrap();
+        i.exit_initialization_mode().unwrap();
+        i.set_real(&[vr::H], &[1e-3]).unwrap();
+        let before = i.snapshot_bytes().unwrap();
+        // 0.1 s of a 1 mm pull takes about 150 internal steps
+        let e = i.do_step(0.0, 0.1).unwrap_err().to_string();
+        assert!(e.contains("max_steps = 20"), "{e}");
+        assert_eq!(i.snapshot_bytes().unwrap(), before);
+        assert_eq!(i.time(), 0.0);
+        // the same 0.1 s in steps within the budget
+        for _ in 0..100 {
+            let t = i.time();
+            i.do_step(t, 1e-3).unwrap();
+        }
+        assert!((i.time() - 0.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn max_steps_must_be_a_whole_number_of_steps() {
+        for bad in [1.5, 0.0, -3.0, 5e9, f64::INFINITY] {
+            let mut i = cs();
+            i.enter_initialization_mode().unwrap();
+            let e = match i.set_real(&[vr::MAX_STEPS], &[bad]) {
+                Err(e) => e.to_string(),
+                Ok(()) => i.exit_initialization_mode().unwrap_err().to_string(),
+            };
+            assert!(e.contains("max_steps"), "{bad}: {e}");
+        }
+    }
+
+    #[test]
     fn parameters_are_fixed_after_initialization() {
         let mut i = initialized();
         let e = i.set_real(&[vr::EA], &[5000.0]).unwrap_err().to_string();
@@ -743,5 +786,35 @@ mod tests {
             hex(&cs.snapshot_bytes().unwrap()),
             include_str!("../tests/data/state_v1_plant_cs.hex").trim()
         );
+    }
+
+    fn unhex(s: &str) -> Vec<u8> {
+        let s = s.trim();
+        (0..s.len())
+            .step_by(2)
+            .map(|i| u8::from_str_radix(&s[i..i + 2], 16).unwrap())
+            .collect()
+    }
+
+    #[test]
+    fn states_of_the_plant_before_max_steps_are_refused_as_another_model() {
+        // format version 1 as well, but written by the plant before it had max_steps: another
+        // model (its token differs), so refused whole and the instance untouched
+        for (old, interface) in [
+            (
+                include_str!("../tests/data/state_v1_plant_me_before_max_steps.hex"),
+                Interface::ModelExchange,
+            ),
+            (
+                include_str!("../tests/data/state_v1_plant_cs_before_max_steps.hex"),
+                Interface::CoSimulation,
+            ),
+        ] {
+            let mut i = plant(FmiVersion::V3, interface);
+            let before = i.snapshot_bytes().unwrap();
+            let e = i.restore_bytes(&unhex(old)).unwrap_err().to_string();
+            assert!(e.contains("token mismatch"), "{e}");
+            assert_eq!(i.snapshot_bytes().unwrap(), before);
+        }
     }
 }

@@ -232,25 +232,19 @@ pub fn decode(bytes: &[u8], token: &str, fields: Fields) -> Result<Snapshot, Sta
 /// Tag in front of every FMU-state object handed to an importer.
 const SAVED_TAG: u64 = 0x544a_5354_4154_4531; // "TJSTATE1"
 
-/// The object behind an fmi2FMUstate / fmi3FMUState pointer: a tag and an encoded buffer.
+/// The object behind an fmi2FMUstate / fmi3FMUState pointer: a tag, the instance that made it
+/// (its [`SavedStates`] id) and an encoded buffer.
 pub struct SavedState {
     tag: u64,
+    owner: u64,
     pub(crate) bytes: Vec<u8>,
 }
 
 impl SavedState {
-    /// A boxed state object, as a raw pointer for the importer.
-    pub fn into_raw(bytes: Vec<u8>) -> *mut std::ffi::c_void {
-        Box::into_raw(Box::new(SavedState {
-            tag: SAVED_TAG,
-            bytes,
-        })) as *mut std::ffi::c_void
-    }
-
     /// The state object behind a pointer from the importer, if it looks like one of ours.
     ///
     /// # Safety
-    /// `ptr` must be null or a pointer returned by [`SavedState::into_raw`] and not yet freed.
+    /// `ptr` must be null or a pointer handed out by a [`SavedStates`] and not yet freed.
     pub unsafe fn from_ptr<'a>(ptr: *mut std::ffi::c_void) -> Option<&'a mut SavedState> {
         if ptr.is_null() {
             return None;
@@ -259,21 +253,85 @@ impl SavedState {
         let s = unsafe { &mut *(ptr as *mut SavedState) };
         (s.tag == SAVED_TAG).then_some(s)
     }
+}
 
-    /// Free a state object.
+/// The FMU states one instance has handed out and the importer has not freed yet. freeInstance
+/// frees what is left (FMI 2.0 and 3.0: freeInstance frees all memory the instance allocated), by
+/// dropping this with the instance.
+#[derive(Debug)]
+pub struct SavedStates {
+    id: u64,
+    live: std::collections::HashSet<usize>,
+}
+
+impl Default for SavedStates {
+    fn default() -> Self {
+        static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+        SavedStates {
+            id: NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
+            live: Default::default(),
+        }
+    }
+}
+
+impl SavedStates {
+    /// A new state object holding `bytes`, as a raw pointer for the importer.
+    pub fn hand_out(&mut self, bytes: Vec<u8>) -> *mut std::ffi::c_void {
+        let ptr = Box::into_raw(Box::new(SavedState {
+            tag: SAVED_TAG,
+            owner: self.id,
+            bytes,
+        })) as *mut std::ffi::c_void;
+        self.live.insert(ptr as usize);
+        ptr
+    }
+
+    /// How many states are outstanding.
+    pub fn len(&self) -> usize {
+        self.live.len()
+    }
+
+    /// Whether none is outstanding.
+    pub fn is_empty(&self) -> bool {
+        self.live.is_empty()
+    }
+
+    /// Free a state this instance handed out; refuses (and leaves alone) anything else.
     ///
     /// # Safety
     /// As for [`SavedState::from_ptr`]; the pointer must not be used afterwards.
-    pub unsafe fn free(ptr: *mut std::ffi::c_void) -> bool {
+    pub unsafe fn free(&mut self, ptr: *mut std::ffi::c_void) -> Result<(), FreeRefused> {
         // SAFETY: per the contract above.
-        match unsafe { SavedState::from_ptr(ptr) } {
-            Some(s) => {
-                s.tag = 0;
-                // SAFETY: allocated by into_raw as a Box<SavedState>.
-                drop(unsafe { Box::from_raw(ptr as *mut SavedState) });
-                true
+        let s = unsafe { SavedState::from_ptr(ptr) }.ok_or(FreeRefused::NotAState)?;
+        if s.owner != self.id || !self.live.remove(&(ptr as usize)) {
+            return Err(FreeRefused::OtherInstance);
+        }
+        s.tag = 0;
+        // SAFETY: allocated by hand_out as a Box<SavedState>, and no longer listed.
+        drop(unsafe { Box::from_raw(ptr as *mut SavedState) });
+        Ok(())
+    }
+}
+
+/// Why a state was not freed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FreeRefused {
+    /// Not an FMU state of this FMU at all.
+    NotAState,
+    /// A state another instance handed out (it is freed with that instance).
+    OtherInstance,
+}
+
+impl Drop for SavedStates {
+    fn drop(&mut self) {
+        for ptr in self.live.drain() {
+            let ptr = ptr as *mut SavedState;
+            // SAFETY: every listed pointer came from hand_out and was not freed since (free
+            // removes it from the list first).
+            unsafe {
+                (*ptr).tag = 0;
+                drop(Box::from_raw(ptr));
             }
-            None => false,
         }
     }
 }
@@ -281,6 +339,29 @@ impl SavedState {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_registry_frees_only_its_own_states_and_the_rest_when_dropped() {
+        let mut a = SavedStates::default();
+        let mut b = SavedStates::default();
+        let s: Vec<_> = (0..3u8).map(|k| a.hand_out(vec![k])).collect();
+        assert_eq!(a.len(), 3);
+        // SAFETY: live states of `a`.
+        unsafe {
+            assert_eq!(b.free(s[0]), Err(FreeRefused::OtherInstance));
+            assert_eq!(a.free(s[0]), Ok(()));
+            assert_eq!(
+                SavedState::from_ptr(s[1]).map(|x| x.bytes.clone()),
+                Some(vec![1])
+            );
+        }
+        let mut foreign = [0u64; 8];
+        // SAFETY: readable memory that is not a state.
+        let r = unsafe { a.free(foreign.as_mut_ptr() as *mut std::ffi::c_void) };
+        assert_eq!(r, Err(FreeRefused::NotAState));
+        assert_eq!((a.len(), b.len()), (2, 0));
+        drop(a); // frees s[1] and s[2] (LeakSanitizer / Miri would see a leak otherwise)
+    }
 
     /// The plant's fields (models::plant), as a model's part of the payload.
     const FIELDS: Fields = &[

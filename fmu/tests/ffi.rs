@@ -310,6 +310,34 @@ fn fmu_state_objects_are_checked() {
 }
 
 #[test]
+fn fmu_states_belong_to_their_instance_and_are_freed_with_it() {
+    let a = Inst::cs(false);
+    let b = Inst::cs(false);
+    a.init();
+    b.init();
+    unsafe {
+        let mut s: fmi3FMUState = std::ptr::null_mut();
+        assert_eq!(fmi3GetFMUState(a.ptr, &mut s), fmi3Status_fmi3OK);
+        // another instance may restore it (the same model), but not free it
+        assert_eq!(fmi3SetFMUState(b.ptr, s), fmi3Status_fmi3OK);
+        assert_eq!(fmi3FreeFMUState(b.ptr, &mut s), fmi3Status_fmi3Error);
+        assert!(!s.is_null());
+        assert!(
+            b.last_error().contains("another instance"),
+            "{}",
+            b.last_error()
+        );
+        assert_eq!(fmi3SetFMUState(a.ptr, s), fmi3Status_fmi3OK);
+        // states left for freeInstance (Inst's drop): LeakSanitizer and valgrind
+        // (scripts/memcheck.sh) see them freed
+        for _ in 0..3 {
+            let mut t: fmi3FMUState = std::ptr::null_mut();
+            assert_eq!(fmi3GetFMUState(a.ptr, &mut t), fmi3Status_fmi3OK);
+        }
+    }
+}
+
+#[test]
 fn version_strings() {
     let v = unsafe { CStr::from_ptr(fmi3GetVersion() as *const c_char) };
     assert_eq!(v.to_str().unwrap(), "3.0");

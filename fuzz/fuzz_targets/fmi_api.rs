@@ -4,11 +4,14 @@
 //! zero step sizes, null pointers where the standard allows the FMU to refuse them, and corrupted
 //! or foreign FMU states. The FMU may refuse any call; it must not crash (the sanitizer and the
 //! fuzzer catch that), hang (the fuzzer's timeout) or leak (LeakSanitizer, after every input frees
-//! whatever it still holds).
+//! its instances, which must free the FMU states still outstanding). Now and then a state is first
+//! freed through an instance that did not make it, which must refuse.
 //!
-//! Not drawn: huge finite step sizes without a stopTime. They are valid requests, and the
-//! integrator takes them until its limit of internal steps (`integrate::MAX_INTERNAL_STEPS`, some
-//! seconds of work) before it refuses; the fuzzer's timeout would call that a hang.
+//! Huge finite step sizes without a stopTime are drawn: they are valid requests, and the plant's
+//! integrator refuses them once a call has used its work budget (the parameter `max_steps`,
+//! default `modeldescription::DEFAULT_MAX_STEPS`, a fraction of a second of work). The harness
+//! never sets `max_steps` above that default: a larger budget is the importer's own request for
+//! longer calls, which the fuzzer's timeout would call a hang.
 #![no_main]
 
 use arbitrary::{Arbitrary, Unstructured};
@@ -17,7 +20,7 @@ use fmi_sys::fmi2::{
 };
 use fmi_sys::fmi3::{fmi3FMUState, fmi3InstanceEnvironment, fmi3Status, fmi3String};
 use libfuzzer_sys::fuzz_target;
-use modeldescription::{table_of, ModelKind};
+use modeldescription::{table_of, ModelKind, DEFAULT_MAX_STEPS};
 use std::ffi::{c_char, CString};
 use TendonJoint::fmi2::*;
 use TendonJoint::fmi3::*;
@@ -46,15 +49,6 @@ impl F {
             F::Zero => 0.0,
             F::NegZero => -0.0,
             F::Huge => 1e300,
-        }
-    }
-    /// A communication step: anything but a huge finite positive one (see the module comment).
-    fn step(self) -> f64 {
-        let x = self.get();
-        if x.is_finite() && x > 0.1 {
-            x.rem_euclid(0.1)
-        } else {
-            x
         }
     }
 }
@@ -155,13 +149,18 @@ impl World {
         }
     }
 
-    fn free_state(&mut self, k: usize) {
+    /// Frees state `k` through the instance that made it; `wrong_first`: first through another
+    /// instance, which must refuse (a double free follows otherwise, and the sanitizer sees it).
+    fn free_state(&mut self, k: usize, wrong_first: bool) {
         let s = self.states.remove(k);
-        if let Some(inst) = self.instances.get(s.of) {
+        let n = self.instances.len();
+        let wrong = (wrong_first && n > 1).then(|| &self.instances[(s.of + 1) % n]);
+        for inst in wrong.into_iter().chain(self.instances.get(s.of)) {
             let mut p = s.ptr;
-            // SAFETY: the state came from this instance's get function and is freed once.
+            // SAFETY: the state came from an instance's get function and is freed once (the
+            // wrong instance refuses it).
             unsafe {
-                if s.v3 {
+                if inst.v3 {
                     fmi3FreeFMUState(inst.ptr, &mut p as *mut _ as *mut fmi3FMUState);
                 } else {
                     fmi2FreeFMUstate(inst.ptr, &mut p as *mut _ as *mut fmi2FMUstate);
@@ -170,10 +169,15 @@ impl World {
         }
     }
 
-    fn free_instance(&mut self, k: usize) {
-        // its states first: the FMU frees them only through an instance
+    /// Frees instance `k`; its states are freed first, or with `leave_states` left for
+    /// freeInstance to free (FMI: freeInstance frees all the instance allocated; LeakSanitizer
+    /// sees it if it does not).
+    fn free_instance(&mut self, k: usize, leave_states: bool) {
+        if leave_states {
+            self.states.retain(|s| s.of != k);
+        }
         while let Some(j) = self.states.iter().position(|s| s.of == k) {
-            self.free_state(j);
+            self.free_state(j, false);
         }
         let inst = self.instances.remove(k);
         for s in &mut self.states {
@@ -270,8 +274,8 @@ impl World {
                 }
                 Call::Free(i) => {
                     if !self.instances.is_empty() {
-                        let k = i as usize % self.instances.len();
-                        self.free_instance(k);
+                        let k = (i & 0x7f) as usize % self.instances.len();
+                        self.free_instance(k, i & 0x80 != 0);
                     }
                 }
                 Call::SetupExperiment(i, tol, start, stop) => {
@@ -373,7 +377,15 @@ impl World {
                 Call::SetReal(i, pairs) => {
                     let Some(inst) = self.inst(i) else { return };
                     let vrs: Vec<u32> = pairs.iter().map(|p| self.vr(inst, p.0)).collect();
-                    let vals: Vec<f64> = pairs.iter().map(|p| p.1.get()).collect();
+                    let mut vals: Vec<f64> = pairs.iter().map(|p| p.1.get()).collect();
+                    if inst.kind == ModelKind::Plant {
+                        // see the module comment: no budget beyond the default
+                        for (v, x) in vrs.iter().zip(&mut vals) {
+                            if *v == modeldescription::vr::MAX_STEPS && *x > DEFAULT_MAX_STEPS {
+                                *x = DEFAULT_MAX_STEPS;
+                            }
+                        }
+                    }
                     if inst.v3 {
                         fmi3SetFloat64(
                             inst.ptr,
@@ -477,7 +489,7 @@ impl World {
                 }
                 Call::DoStep(i, t, dt, at_time) => {
                     let Some(inst) = self.inst(i) else { return };
-                    let dt = dt.step();
+                    let dt = dt.get();
                     // mostly at the FMU's own time (read back first), sometimes anywhere
                     let mut now = t.get();
                     if at_time {
@@ -589,8 +601,8 @@ impl World {
                 }
                 Call::FreeState(s) => {
                     if !self.states.is_empty() {
-                        let k = s as usize % self.states.len();
-                        self.free_state(k);
+                        let k = (s & 0x7f) as usize % self.states.len();
+                        self.free_state(k, s & 0x80 != 0);
                     }
                 }
                 Call::Serialize(s) => {
@@ -678,14 +690,22 @@ fuzz_target!(|data: &[u8]| {
         states: Vec::new(),
         serialized: Vec::new(),
     };
+    // TJ_FUZZ_TRACE=1 prints each call and its time, for reading a slow or failing input
+    let trace = std::env::var_os("TJ_FUZZ_TRACE").is_some();
     for _ in 0..48 {
         let Ok(call) = Call::arbitrary(&mut u) else {
             break;
         };
+        let shown = trace.then(|| format!("{call:?}"));
+        let started = std::time::Instant::now();
         world.call(call);
+        if let Some(shown) = shown {
+            eprintln!("{:>10.3} ms  {shown}", started.elapsed().as_secs_f64() * 1e3);
+        }
     }
-    // free everything, so that LeakSanitizer's report is about the FMU alone
+    // free every instance, so that LeakSanitizer's report is about the FMU alone; their states
+    // are the FMU's to free
     while !world.instances.is_empty() {
-        world.free_instance(0);
+        world.free_instance(0, true);
     }
 });

@@ -27,7 +27,7 @@ pub use kind::{
     ModelKind, DEFAULT_START_TIME, DEFAULT_STEP_SIZE, DEFAULT_STOP_TIME, LOG_CATEGORIES,
     MODEL_DESCRIPTION, MODEL_IDENTIFIER, MODEL_NAME, N_EVENT_INDICATORS, N_STATES, N_TENDONS,
 };
-pub use plant::{vr, DEFAULT_RIG_TIMEOUT, DEFAULT_ZENOH_CONNECT, J_ENTRIES};
+pub use plant::{vr, DEFAULT_MAX_STEPS, DEFAULT_RIG_TIMEOUT, DEFAULT_ZENOH_CONNECT, J_ENTRIES};
 pub use table::{Role, Roles, Row, Rows, Table};
 pub use tables::{table, table_by_token, table_of};
 pub use token::{fnv1a64, FNV64_BASIS};

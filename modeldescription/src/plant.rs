@@ -88,6 +88,9 @@ pub enum Role {
     FrictionStatic,
     /// Parameter `mu_k`: kinetic friction coefficient (<= mu_s).
     FrictionKinetic,
+    /// Parameter `max_steps`: the integrator's work budget per call (internal steps, a whole
+    /// number >= 1).
+    MaxSteps,
     // ---- the Zenoh rig bridge (CS only)
     /// String parameter `zenoh_mode`: off, drive or shadow.
     ZenohMode,
@@ -158,6 +161,7 @@ pub mod vr {
     pub const ATOL: u32 = 161;
     pub const MU_S: u32 = 162;
     pub const MU_K: u32 = 163;
+    pub const MAX_STEPS: u32 = 164;
     pub const MEAS_THETA: u32 = 50; // 50..52
     pub const MEAS_H: u32 = 53; // 53..56
     pub const MEAS_AGE: u32 = 57;
@@ -172,6 +176,10 @@ pub mod vr {
 
 /// Default of `zenoh_connect`: where `tendon-joint rig` listens by default.
 pub const DEFAULT_ZENOH_CONNECT: &str = "tcp/127.0.0.1:7447";
+/// Default of `max_steps`: the integrator's budget of internal steps per call in the FMU, so that
+/// no doStep runs for more than a fraction of a second (about 0.1 s of work on the README's
+/// machine; 100 internal steps suffice for 50 ms of the paper's sine).
+pub const DEFAULT_MAX_STEPS: f64 = 1e5;
 /// Default of `rig_timeout`, s.
 pub const DEFAULT_RIG_TIMEOUT: f64 = 1.0;
 
@@ -524,6 +532,13 @@ fn parameters(rows: &mut Rows<Role>, p: &tendon_joint::Params) {
                 .doc(doc),
         );
     }
+    rows.push(
+        Row::parameter("max_steps", vr::MAX_STEPS, Role::MaxSteps, DEFAULT_MAX_STEPS)
+            .ty(ty::DIMENSIONLESS)
+            .min(1.0)
+            .max(u32::MAX as f64)
+            .doc("Work budget of the co-simulation integrator: at most this many internal steps (a whole number) per integration call, one per doStep outside shadow mode; a doStep that needs more is refused with an error naming max_steps, and the state stays where it was"),
+    );
 }
 
 /// The Zenoh rig bridge's parameters and outputs (contracts.md section 5).

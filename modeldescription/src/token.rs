@@ -127,7 +127,8 @@ mod tests {
     #[test]
     fn the_tokens_are_those_of_the_released_fmus() {
         let released = [
-            (ModelKind::Plant, "{567e0551-65e3-8ab4-2b4b-618f6323f3f5}"),
+            // the plant's changed with its parameter max_steps (vr 164)
+            (ModelKind::Plant, "{7e914cc2-8fa7-49ff-12d3-c4f85dc20e62}"),
             (
                 ModelKind::Controller,
                 "{c296ec92-e8c7-bdd3-b06c-068b5574d1e6}",

@@ -92,6 +92,19 @@ pub enum StepError {
         /// Last step size tried (s).
         step: f64,
     },
+    /// The call used up its work budget ([`Tolerance::max_steps`](crate::Tolerance)) before it
+    /// reached the end of its dt; the state is unchanged.
+    #[error("the integrator used its budget of max_steps = {max_steps} internal steps at t = {time} s, {left:.3e} s short of the end of the step (step size {step:.3e} s): take shorter steps, or raise max_steps")]
+    TooManySteps {
+        /// The budget.
+        max_steps: u32,
+        /// Time reached (s).
+        time: f64,
+        /// What remained of the call's dt (s).
+        left: f64,
+        /// The step size the integrator was on (s).
+        step: f64,
+    },
 }
 
 impl Model {

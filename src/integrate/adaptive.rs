@@ -10,9 +10,6 @@ use crate::dynamics::state::StateVector;
 use crate::dynamics::StepError;
 use crate::model::Tolerance;
 
-/// Maximum accepted + rejected internal steps in one call of `Model::step`.
-pub const MAX_INTERNAL_STEPS: u32 = 10_000_000;
-
 /// An embedded one-step method as the adaptive loop drives it.
 pub(crate) trait OneStep {
     /// Its step-size controller.
@@ -41,6 +38,33 @@ pub(crate) trait OneStep {
     fn accepted(&mut self);
     /// The last attempt was refused; the state stays at absolute time `t`.
     fn rejected<E: Excite>(&mut self, sys: &mut Eq7<'_, E>, t: f64);
+}
+
+/// Refuses to go on when the call has used its work budget ([`Tolerance::max_steps`]) short of
+/// `dt`, or when the step size `h` has fallen below round-off at absolute time `t0 + t`.
+pub(crate) fn keep_going(
+    rep: &StepReport,
+    tol: &Tolerance,
+    t0: f64,
+    t: f64,
+    dt: f64,
+    h: f64,
+) -> Result<(), StepError> {
+    if t < dt && rep.accepted + rep.rejected >= tol.max_steps {
+        return Err(StepError::TooManySteps {
+            max_steps: tol.max_steps,
+            time: t0 + t,
+            left: dt - t,
+            step: h,
+        });
+    }
+    if h < 1e-14 * (1.0 + (t0 + t).abs()) {
+        return Err(StepError::StepTooSmall {
+            time: t0 + t,
+            step: h,
+        });
+    }
+    Ok(())
 }
 
 /// Integrates `y` from absolute time `t0` over `dt` with method `M`, starting with the step size
@@ -99,12 +123,7 @@ pub(crate) fn integrate<M: OneStep + Default, E: Excite>(
             method.rejected(sys, t0 + t);
             h = hs * fac;
         }
-        if rep.accepted + rep.rejected > MAX_INTERNAL_STEPS || h < 1e-14 * (1.0 + (t0 + t).abs()) {
-            return Err(StepError::StepTooSmall {
-                time: t0 + t,
-                step: h,
-            });
-        }
+        keep_going(&rep, tol, t0, t, dt, h)?;
     }
     Ok((y, proposal, rep))
 }

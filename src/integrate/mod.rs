@@ -47,7 +47,7 @@ use crate::Vec3;
 use nalgebra::{Quaternion, UnitQuaternion};
 use system::Eq7;
 
-pub use adaptive::MAX_INTERNAL_STEPS;
+pub use crate::model::MAX_INTERNAL_STEPS;
 pub use report::StepReport;
 pub use stick_slip::{FRICTION_STIFF, STICK_SCAN};
 

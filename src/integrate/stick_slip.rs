@@ -1,7 +1,7 @@
 //! The integrator with ball-socket dry friction: stick and slip as events, smooth sliding between
 //! them. Used whenever the model's friction is on, whatever [`crate::model::Method`] says.
 
-use super::adaptive::MAX_INTERNAL_STEPS;
+use super::adaptive::keep_going;
 use super::controller::{DOPRI5_CONTROL, ERR_PREV_MIN, RODAS4_CONTROL};
 use super::dopri5::dopri_step;
 use super::report::StepReport;
@@ -262,12 +262,7 @@ pub(crate) fn integrate<E: Excite>(
             };
             h = hs * fac;
         }
-        if rep.accepted + rep.rejected > MAX_INTERNAL_STEPS || h < 1e-14 * (1.0 + (t0 + t).abs()) {
-            return Err(StepError::StepTooSmall {
-                time: t0 + t,
-                step: h,
-            });
-        }
+        keep_going(&rep, &tol, t0, t, dt, h)?;
     }
     // the next call starts where this one's first step was accepted: with held inputs it begins
     // with the same kind of jump

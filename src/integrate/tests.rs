@@ -12,7 +12,12 @@ use crate::scenario::open_loop_command;
 
 fn model(method: Method, rtol: f64, atol: f64) -> Model {
     Model::new(Params {
-        tolerance: Tolerance { rtol, atol, method },
+        tolerance: Tolerance {
+            rtol,
+            atol,
+            method,
+            ..Default::default()
+        },
         ..Params::prototype()
     })
     .unwrap()
@@ -290,6 +295,7 @@ fn energy_is_conserved_without_damping() {
         rtol: 1e-10,
         atol: 1e-12,
         method: Method::Rodas4,
+        ..Default::default()
     };
     let m = Model::new(p).unwrap();
     let (s0, inputs) = slack_case(&m);
@@ -345,4 +351,43 @@ fn bad_states_are_errors_not_nan() {
         ),
         Err(e) => assert!(matches!(e, StepError::StepTooSmall { .. })),
     }
+}
+
+#[test]
+fn a_call_beyond_its_work_budget_is_refused_and_the_state_kept() {
+    for method in [Method::Dopri5, Method::Rodas4] {
+        let free = model(method, 1e-6, 1e-8);
+        let (s0, inputs) = slack_case(&free);
+        let mut s = s0;
+        let used = free.step(&mut s, 0.05, &inputs).unwrap();
+        let steps = used.accepted + used.rejected;
+        assert!(steps > 10, "{method:?}: {steps}");
+        // the same call with one step less than it needs
+        let mut p = free.params().clone();
+        p.tolerance.max_steps = steps - 1;
+        let tight = Model::new(p).unwrap();
+        let mut s = s0;
+        match tight.step(&mut s, 0.05, &inputs) {
+            Err(StepError::TooManySteps {
+                max_steps, left, ..
+            }) => {
+                assert_eq!(max_steps, steps - 1);
+                assert!(left > 0.0 && left < 0.05, "{left}");
+            }
+            other => panic!("{method:?}: {other:?}"),
+        }
+        assert_eq!(s, s0, "{method:?}: the state must stay as it was");
+        // exactly the steps it needs: the same result as without a budget
+        let mut p = free.params().clone();
+        p.tolerance.max_steps = steps;
+        let mut a = s0;
+        Model::new(p).unwrap().step(&mut a, 0.05, &inputs).unwrap();
+        let mut b = s0;
+        free.step(&mut b, 0.05, &inputs).unwrap();
+        assert_eq!(a, b);
+    }
+    let mut p = Params::prototype();
+    p.tolerance.max_steps = 0;
+    let e = Model::new(p).unwrap_err().to_string();
+    assert!(e.contains("max_steps"), "{e}");
 }

@@ -85,6 +85,7 @@ pub fn bench(layout: Layout, repeat: usize, rtol: f64, atol: f64, json: bool) ->
             rtol: 1e-12,
             atol: 1e-14,
             method: Method::Dopri5,
+            ..Default::default()
         },
         ..model.params().clone()
     })

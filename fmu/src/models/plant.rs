@@ -82,6 +82,8 @@ impl Plant {
         // the importer's tolerance (setupExperiment / enterInitializationMode) replaces rtol
         p.tolerance.rtol = cx.experiment.tolerance.unwrap_or(v(Role::Rtol));
         p.tolerance.atol = v(Role::Atol);
+        // a whole number in [1, u32::MAX], checked by build_model
+        p.tolerance.max_steps = v(Role::MaxSteps) as u32;
         p.friction = tendon_joint::Friction {
             mu_static: v(Role::FrictionStatic),
             mu_kinetic: v(Role::FrictionKinetic),
@@ -96,6 +98,20 @@ impl Plant {
             |f: fn(usize, usize) -> Role, k: usize| Vec3::new(v(f(k, 0)), v(f(k, 1)), v(f(k, 2)));
         let origins: Vec<Vec3> = (0..N_TENDONS).map(|k| point(Role::Origin, k)).collect();
         let insertions: Vec<Vec3> = (0..N_TENDONS).map(|k| point(Role::Insertion, k)).collect();
+        let max_steps = v(Role::MaxSteps);
+        if !(max_steps >= 1.0 && max_steps <= u32::MAX as f64 && max_steps.fract() == 0.0) {
+            return Err(FmuError::ParameterRefused {
+                name: "max_steps".into(),
+                source: Refusal::Model(tendon_joint::ModelError::Parameter {
+                    name: "max_steps".into(),
+                    value: max_steps,
+                    reason: format!(
+                        "must be a whole number of internal steps in [1, {}]",
+                        u32::MAX
+                    ),
+                }),
+            });
+        }
         let layout = Layout::new(v(Role::Radius), origins, insertions).map_err(|e| {
             FmuError::ParameterRefused {
                 name: e.parameter(),
