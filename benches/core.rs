@@ -6,7 +6,7 @@
 use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
 use nalgebra::Rotation3;
 use tendon_joint::scenario::open_loop_command;
-use tendon_joint::statics::force_closure;
+use tendon_joint::statics::{force_closure, force_closure_lanes, LANES};
 use tendon_joint::{Inputs, Layout, Model, Vec3};
 
 fn rhs(c: &mut Criterion) {
@@ -76,6 +76,32 @@ fn closure(c: &mut Criterion) {
                 .iter()
                 .filter(|r| force_closure(&layout, black_box(r)))
                 .count()
+        })
+    });
+    // the same poses, LANES at a time, as the Python package calls it
+    let lanes: Vec<[[f64; LANES]; 9]> = poses
+        .chunks_exact(LANES)
+        .map(|block| {
+            let mut r = [[0.0; LANES]; 9];
+            for (l, rot) in block.iter().enumerate() {
+                for k in 0..9 {
+                    r[k][l] = rot[(k / 3, k % 3)];
+                }
+            }
+            r
+        })
+        .collect();
+    g.bench_function("4096 poses, one core, 8 at a time", |b| {
+        b.iter(|| {
+            lanes
+                .iter()
+                .map(|r| {
+                    force_closure_lanes(&layout, black_box(r))
+                        .iter()
+                        .filter(|&&c| c)
+                        .count()
+                })
+                .sum::<usize>()
         })
     });
     g.finish();

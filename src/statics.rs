@@ -89,16 +89,46 @@ fn null_vector4(w: &[Vec3; 4]) -> [f64; 4] {
 /// (the paper's eq. 8 with `t_e > 0`, without a division). For N > 4 it is the dual test: no direction
 /// `v != 0` has `v . u_n <= 0` for every tendon; such a `v`, if any, lies along `u_i x u_j` for some
 /// pair (an extreme ray of the dual cone).
+///
+/// Inlined into vectorised callers (the Python package's map over poses), so that a rotation just
+/// computed stays in registers.
+#[inline]
 pub fn force_closure(layout: &Layout, rot: &Rotation3<f64>) -> bool {
-    if layout.len() == 4 {
-        let mut w = [Vec3::zeros(); 4];
-        for (slot, d) in w.iter_mut().zip(directions(layout, rot)) {
-            *slot = d;
-        }
-        return force_closure4(&w);
+    if let ([o0, o1, o2, o3], [i0, i1, i2, i3]) = (layout.origins(), layout.insertions()) {
+        let w = |o: &Vec3, i: &Vec3| (rot * i).cross(o);
+        return force_closure4(&[w(o0, i0), w(o1, i1), w(o2, i2), w(o3, i3)]);
     }
     let w: Vec<Vec3> = directions(layout, rot).collect();
     force_closure_general(&w)
+}
+
+/// Poses per call of [`force_closure_lanes`].
+pub const LANES: usize = 8;
+
+/// [`force_closure`] of [`LANES`] poses at once, given as their rotations' entries across the
+/// poses: `r[k][l]` is entry `k` (row-major, `R[k / 3][k % 3]`) of pose `l`. Each pose gives the
+/// same result as [`force_closure`], bit for bit (the same operations in the same order); laid out
+/// like this, a layout of 4 tendons is tested for all the poses together in vector registers
+/// (the vectorised callers: the Python package over M poses).
+pub fn force_closure_lanes(layout: &Layout, r: &[[f64; LANES]; 9]) -> [bool; LANES] {
+    let rot = |l: usize| {
+        Rotation3::from_matrix_unchecked(Matrix3::new(
+            r[0][l], r[1][l], r[2][l], r[3][l], r[4][l], r[5][l], r[6][l], r[7][l], r[8][l],
+        ))
+    };
+    let mut out = [false; LANES];
+    if let ([o0, o1, o2, o3], [i0, i1, i2, i3]) = (layout.origins(), layout.insertions()) {
+        for (l, slot) in out.iter_mut().enumerate() {
+            let rot = rot(l);
+            let w = |o: &Vec3, i: &Vec3| (rot * i).cross(o);
+            *slot = force_closure4(&[w(o0, i0), w(o1, i1), w(o2, i2), w(o3, i3)]);
+        }
+    } else {
+        for (l, slot) in out.iter_mut().enumerate() {
+            *slot = force_closure(layout, &rot(l));
+        }
+    }
+    out
 }
 
 /// Refuses a layout whose tendons have no force closure at home (eq. 8): no pretension could hold
@@ -115,8 +145,9 @@ pub fn require_closure_at_home(layout: &Layout) -> Result<(), LayoutError> {
 #[inline]
 pub fn force_closure4(w: &[Vec3; 4]) -> bool {
     let n = null_vector4(w);
-    (n[0] > 0.0 && n[1] > 0.0 && n[2] > 0.0 && n[3] > 0.0)
-        || (n[0] < 0.0 && n[1] < 0.0 && n[2] < 0.0 && n[3] < 0.0)
+    // comparisons joined by `&`: no branch on the pose
+    ((n[0] > 0.0) & (n[1] > 0.0) & (n[2] > 0.0) & (n[3] > 0.0))
+        | ((n[0] < 0.0) & (n[1] < 0.0) & (n[2] < 0.0) & (n[3] < 0.0))
 }
 
 /// The dual-cone test for any N (see [`force_closure`]).

@@ -9,12 +9,38 @@ use tendon_joint::geometry::kinematics::moment_arms;
 use tendon_joint::geometry::rotation::{angles_from_quaternion, rotation_from_angles};
 use tendon_joint::scenario::open_loop_command;
 use tendon_joint::statics::{
-    closure_margin, force_closure, force_closure_general, min_pretension, StaticsError,
+    closure_margin, force_closure, force_closure_general, force_closure_lanes, min_pretension,
+    StaticsError, LANES,
 };
 use tendon_joint::{Layout, Model, Params, Vec3};
 
 fn wide_angles() -> impl Strategy<Value = [f64; 3]> {
     [-1.6f64..1.6, -1.6f64..1.6, -1.6f64..1.6]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(500))]
+
+    /// LANES poses at once give each pose's own result, for 4 tendons (the lanes path) and 6
+    /// (pose by pose).
+    #[test]
+    fn force_closure_in_lanes_is_force_closure_of_each_pose(
+        thetas in proptest::collection::vec(wide_angles(), LANES)
+    ) {
+        let rots: Vec<_> = thetas.iter().map(|&t| rotation_from_angles(t)).collect();
+        let mut r = [[0.0; LANES]; 9];
+        for (l, rot) in rots.iter().enumerate() {
+            for (k, row) in r.iter_mut().enumerate() {
+                row[l] = rot[(k / 3, k % 3)];
+            }
+        }
+        for layout in [Layout::prototype(), common::six_tendons()] {
+            let lanes = force_closure_lanes(&layout, &r);
+            for (l, rot) in rots.iter().enumerate() {
+                prop_assert_eq!(lanes[l], force_closure(&layout, rot), "pose {} {:?}", l, thetas[l]);
+            }
+        }
+    }
 }
 
 proptest! {

@@ -1,8 +1,9 @@
 """Benchmarks of the Python package against the library's own (prints JSON).
 
 * Force closure (eq. 8) over 1,000,000 poses called from Python, against the Rust criterion bench
-  `cargo bench --bench core -- "force closure"` (4096 precomputed rotations, one core): its rate is
-  read from criterion's estimates under $CARGO_TARGET_DIR/criterion when present. Measured on one
+  `cargo bench --bench core -- "force closure"` (4096 precomputed rotations, one core, one pose at
+  a time, and 8 at a time through `statics::force_closure_lanes`, the kernel the package calls): its
+  rates are read from criterion's estimates under $CARGO_TARGET_DIR/criterion when present. Measured on one
   core (RAYON_NUM_THREADS=1, like the criterion bench) from rotation matrices (the bench's own
   input), quaternions and angles, and on all cores.
 * `simulate` of the paper's sine (theta1 = 20 deg sin(2 pi 0.5 t), 10 s, t_min = 5 N, rtol 1e-3,
@@ -69,9 +70,9 @@ def closure_rates(repeat: int) -> dict:
     }
 
 
-def criterion_rate() -> float | None:
+def criterion_rate(bench: str = "4096 poses, one core") -> float | None:
     target = Path(os.environ.get("CARGO_TARGET_DIR", Path.home() / ".cache/tendon-joint/target"))
-    est = target / "criterion" / "force closure (eq. 8)" / "4096 poses, one core" / "new" / "estimates.json"
+    est = target / "criterion" / "force closure (eq. 8)" / bench / "new" / "estimates.json"
     if not est.is_file():
         return None
     ns = json.loads(est.read_text())["mean"]["point_estimate"]
@@ -143,12 +144,14 @@ def main() -> None:
     one_core = json.loads(one.stdout)
     all_cores = closure_rates(a.repeat)
     crit = criterion_rate()
+    lanes = criterion_rate("4096 poses, one core, 8 at a time")
     out: dict = {
         "force_closure": {
             "poses": POSES,
             "one_core": one_core,
             "all_cores": all_cores,
             "criterion_one_core_per_s": crit,
+            "criterion_one_core_8_at_a_time_per_s": lanes,
         }
     }
     if crit:
@@ -157,6 +160,10 @@ def main() -> None:
         out["force_closure"]["ratio_one_core_from_q"] = one_core["from_q_per_s"] / crit
         out["force_closure"]["ratio_one_core_from_theta"] = one_core["from_theta_per_s"] / crit
         out["force_closure"]["ratio_all_cores_from_theta"] = all_cores["from_theta_per_s"] / crit
+        out["force_closure"]["ratio_all_cores_from_rotation"] = all_cores["from_rotation_per_s"] / crit
+    if lanes:
+        # the kernel the package calls, in cache (4096 poses), against 1M streamed and checked
+        out["force_closure"]["ratio_one_core_from_rotation_vs_8_at_a_time"] = one_core["from_rotation_per_s"] / lanes
     sim = simulate_walls(a.repeat)
     out["simulate"] = sim
     target = Path(os.environ.get("CARGO_TARGET_DIR", Path.home() / ".cache/tendon-joint/target"))

@@ -14,6 +14,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::Duration;
 use tj::geometry::rotation::{angles_from_quaternion, angles_from_rotation, rotation_from_angles};
+use tj::statics::LANES;
 use tj::{Mat3, Vec3};
 
 /// Any array-like of floats (a list, a tuple, a numpy array of any float or int type).
@@ -234,6 +235,10 @@ impl<'a> Poses<'a> {
                     }
                 }
             }
+            // all of them without a branch first (the usual case), then the first bad one
+            Given::Rotations if data.chunks_exact(9).fold(true, |ok, c| ok & is_rotation(c)) => {
+                Ok(())
+            }
             Given::Rotations => match data.chunks_exact(9).position(|c| !is_rotation(c)) {
                 None => Ok(()),
                 Some(k) => {
@@ -253,29 +258,23 @@ impl<'a> Poses<'a> {
     }
 
     /// The unit quaternion of pose `i` of `q`.
-    #[inline]
+    #[inline(always)]
     fn quaternion(&self, i: usize) -> UnitQuaternion<f64> {
         let raw = raw_quaternion(&self.data[4 * i..4 * i + 4]);
         UnitQuaternion::new_unchecked(raw / raw.norm())
     }
 
     /// The angles of pose `i` of `theta`.
-    #[inline]
+    #[inline(always)]
     fn theta(&self, i: usize) -> [f64; 3] {
         let c = &self.data[3 * i..3 * i + 3];
         [c[0], c[1], c[2]]
     }
 
-    /// The rotation `R` (M to F) of pose `i`.
-    #[inline]
-    pub fn rotation(&self, i: usize) -> Rotation3<f64> {
-        match self.given {
-            Given::Angles => rotation_from_angles(self.theta(i)),
-            Given::Quaternions => self.quaternion(i).to_rotation_matrix(),
-            Given::Rotations => {
-                Rotation3::from_matrix_unchecked(Mat3::from_row_slice(&self.data[9 * i..9 * i + 9]))
-            }
-        }
+    /// The rotation matrix of pose `i` of `rotation` (M to F).
+    #[inline(always)]
+    fn matrix(&self, i: usize) -> Rotation3<f64> {
+        Rotation3::from_matrix_unchecked(Mat3::from_row_slice(&self.data[9 * i..9 * i + 9]))
     }
 
     /// The angles `[theta1, theta2, theta3]` (rad) of pose `i`.
@@ -283,7 +282,7 @@ impl<'a> Poses<'a> {
         match self.given {
             Given::Angles => self.theta(i),
             Given::Quaternions => angles_from_quaternion(&self.quaternion(i)),
-            Given::Rotations => angles_from_rotation(&self.rotation(i)),
+            Given::Rotations => angles_from_rotation(&self.matrix(i)),
         }
     }
 
@@ -301,21 +300,38 @@ impl<'a> Poses<'a> {
 }
 
 /// Whether the row-major 3 x 3 `c` is orthonormal to [`ROTATION_TOLERANCE`] with det +1: its rows
-/// unit and orthogonal (R R^T = I), and r0 . (r1 x r2) > 0. Written out, without a branch until the
-/// end, because a vectorised call checks every pose. False for any value that is not finite (NaN
-/// fails every comparison, an infinity the bound).
+/// unit and orthogonal (R R^T = I), and r0 . (r1 x r2) > 0. Written out as comparisons joined by
+/// `&`, without a branch or a NaN-aware `max`, because a vectorised call checks every pose. False
+/// for any value that is not finite (NaN fails every comparison, an infinity the bound).
 #[inline]
 fn is_rotation(c: &[f64]) -> bool {
-    let r = |k: usize| Vec3::new(c[3 * k], c[3 * k + 1], c[3 * k + 2]);
-    let (a, b, d) = (r(0), r(1), r(2));
-    let off = (a.dot(&a) - 1.0)
-        .abs()
-        .max((b.dot(&b) - 1.0).abs())
-        .max((d.dot(&d) - 1.0).abs())
-        .max(a.dot(&b).abs())
-        .max(a.dot(&d).abs())
-        .max(b.dot(&d).abs());
-    off <= ROTATION_TOLERANCE && a.dot(&b.cross(&d)) > 0.0
+    is_rotation_of(c.try_into().expect("9 values a pose"))
+}
+
+/// Every pose of `r` (entry k of pose l at `r[k][l]`) passes [`is_rotation`]; computed for all
+/// of them, without a branch, so that it runs in vector registers.
+#[inline]
+fn rotations_in_lanes(r: &[[f64; LANES]; 9]) -> bool {
+    (0..LANES).fold(true, |ok, l| {
+        ok & is_rotation_of(&std::array::from_fn(|k| r[k][l]))
+    })
+}
+
+/// [`is_rotation`] of the nine entries, row-major.
+#[inline(always)]
+fn is_rotation_of(c: &[f64; 9]) -> bool {
+    let dot = |i: usize, j: usize| c[i] * c[j] + c[i + 1] * c[j + 1] + c[i + 2] * c[j + 2];
+    let near = |x: f64, to: f64| (x - to).abs() <= ROTATION_TOLERANCE;
+    // r0 . (r1 x r2)
+    let det = c[0] * (c[4] * c[8] - c[5] * c[7]) - c[1] * (c[3] * c[8] - c[5] * c[6])
+        + c[2] * (c[3] * c[7] - c[4] * c[6]);
+    near(dot(0, 0), 1.0)
+        & near(dot(3, 3), 1.0)
+        & near(dot(6, 6), 1.0)
+        & near(dot(0, 3), 0.0)
+        & near(dot(0, 6), 0.0)
+        & near(dot(3, 6), 0.0)
+        & (det > 0.0)
 }
 
 /// `[w, x, y, z]` as a quaternion.
@@ -393,19 +409,68 @@ pub const CHUNK: usize = 1 << 14;
 
 /// `f(i, R_i)` of every pose, in order, on all cores, in chunks, each chunk checked first
 /// ([`Poses::check`]: the first bad pose is refused by name, and the chunk is in cache when it is
-/// used); small calls run on the calling thread, larger ones through [`interruptible`].
+/// used); small calls run on the calling thread, larger ones through [`interruptible`]. The loop
+/// is made once per pose form, so that `R_i` is computed where `f` uses it (in registers, not
+/// stored and loaded back).
 pub fn map_poses<T: Send>(
     py: Python<'_>,
     poses: &Poses<'_>,
     f: impl Fn(usize, &Rotation3<f64>) -> T + Sync + Send,
 ) -> PyResult<Vec<T>> {
+    match poses.given {
+        Given::Angles => map_with(py, poses, |i| rotation_from_angles(poses.theta(i)), f),
+        Given::Quaternions => map_with(py, poses, |i| poses.quaternion(i).to_rotation_matrix(), f),
+        Given::Rotations => map_with(py, poses, |i| poses.matrix(i), f),
+    }
+}
+
+/// [`map_poses`] with `rot(i)` the rotation of pose `i`.
+#[inline(always)]
+fn map_with<T: Send>(
+    py: Python<'_>,
+    poses: &Poses<'_>,
+    rot: impl Fn(usize) -> Rotation3<f64> + Sync + Send,
+    f: impl Fn(usize, &Rotation3<f64>) -> T + Sync + Send,
+) -> PyResult<Vec<T>> {
+    let pose = |i| f(i, &rot(i));
+    chunked(py, poses, true, |range, serial, out| {
+        if serial {
+            out.extend(range.map(pose));
+        } else {
+            out.par_extend(range.into_par_iter().map(pose));
+        }
+        true
+    })
+}
+
+/// Runs `run(range, serial, out)` over the poses' chunks, in order, each checked first
+/// ([`Poses::check`]) or, with `precheck` false, by `run` as it goes: `run` returns false when a
+/// pose of its range is bad, and the check then names it. Small calls run on the calling thread,
+/// larger ones through [`interruptible`]. `serial`: one core (RAYON_NUM_THREADS=1), where the
+/// chunk runs on the worker thread without handing it to the pool and waking a thread for it.
+#[inline(always)]
+fn chunked<T: Send>(
+    py: Python<'_>,
+    poses: &Poses<'_>,
+    precheck: bool,
+    run: impl Fn(std::ops::Range<usize>, bool, &mut Vec<T>) -> bool + Sync + Send,
+) -> PyResult<Vec<T>> {
+    let checked = |range: std::ops::Range<usize>, serial: bool, out: &mut Vec<T>| {
+        if precheck {
+            poses.check(range.clone())?;
+        }
+        if run(range.clone(), serial, out) {
+            Ok(())
+        } else {
+            poses.check(range)
+        }
+    };
     let m = poses.len();
     if m <= 1024 {
-        poses.check(0..m).map_err(bad)?;
-        return Ok((0..m).map(|i| f(i, &poses.rotation(i))).collect());
+        let mut out = Vec::with_capacity(m);
+        checked(0..m, true, &mut out).map_err(bad)?;
+        return Ok(out);
     }
-    // one core (RAYON_NUM_THREADS=1): the chunks in order on the worker thread, without handing
-    // each one to the pool and waking a thread for it
     let serial = rayon::current_num_threads() == 1;
     let all = interruptible(py, |stop| {
         let mut out = Vec::with_capacity(m);
@@ -414,14 +479,8 @@ pub fn map_poses<T: Send>(
                 return None;
             }
             let end = (start + CHUNK).min(m);
-            if let Err(e) = poses.check(start..end) {
+            if let Err(e) = checked(start..end, serial, &mut out) {
                 return Some(Err(e));
-            }
-            let pose = |i| f(i, &poses.rotation(i));
-            if serial {
-                out.extend((start..end).map(pose));
-            } else {
-                out.par_extend((start..end).into_par_iter().map(pose));
             }
         }
         Some(Ok(out))
@@ -430,6 +489,86 @@ pub fn map_poses<T: Send>(
         None => Err(pyo3::exceptions::PyKeyboardInterrupt::new_err("stopped")),
         Some(r) => r.map_err(bad),
     }
+}
+
+/// Like [`map_poses`], for a function of the pose alone that the library also evaluates
+/// [`LANES`] poses at a time (`lanes`, on the rotations' entries across the poses, as
+/// [`statics::force_closure_lanes`](tj::statics::force_closure_lanes) takes them); `one` serves
+/// the last poses of a chunk. Each pose's result is `one`'s.
+pub fn map_pose_lanes<T: Send + Copy + Default>(
+    py: Python<'_>,
+    poses: &Poses<'_>,
+    one: impl Fn(&Rotation3<f64>) -> T + Sync + Send,
+    lanes: impl Fn(&[[f64; LANES]; 9]) -> [T; LANES] + Sync + Send,
+) -> PyResult<Vec<T>> {
+    match poses.given {
+        Given::Angles => lanes_with(
+            py,
+            poses,
+            |i| rotation_from_angles(poses.theta(i)),
+            one,
+            lanes,
+        ),
+        Given::Quaternions => lanes_with(
+            py,
+            poses,
+            |i| poses.quaternion(i).to_rotation_matrix(),
+            one,
+            lanes,
+        ),
+        Given::Rotations => lanes_with(py, poses, |i| poses.matrix(i), one, lanes),
+    }
+}
+
+#[inline(always)]
+fn lanes_with<T: Send + Copy + Default>(
+    py: Python<'_>,
+    poses: &Poses<'_>,
+    rot: impl Fn(usize) -> Rotation3<f64> + Sync + Send,
+    one: impl Fn(&Rotation3<f64>) -> T + Sync + Send,
+    lanes: impl Fn(&[[f64; LANES]; 9]) -> [T; LANES] + Sync + Send,
+) -> PyResult<Vec<T>> {
+    // matrices given are checked here, LANES at a time, rather than in a pass of their own
+    let in_lanes = poses.given == Given::Rotations;
+    let bad_pose = AtomicBool::new(false);
+    // the results of the poses from `b` (at most LANES, up to `end`)
+    let block = |b: usize, end: usize| {
+        let n = LANES.min(end - b);
+        if n < LANES {
+            let mut v = [T::default(); LANES];
+            for (l, slot) in v.iter_mut().take(n).enumerate() {
+                *slot = one(&rot(b + l));
+            }
+            return v.into_iter().take(n);
+        }
+        let mut r = [[0.0; LANES]; 9];
+        for l in 0..LANES {
+            let m = rot(b + l);
+            for (k, row) in r.iter_mut().enumerate() {
+                row[l] = m[(k / 3, k % 3)];
+            }
+        }
+        if in_lanes && !rotations_in_lanes(&r) {
+            bad_pose.store(true, Ordering::Relaxed);
+        }
+        lanes(&r).into_iter().take(LANES)
+    };
+    chunked(py, poses, !in_lanes, |range, serial, out| {
+        let (start, end) = (range.start, range.end);
+        if serial {
+            out.extend(range.step_by(LANES).flat_map(|b| block(b, end)));
+        } else {
+            out.par_extend(
+                range
+                    .into_par_iter()
+                    .step_by(LANES)
+                    .flat_map_iter(|b| block(b, end)),
+            );
+        }
+        // the poses of the last block are checked whole (Poses::check) when it is short
+        let tail = (end - start) % LANES;
+        !bad_pose.load(Ordering::Relaxed) && (!in_lanes || poses.check(end - tail..end).is_ok())
+    })
 }
 
 /// The first error of per-pose results, as `pose i: message`.

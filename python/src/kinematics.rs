@@ -2,7 +2,9 @@
 //! quaternions `q`, `(4,)` or `(M, 4)`): the library's functions applied pose by pose on all cores,
 //! with the GIL released and Ctrl-C checked between chunks.
 
-use crate::arrays::{finite, first_error, map_poses, out, out_bool, vec3, Floats, Poses};
+use crate::arrays::{
+    finite, first_error, map_pose_lanes, map_poses, out, out_bool, vec3, Floats, Poses,
+};
 use crate::layout::PyLayout;
 use nalgebra::Matrix3xX;
 use numpy::PyArrayDyn;
@@ -172,7 +174,12 @@ pub fn force_closure<'py>(
 ) -> PyResult<Bound<'py, PyArrayDyn<bool>>> {
     let poses = Poses::read(theta.as_ref(), q.as_ref(), rotation.as_ref())?;
     let l = &layout.inner;
-    let v = map_poses(py, &poses, |_, r| statics::force_closure(l, r))?;
+    let v = map_pose_lanes(
+        py,
+        &poses,
+        |r| statics::force_closure(l, r),
+        |r| statics::force_closure_lanes(l, r),
+    )?;
     Ok(out_bool(py, poses.shape(&[]), v))
 }
 

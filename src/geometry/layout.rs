@@ -269,10 +269,12 @@ impl Layout {
         self.radius
     }
     /// Origins `O_n` in F (m).
+    #[inline]
     pub fn origins(&self) -> &[Vec3] {
         &self.origins
     }
     /// Insertions `I_n` in M (m).
+    #[inline]
     pub fn insertions(&self) -> &[Vec3] {
         &self.insertions
     }

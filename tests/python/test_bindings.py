@@ -143,6 +143,28 @@ def test_vectorised_calls_equal_one_at_a_time(f):
         np.testing.assert_array_equal(by_r, many)
 
 
+@pytest.mark.parametrize("n_tendons", [4, 6])
+def test_force_closure_in_lanes_equals_one_at_a_time_and_names_the_first_bad_matrix(n_tendons):
+    # force_closure runs 8 poses at a time (statics::force_closure_lanes), and checks rotation
+    # matrices there: a count that leaves a short last block, and bad poses in a block of the
+    # second chunk, in the last short block, and two in one chunk (the first is named)
+    layout = (tj.Layout.prototype() if n_tendons == 4
+              else tj.Layout.symmetric(0.0125, 6, np.radians(105), np.radians(40), np.radians(40)))
+    theta = random_poses(40_003, seed=11)
+    r = tj.rotation_matrix(theta)
+    many = tj.force_closure(layout, rotation=r)
+    assert many.dtype == bool and 0 < many.sum() < len(many)
+    for i in list(range(0, len(theta), 611)) + list(range(len(theta) - 9, len(theta))):
+        assert many[i] == tj.force_closure(layout, theta[i]), i
+    np.testing.assert_array_equal(tj.force_closure(layout, theta), many)
+    for ks in ([20_001], [40_002], [16_390, 16_388], [5, 3]):
+        bad = r.copy()
+        for k in ks:
+            bad[k] *= 1.001
+        with pytest.raises(ValueError, match=rf"rotation\[{min(ks)}\] is not a rotation matrix"):
+            tj.force_closure(layout, rotation=bad)
+
+
 def test_rotation_matrices_in_and_out():
     theta = random_poses(2000)
     r = tj.rotation_matrix(theta)
