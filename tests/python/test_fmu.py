@@ -8,11 +8,11 @@ import threading
 
 import numpy as np
 import pytest
-from fmpy import read_model_description, simulate_fmu
+from fmpy import instantiate_fmu, read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
-from conftest import OUTPUTS, Plant, fmu_path, read_inputs, read_library_reference, staircase
+from conftest import OUTPUTS, Plant, fmu_path, read_inputs, read_library_reference, staircase, unzipped
 
 STEP = 1e-3
 
@@ -277,8 +277,16 @@ def test_refused_parameters_fail_loudly_naming_the_parameter(version, name, valu
 
 
 def test_simulate_fmu_raises_on_a_bad_parameter_and_the_process_survives(version):
-    with pytest.raises(Exception):
-        simulate_fmu(str(fmu_path(version)), start_values={"EA": -5.0}, stop_time=0.01)
+    # fmpy's simulate_fmu does not free the instance it made when it raises: given one, the test
+    # frees it (so that the memory checks see only what the FMU loses)
+    unzipdir = unzipped(version)
+    md = read_model_description(unzipdir)
+    fmu = instantiate_fmu(unzipdir, md, fmi_type="CoSimulation")
+    try:
+        with pytest.raises(Exception, match="Set(Real|Float64)"):
+            simulate_fmu(unzipdir, start_values={"EA": -5.0}, stop_time=0.01, fmu_instance=fmu)
+    finally:
+        fmu.freeInstance()
     r = simulate_fmu(str(fmu_path(version)), stop_time=0.01)
     assert r["time"][-1] == pytest.approx(0.01)
 
