@@ -91,7 +91,7 @@ impl Classify for StaticsError {
 impl Classify for StepError {
     fn kind(&self) -> Kind {
         match self {
-            StepError::StepTooSmall { .. } => Kind::Runtime,
+            StepError::StepTooSmall { .. } | StepError::TooManySteps { .. } => Kind::Runtime,
             _ => Kind::Value,
         }
     }

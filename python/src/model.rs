@@ -48,7 +48,7 @@ impl PyParams {
     #[new]
     #[pyo3(signature = (layout=None, *, ea=None, l_route=None, inertia=None, damping=None,
         link_mass=None, com=None, gravity=None, gyroscopic=None, rtol=None, atol=None,
-        method=None, mu_static=None, mu_kinetic=None))]
+        method=None, mu_static=None, mu_kinetic=None, max_steps=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         layout: Option<PyLayout>,
@@ -65,13 +65,14 @@ impl PyParams {
         method: Option<&str>,
         mu_static: Option<f64>,
         mu_kinetic: Option<f64>,
+        max_steps: Option<u32>,
     ) -> PyResult<Self> {
         PyParams {
             inner: Params::prototype(),
         }
         .replace(
             layout, ea, l_route, inertia, damping, link_mass, com, gravity, gyroscopic, rtol, atol,
-            method, mu_static, mu_kinetic,
+            method, mu_static, mu_kinetic, max_steps,
         )
     }
 
@@ -86,7 +87,7 @@ impl PyParams {
     /// A copy with the given parameters replaced.
     #[pyo3(signature = (layout=None, *, ea=None, l_route=None, inertia=None, damping=None,
         link_mass=None, com=None, gravity=None, gyroscopic=None, rtol=None, atol=None,
-        method=None, mu_static=None, mu_kinetic=None))]
+        method=None, mu_static=None, mu_kinetic=None, max_steps=None))]
     #[allow(clippy::too_many_arguments)]
     fn replace(
         &self,
@@ -104,6 +105,7 @@ impl PyParams {
         method: Option<&str>,
         mu_static: Option<f64>,
         mu_kinetic: Option<f64>,
+        max_steps: Option<u32>,
     ) -> PyResult<Self> {
         let mut p = self.inner.clone();
         if let Some(l) = layout {
@@ -138,6 +140,9 @@ impl PyParams {
         }
         if let Some(v) = atol {
             p.tolerance.atol = v;
+        }
+        if let Some(v) = max_steps {
+            p.tolerance.max_steps = v;
         }
         if let Some(m) = method {
             p.tolerance.method = match m {
@@ -206,6 +211,10 @@ impl PyParams {
     #[getter]
     fn atol(&self) -> f64 {
         self.inner.tolerance.atol
+    }
+    #[getter]
+    fn max_steps(&self) -> u32 {
+        self.inner.tolerance.max_steps
     }
     #[getter]
     fn method(&self) -> &'static str {

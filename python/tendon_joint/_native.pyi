@@ -110,7 +110,9 @@ class Params:
     ``l_route`` L_route (m), ``inertia`` J_M (3, 3) kg.m2 about the centre in M, ``damping`` B (3,)
     N.m.s/rad, ``link_mass`` (kg), ``com`` c (3,) m in M, ``gravity`` g (3,) m/s2 in F,
     ``gyroscopic`` (gamma = 1 in eq. 7), ``rtol``/``atol`` (integrator), ``method`` ("auto",
-    "rodas4", "dopri5"), ``mu_static``/``mu_kinetic`` (ball-socket friction, 0 = off). Not validated
+    "rodas4", "dopri5"), ``max_steps`` (the integrator's budget of internal steps per call, >= 1;
+    a step that needs more raises RuntimeError naming it), ``mu_static``/``mu_kinetic``
+    (ball-socket friction, 0 = off). Not validated
     until ``Model(params)``, which names the parameter at fault by its FMU name (EA, J_xy, ...)."""
 
     def __init__(self, layout: Optional[Layout] = None, *, ea: Optional[float] = None, l_route: Optional[float] = None,
@@ -118,7 +120,7 @@ class Params:
                  link_mass: Optional[float] = None, com: Optional[ArrayLike] = None, gravity: Optional[ArrayLike] = None,
                  gyroscopic: Optional[bool] = None, rtol: Optional[float] = None, atol: Optional[float] = None,
                  method: Optional[str] = None, mu_static: Optional[float] = None,
-                 mu_kinetic: Optional[float] = None) -> None: ...
+                 mu_kinetic: Optional[float] = None, max_steps: Optional[int] = None) -> None: ...
     @staticmethod
     def prototype() -> Params: ...
     def replace(self, layout: Optional[Layout] = None, **changes: Any) -> Params:
@@ -137,6 +139,7 @@ class Params:
     gyroscopic: bool
     rtol: float
     atol: float
+    max_steps: int
     method: str
     mu_static: float
     mu_kinetic: float

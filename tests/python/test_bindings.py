@@ -300,6 +300,11 @@ def test_bad_input_raises_value_error_with_the_librarys_message():
         tj.Simulator(model).step(1e-3, [0.0, np.nan, 0.0, 0.0])
     with pytest.raises(ValueError, match="step size dt = -0.001"):
         tj.Simulator(model).step(-1e-3, [0.0] * 4)
+    with pytest.raises(RuntimeError, match="budget of max_steps = 5 internal steps"):
+        tj.Simulator(tj.Model(tj.Params(max_steps=5))).step(0.1, [1e-3, 0.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match="parameter max_steps = 0"):
+        tj.Model(tj.Params(max_steps=0))
+    assert tj.Params().max_steps == 10_000_000
     with pytest.raises(ValueError, match="Kg = 1.2 is refused"):
         tj.LoadCompensation(tj.OpenLoop(), 1.2)
     with pytest.raises(ValueError, match="pose 1: no force closure"):
