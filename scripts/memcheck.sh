@@ -11,20 +11,25 @@
 # the FMU library has any invalid read or write, use of uninitialised memory, or bytes definitely
 # lost.
 #
-#   scripts/memcheck.sh [--cycles N] [--quick] [--valgrind-pytest]
+#   scripts/memcheck.sh [--cycles N] [--quick] [--valgrind-pytest] [--jobs J]
 #     --quick            the cycles only, no pytest
-#     --valgrind-pytest  the fmpy tests under valgrind too (the sanitizer runs them always): over an
-#                        hour on a 2-core machine, where valgrind ran 16 of the 101 tests in 13 min
+#     --valgrind-pytest  the fmpy tests under valgrind too (the sanitizer runs them always), split
+#                        into J interleaved groups that run side by side (default: the number of
+#                        cores), each in its own valgrind; these look for invalid reads and writes
+#                        and leaks, not for uses of uninitialised values (--undef-value-errors=no,
+#                        about twice as fast; the cycles keep that check)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cycles=200
 quick=0
 vg_pytest=0
+jobs=$(nproc)
 while [ $# -gt 0 ]; do
   case "$1" in
     --cycles) cycles="$2"; shift 2 ;;
     --quick) quick=1; shift ;;
     --valgrind-pytest) vg_pytest=1; shift ;;
+    --jobs) jobs="$2"; shift 2 ;;
     *) echo "memcheck: unknown argument $1" >&2; exit 2 ;;
   esac
 done
@@ -82,10 +87,22 @@ vg=(valgrind --tool=memcheck --leak-check=full --show-leak-kinds=definite --erro
     --track-origins=no --num-callers=40 --xml=yes)
 export PYTHONMALLOC=malloc
 if [ "$quick" -eq 0 ] && [ "$vg_pytest" -eq 1 ]; then
-  echo "== valgrind: the fmpy tests of all eight FMUs"
-  "${vg[@]}" --xml-file="$out/vg-pytest.xml" "$PY" -m pytest -q -p no:cacheprovider "${tests[@]}" > "$out/vg-pytest.log" 2>&1 || { tail -20 "$out/vg-pytest.log"; status=1; }
-  tail -1 "$out/vg-pytest.log"
-  summarize "valgrind, pytest" "$out/vg-pytest.xml"
+  echo "== valgrind: the fmpy tests of all eight FMUs, in $jobs groups side by side"
+  "$PY" -m pytest -q -p no:cacheprovider --collect-only "${tests[@]}" | grep '::' > "$out/vg-tests.txt"
+  echo "$(wc -l < "$out/vg-tests.txt") tests"
+  pids=()
+  for ((g = 0; g < jobs; g++)); do
+    mapfile -t group < <(awk -v g="$g" -v n="$jobs" '(NR - 1) % n == g' "$out/vg-tests.txt")
+    [ ${#group[@]} -gt 0 ] || continue
+    "${vg[@]}" --undef-value-errors=no --xml-file="$out/vg-pytest-$g.xml" \
+      "$PY" -u -m pytest -q -p no:cacheprovider "${group[@]}" > "$out/vg-pytest-$g.log" 2>&1 &
+    pids+=($!)
+  done
+  for ((g = 0; g < ${#pids[@]}; g++)); do
+    wait "${pids[$g]}" || { tail -20 "$out/vg-pytest-$g.log"; status=1; }
+    tail -1 "$out/vg-pytest-$g.log"
+  done
+  summarize "valgrind, pytest" "$out"/vg-pytest-*.xml
 fi
 echo "== valgrind: $cycles instantiate / run / free cycles"
 "${vg[@]}" --xml-file="$out/vg-cycles.xml" "$PY" tests/memory/cycles.py "$cycles" --no-rss > "$out/vg-cycles.log" 2>&1 || { tail -20 "$out/vg-cycles.log"; status=1; }
