@@ -88,7 +88,9 @@ vg=(valgrind --tool=memcheck --leak-check=full --show-leak-kinds=definite --erro
 export PYTHONMALLOC=malloc
 if [ "$quick" -eq 0 ] && [ "$vg_pytest" -eq 1 ]; then
   echo "== valgrind: the fmpy tests of all eight FMUs, in $jobs groups side by side"
-  "$PY" -m pytest -q -p no:cacheprovider --collect-only "${tests[@]}" | grep '::' > "$out/vg-tests.txt"
+  # node ids are relative to tests/python (its pytest.ini): made relative to here
+  "$PY" -m pytest -q -p no:cacheprovider --collect-only "${tests[@]}" | grep '::' \
+    | sed -E 's#^(tests/python/)?#tests/python/#' > "$out/vg-tests.txt"
   echo "$(wc -l < "$out/vg-tests.txt") tests"
   pids=()
   for ((g = 0; g < jobs; g++)); do

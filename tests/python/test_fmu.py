@@ -5,6 +5,7 @@ from __future__ import annotations
 import ctypes
 import math
 import threading
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -414,6 +415,7 @@ def test_two_hundred_instantiate_free_cycles_leak_nothing(version):
         s2 = p.deserialize(blob)
         p.set_state(s2)
         p.free_state(s2)
+        p.get_state()  # left for freeInstance to free (FMI: it frees all the instance allocated)
         p.fmu.terminate()
         if version == "2.0":
             p.fmu.fmi2FreeInstance(p.fmu.component)
@@ -426,9 +428,13 @@ def test_two_hundred_instantiate_free_cycles_leak_nothing(version):
     for _ in range(200):
         cycle()
     rss1, heap1 = rss_bytes(), malloc_in_use()
-    # one leaked instance (values, model, state buffers) is several kB: 200 would be > 400 kB
+    # one leaked instance (values, model, state buffers) is several kB: 200 would be > 400 kB, and
+    # 200 states left unfreed about 120 kB
     assert heap1 - heap0 < 64 * 1024, (heap0, heap1)
-    assert rss1 - rss0 < 1024 * 1024, (rss0, rss1)
+    # under AddressSanitizer (scripts/memcheck.sh) freed memory waits in its quarantine, so the
+    # resident size grows without a leak; LeakSanitizer checks the leaks there
+    if "libasan" not in Path("/proc/self/maps").read_text():
+        assert rss1 - rss0 < 1024 * 1024, (rss0, rss1)
     p.fmu.freeLibrary()
 
 
