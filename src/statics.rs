@@ -94,9 +94,8 @@ fn null_vector4(w: &[Vec3; 4]) -> [f64; 4] {
 /// computed stays in registers.
 #[inline]
 pub fn force_closure(layout: &Layout, rot: &Rotation3<f64>) -> bool {
-    if let ([o0, o1, o2, o3], [i0, i1, i2, i3]) = (layout.origins(), layout.insertions()) {
-        let w = |o: &Vec3, i: &Vec3| (rot * i).cross(o);
-        return force_closure4(&[w(o0, i0), w(o1, i1), w(o2, i2), w(o3, i3)]);
+    if let Some((o, i)) = four_tendons(layout) {
+        return closure4(o, i, rot);
     }
     let w: Vec<Vec3> = directions(layout, rot).collect();
     force_closure_general(&w)
@@ -116,19 +115,27 @@ pub fn force_closure_lanes(layout: &Layout, r: &[[f64; LANES]; 9]) -> [bool; LAN
             r[0][l], r[1][l], r[2][l], r[3][l], r[4][l], r[5][l], r[6][l], r[7][l], r[8][l],
         ))
     };
-    let mut out = [false; LANES];
-    if let ([o0, o1, o2, o3], [i0, i1, i2, i3]) = (layout.origins(), layout.insertions()) {
-        for (l, slot) in out.iter_mut().enumerate() {
-            let rot = rot(l);
-            let w = |o: &Vec3, i: &Vec3| (rot * i).cross(o);
-            *slot = force_closure4(&[w(o0, i0), w(o1, i1), w(o2, i2), w(o3, i3)]);
-        }
-    } else {
-        for (l, slot) in out.iter_mut().enumerate() {
-            *slot = force_closure(layout, &rot(l));
-        }
+    // the tendon count tested once for all the lanes, not in each (which keeps them in vectors)
+    match four_tendons(layout) {
+        Some((o, i)) => std::array::from_fn(|l| closure4(o, i, &rot(l))),
+        None => std::array::from_fn(|l| force_closure(layout, &rot(l))),
     }
-    out
+}
+
+/// The origins and insertions of a layout of 4 tendons.
+#[inline]
+fn four_tendons(layout: &Layout) -> Option<(&[Vec3; 4], &[Vec3; 4])> {
+    Some((
+        layout.origins().try_into().ok()?,
+        layout.insertions().try_into().ok()?,
+    ))
+}
+
+/// Force closure of 4 tendons at `rot`: [`force_closure4`] of `w_n = R I_n x O_n`.
+#[inline(always)]
+fn closure4(o: &[Vec3; 4], i: &[Vec3; 4], rot: &Rotation3<f64>) -> bool {
+    let w = |n: usize| (rot * i[n]).cross(&o[n]);
+    force_closure4(&[w(0), w(1), w(2), w(3)])
 }
 
 /// Refuses a layout whose tendons have no force closure at home (eq. 8): no pretension could hold

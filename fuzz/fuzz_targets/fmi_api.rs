@@ -16,7 +16,8 @@
 
 use arbitrary::{Arbitrary, Unstructured};
 use fmi_sys::fmi2::{
-    fmi2CallbackFunctions, fmi2FMUstate, fmi2Type_fmi2CoSimulation, fmi2Type_fmi2ModelExchange,
+    fmi2CallbackFunctions, fmi2FMUstate, fmi2Status, fmi2Type_fmi2CoSimulation,
+    fmi2Type_fmi2ModelExchange,
 };
 use fmi_sys::fmi3::{fmi3FMUState, fmi3InstanceEnvironment, fmi3Status, fmi3String};
 use libfuzzer_sys::fuzz_target;
@@ -101,6 +102,9 @@ enum Call {
     DebugLogging(u8, bool, Vec<String>),
 }
 
+/// An exported function whose only argument is the instance.
+type Plain<S> = unsafe extern "C" fn(*mut std::ffi::c_void) -> S;
+
 struct Instance {
     v3: bool,
     kind: ModelKind,
@@ -136,6 +140,27 @@ impl World {
             None
         } else {
             Some(&self.instances[i as usize % self.instances.len()])
+        }
+    }
+
+    /// A call whose only argument is the instance, in its FMI version (`v2`: None where FMI 2.0
+    /// has no such function).
+    ///
+    /// # Safety
+    /// The functions are the FMU's own, given one of its instances.
+    unsafe fn plain(&self, i: u8, v3: Plain<fmi3Status>, v2: Option<Plain<fmi2Status>>) {
+        let Some(inst) = self.inst(i) else { return };
+        // SAFETY: per the contract above.
+        unsafe {
+            match (inst.v3, v2) {
+                (true, _) => {
+                    v3(inst.ptr);
+                }
+                (false, Some(v2)) => {
+                    v2(inst.ptr);
+                }
+                (false, None) => {}
+            }
         }
     }
 
@@ -306,36 +331,22 @@ impl World {
                         fmi2EnterInitializationMode(inst.ptr);
                     }
                 }
-                Call::ExitInit(i) => {
-                    let Some(inst) = self.inst(i) else { return };
-                    if inst.v3 {
-                        fmi3ExitInitializationMode(inst.ptr);
-                    } else {
-                        fmi2ExitInitializationMode(inst.ptr);
-                    }
-                }
+                Call::ExitInit(i) => self.plain(
+                    i,
+                    fmi3ExitInitializationMode,
+                    Some(fmi2ExitInitializationMode),
+                ),
                 Call::EnterStepMode(i) => {
-                    let Some(inst) = self.inst(i) else { return };
-                    if inst.v3 {
-                        fmi3EnterStepMode(inst.ptr);
-                    }
+                    self.plain(i, fmi3EnterStepMode, None::<Plain<fmi2Status>>)
                 }
                 Call::EnterEventMode(i) => {
-                    let Some(inst) = self.inst(i) else { return };
-                    if inst.v3 {
-                        fmi3EnterEventMode(inst.ptr);
-                    } else {
-                        fmi2EnterEventMode(inst.ptr);
-                    }
+                    self.plain(i, fmi3EnterEventMode, Some(fmi2EnterEventMode))
                 }
-                Call::EnterContinuousTime(i) => {
-                    let Some(inst) = self.inst(i) else { return };
-                    if inst.v3 {
-                        fmi3EnterContinuousTimeMode(inst.ptr);
-                    } else {
-                        fmi2EnterContinuousTimeMode(inst.ptr);
-                    }
-                }
+                Call::EnterContinuousTime(i) => self.plain(
+                    i,
+                    fmi3EnterContinuousTimeMode,
+                    Some(fmi2EnterContinuousTimeMode),
+                ),
                 Call::UpdateDiscrete(i) => {
                     let Some(inst) = self.inst(i) else { return };
                     if inst.v3 {
@@ -358,22 +369,8 @@ impl World {
                         fmi2CompletedIntegratorStep(inst.ptr, 1, &mut a, &mut b);
                     }
                 }
-                Call::Terminate(i) => {
-                    let Some(inst) = self.inst(i) else { return };
-                    if inst.v3 {
-                        fmi3Terminate(inst.ptr);
-                    } else {
-                        fmi2Terminate(inst.ptr);
-                    }
-                }
-                Call::Reset(i) => {
-                    let Some(inst) = self.inst(i) else { return };
-                    if inst.v3 {
-                        fmi3Reset(inst.ptr);
-                    } else {
-                        fmi2Reset(inst.ptr);
-                    }
-                }
+                Call::Terminate(i) => self.plain(i, fmi3Terminate, Some(fmi2Terminate)),
+                Call::Reset(i) => self.plain(i, fmi3Reset, Some(fmi2Reset)),
                 Call::SetReal(i, pairs) => {
                     let Some(inst) = self.inst(i) else { return };
                     let vrs: Vec<u32> = pairs.iter().map(|p| self.vr(inst, p.0)).collect();
@@ -700,7 +697,10 @@ fuzz_target!(|data: &[u8]| {
         let started = std::time::Instant::now();
         world.call(call);
         if let Some(shown) = shown {
-            eprintln!("{:>10.3} ms  {shown}", started.elapsed().as_secs_f64() * 1e3);
+            eprintln!(
+                "{:>10.3} ms  {shown}",
+                started.elapsed().as_secs_f64() * 1e3
+            );
         }
     }
     // free every instance, so that LeakSanitizer's report is about the FMU alone; their states

@@ -177,8 +177,8 @@ pub mod vr {
 /// Default of `zenoh_connect`: where `tendon-joint rig` listens by default.
 pub const DEFAULT_ZENOH_CONNECT: &str = "tcp/127.0.0.1:7447";
 /// Default of `max_steps`: the integrator's budget of internal steps per call in the FMU, so that
-/// no doStep runs for more than a fraction of a second (about 0.1 s of work on the README's
-/// machine; 100 internal steps suffice for 50 ms of the paper's sine).
+/// no doStep runs for more than a fraction of a second (a doStep that uses all of it took
+/// 0.080-0.093 s on the README's machine: `examples/fmu_budget.py`).
 pub const DEFAULT_MAX_STEPS: f64 = 1e5;
 /// Default of `rig_timeout`, s.
 pub const DEFAULT_RIG_TIMEOUT: f64 = 1.0;
