@@ -15,16 +15,11 @@ struct Run {
 }
 
 fn model(method: Method, rtol: f64, atol: f64) -> Model {
-    Model::new(Params {
-        tolerance: Tolerance {
-            rtol,
-            atol,
-            method,
-            ..Default::default()
-        },
-        ..Params::prototype()
-    })
-    .unwrap()
+    model_with(Params::prototype(), method, rtol, atol)
+}
+
+fn model_with(params: Params, method: Method, rtol: f64, atol: f64) -> Model {
+    Model::new(params.with_tolerance(method, rtol, atol)).unwrap()
 }
 
 fn add(a: &mut StepReport, b: StepReport) {
@@ -86,6 +81,24 @@ fn err(a: &[UnitQuaternion<f64>], b: &[UnitQuaternion<f64>]) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// The methods to compare: all, or those named in `STUDY_METHODS` (comma-separated, as in
+/// `Debug`: `Auto,Exponential`).
+fn methods() -> Vec<Method> {
+    let all = [
+        Method::Auto,
+        Method::Exponential,
+        Method::Rodas4,
+        Method::Dopri5,
+    ];
+    match std::env::var("STUDY_METHODS") {
+        Ok(names) => all
+            .into_iter()
+            .filter(|m| names.split(',').any(|n| n.trim() == format!("{m:?}")))
+            .collect(),
+        Err(_) => all.to_vec(),
+    }
+}
+
 fn main() {
     let sc = Scenario::paper_sine();
     let refm = model(Method::Dopri5, 1e-12, 1e-14);
@@ -108,8 +121,35 @@ fn main() {
         (1e-2, 1e-4),
         (1e-1, 1e-3),
     ];
+    // the hard case (heavier link, full inertia, slack and taut again), held over 1 ms
+    let hard = model_with(HardCase::params(), Method::Dopri5, 1e-12, 1e-14);
+    let hard_cmds = HardCase::commands(&hard, 2.0).unwrap();
+    let hard_run = |m: &Model| {
+        let t0 = std::time::Instant::now();
+        let q = HardCase::replay(m, &hard_cmds).unwrap();
+        Run {
+            q,
+            report: StepReport::default(),
+            wall: t0.elapsed().as_secs_f64(),
+        }
+    };
+    let rhard = hard_run(&hard);
+    if std::env::var("STUDY_CASES").is_ok_and(|c| c.contains("hard")) {
+        for method in methods() {
+            for (rtol, atol) in tols {
+                let m = model_with(HardCase::params(), method, rtol, atol);
+                let r = best(|| hard_run(&m));
+                println!(
+                    "| hard, held 1 ms | {method:?} | {rtol:e} | {:.4} | {:.0} | {:.2e} | | | |",
+                    r.wall,
+                    2.0 / r.wall,
+                    err(&r.q, &rhard.q),
+                );
+            }
+        }
+    }
     for (case, reference) in [("smooth", &rs), ("held 1 ms", &rh)] {
-        for method in [Method::Auto, Method::Rodas4, Method::Dopri5] {
+        for method in methods() {
             for (rtol, atol) in tols {
                 let m = model(method, rtol, atol);
                 let r = if case == "smooth" {

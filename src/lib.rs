@@ -54,7 +54,7 @@ pub mod analysis;
 #[cfg(feature = "files")]
 pub mod files;
 
-pub use dynamics::{HermiteInput, InputSignal, Inputs, Outputs, State, StepError};
+pub use dynamics::{HermiteInput, InputSignal, Inputs, Linearisation, Outputs, State, StepError};
 pub use geometry::{Layout, LayoutError};
 pub use integrate::StepReport;
 pub use model::{Friction, Method, Model, ModelError, Params, Tolerance};

@@ -13,16 +13,21 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum Method {
     /// The measured winner for each case (`cargo run --release --example integrator_study`):
-    /// [`Method::Rodas4`] for smooth inputs (`Model::advance`) at `rtol >= 1e-3`, where its
-    /// steps are no longer limited by the stiff modes; [`Method::Dopri5`] otherwise (held inputs
-    /// restart a tendon transient at every call, and tight tolerances limit both methods by
-    /// accuracy, where DOPRI5's cheaper steps win).
+    /// for held inputs (`Model::step`), [`Method::Exponential`] at `rtol >= 1e-3` (it follows the
+    /// tendon transient each hold restarts) and [`Method::Dopri5`] below; for smooth inputs
+    /// (`Model::advance`), [`Method::Rodas4`] at `rtol >= 1e-3`, where its steps are no longer
+    /// limited by the stiff modes, and [`Method::Dopri5`] below (tight tolerances limit every
+    /// method by accuracy, where DOPRI5's cheaper steps win).
     #[default]
     Auto,
     /// Rosenbrock RODAS4 (order 4(3), L-stable, stiffly accurate): steps over the stiff tendon modes.
     Rodas4,
     /// Explicit Dormand-Prince 5(4) with PI step control: stability-limited on stiff tendons.
     Dopri5,
+    /// Exponential Runge-Kutta of order 4 (Krogstad's ETDRK4-B) with exprb43's error estimate:
+    /// exact for the linearised tendon modes, its Jacobian reused from step to step (kept in
+    /// [`State::linearisation`](crate::State)); one step per held 1 ms input at loose tolerances.
+    Exponential,
 }
 
 /// Error control of the integrator: a step is accepted when every state component's local error is
@@ -144,6 +149,20 @@ pub const PROTOTYPE_LINK_LENGTH: f64 = 0.05;
 pub const PROTOTYPE_DAMPING: f64 = 2e-3;
 
 impl Params {
+    /// These parameters with the integrator `method` at tolerances `rtol`, `atol` (the default
+    /// work budget).
+    pub fn with_tolerance(self, method: Method, rtol: f64, atol: f64) -> Params {
+        Params {
+            tolerance: Tolerance {
+                rtol,
+                atol,
+                method,
+                ..Default::default()
+            },
+            ..self
+        }
+    }
+
     /// The prototype of section II.F: a 25 mm 6061 aluminium ball, an aluminium rod link
     /// ([`PROTOTYPE_LINK_DIAMETER`] x [`PROTOTYPE_LINK_LENGTH`]) along +x, the base axis vertical
     /// (g = -9.81 m/s^2 along x of F), 0.45 mm Dyneema braid tendons, gamma = 1.

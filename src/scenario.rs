@@ -453,3 +453,77 @@ pub fn replay_smooth(
     }
     Ok(out)
 }
+
+/// The integrators' hard case: what a new user tries once the paper's sine works. A heavier link
+/// (10 g at 2 cm, the base axis horizontal so that gravity loads the joint), a full inertia
+/// tensor, the gyroscopic term, and a wandering command in all three angles (two sines each,
+/// 1.1-3.7 Hz) with little pretension (1 N) and a 1.9-3.9 Hz wobble of 0.25 mm on each tendon on
+/// top, held over 1 ms steps: tendons go slack and taut again over and over.
+pub struct HardCase;
+
+impl HardCase {
+    /// The communication step (s): inputs held between samples.
+    pub const DT: f64 = 1e-3;
+    /// Minimum pretension of the command (N).
+    pub const T_MIN: f64 = 1.0;
+
+    /// The prototype with the hard case's link, inertia and gravity.
+    pub fn params() -> crate::Params {
+        let mut p = crate::Params::prototype();
+        p.link_mass = 0.01;
+        p.com = Vec3::new(0.02, 0.0, 0.0);
+        p.gravity = Vec3::new(0.0, 0.0, -9.81);
+        // ball (1.38e-6 kg m^2) plus the 10 g at 2 cm, with products of inertia
+        p.inertia = crate::Mat3::new(
+            1.6e-6, 0.4e-6, -0.3e-6, //
+            0.4e-6, 5.6e-6, 0.5e-6, //
+            -0.3e-6, 0.5e-6, 5.2e-6,
+        );
+        p
+    }
+
+    /// The reference angles (rad) at time `t` (s).
+    pub fn theta(t: f64) -> [f64; 3] {
+        let w = 2.0 * std::f64::consts::PI * t;
+        let deg = std::f64::consts::PI / 180.0;
+        [
+            deg * (9.0 * (1.3 * w).sin() + 4.0 * (2.9 * w + 0.4).sin()),
+            deg * (6.0 * (2.1 * w + 1.0).sin() + 3.0 * (1.7 * w + 2.0).sin()),
+            deg * (5.0 * (3.7 * w + 0.3).sin() + 2.0 * (1.1 * w + 1.5).sin()),
+        ]
+    }
+
+    /// The held commands (m), one per [`HardCase::DT`], over `duration` (s).
+    pub fn commands(model: &Model, duration: f64) -> Result<Vec<Vec<f64>>, ScenarioError> {
+        let steps = step_count(duration, Self::DT)?;
+        (0..steps)
+            .map(|k| {
+                let t = k as f64 * Self::DT;
+                let mut h = open_loop_command(model, Self::theta(t), Self::T_MIN)
+                    .map_err(|source| ScenarioError::Statics { time: t, source })?;
+                let w = 2.0 * std::f64::consts::PI * t;
+                for (n, (hn, f)) in h.iter_mut().zip([1.9, 2.6, 3.3, 3.9]).enumerate() {
+                    *hn += 2.5e-4 * (f * w + n as f64).sin();
+                }
+                Ok(h)
+            })
+            .collect()
+    }
+
+    /// Steps `model` through `commands` from rest at the first reference pose: the orientation
+    /// after each step.
+    pub fn replay(
+        model: &Model,
+        commands: &[Vec<f64>],
+    ) -> Result<Vec<nalgebra::UnitQuaternion<f64>>, ScenarioError> {
+        let sc = Scenario {
+            reference: Reference::Step {
+                theta: Self::theta(0.0),
+            },
+            duration: commands.len() as f64 * Self::DT,
+            dt: Self::DT,
+            t_min: Self::T_MIN,
+        };
+        replay(model, &sc, commands)
+    }
+}

@@ -79,3 +79,82 @@ fn dynamics_comes_to_rest_at_the_static_equilibrium() {
         s.q.angle_to(&eq.q)
     );
 }
+
+#[test]
+fn the_hard_case_against_an_independent_solution() {
+    // the hard case against DOPRI5 at rtol 1e-12, itself checked against fixed-step RK4 (2 us
+    // steps) over the first 0.2 s: the exponential method and RODAS4 hold 1e-6 rad at rtol 1e-5.
+    // The default tolerance (rtol 1e-4, Auto: DOPRI5 for held inputs) does not (measured:
+    // 4.6e-6 rad; `STUDY_CASES=hard cargo run --release --example integrator_study`)
+    use tendon_joint::scenario::HardCase;
+    use tendon_joint::Method;
+    let model = Model::new(HardCase::params()).unwrap();
+    let with = |method, rtol, atol| {
+        Model::new(HardCase::params().with_tolerance(method, rtol, atol)).unwrap()
+    };
+    let tight = with(Method::Dopri5, 1e-12, 1e-14);
+    let cmds = HardCase::commands(&model, 2.0).unwrap();
+    let reference = HardCase::replay(&tight, &cmds).unwrap();
+    // the tendons do go slack and taut again
+    let mut slack = [false; 4];
+    let mut changes = 0;
+    for (q, h) in reference.iter().zip(&cmds) {
+        let inputs = Inputs {
+            h: h.clone(),
+            tau_ext: Vec3::zeros(),
+        };
+        for (n, s) in model.stretches(q, &inputs).iter().enumerate() {
+            changes += usize::from((*s <= 0.0) != slack[n]);
+            slack[n] = *s <= 0.0;
+        }
+    }
+    assert!(changes >= 20, "{changes} slack/taut transitions");
+    // the reference against RK4
+    let n_rk4 = 200;
+    let mut state = model.initial_state(HardCase::theta(0.0), Vec3::zeros());
+    let mut worst_ref: f64 = 0.0;
+    for (k, h) in cmds.iter().take(n_rk4).enumerate() {
+        let inputs = Inputs {
+            h: h.clone(),
+            tau_ext: Vec3::zeros(),
+        };
+        // 500 explicit RK4 steps of 2 us through the public derivatives (model exchange)
+        let hh = HardCase::DT / 500.0;
+        let mut y = [
+            state.q.w,
+            state.q.i,
+            state.q.j,
+            state.q.k,
+            state.omega.x,
+            state.omega.y,
+            state.omega.z,
+        ];
+        let f = |y: &[f64; 7]| model.derivatives(y, &inputs).unwrap();
+        for _ in 0..500 {
+            let add = |a: &[f64; 7], b: &[f64; 7], c: f64| std::array::from_fn(|i| a[i] + c * b[i]);
+            let k1 = f(&y);
+            let k2 = f(&add(&y, &k1, hh / 2.0));
+            let k3 = f(&add(&y, &k2, hh / 2.0));
+            let k4 = f(&add(&y, &k3, hh));
+            y = std::array::from_fn(|i| {
+                y[i] + hh / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            });
+        }
+        state.q = UnitQuaternion::new_normalize(nalgebra::Quaternion::new(y[0], y[1], y[2], y[3]));
+        state.omega = Vec3::new(y[4], y[5], y[6]);
+        worst_ref = worst_ref.max(state.q.angle_to(&reference[k]));
+    }
+    assert!(worst_ref < 1e-9, "DOPRI5 1e-12 vs RK4: {worst_ref:e} rad");
+    let worst = |m: &Model| {
+        HardCase::replay(m, &cmds)
+            .unwrap()
+            .iter()
+            .zip(&reference)
+            .map(|(a, b)| a.angle_to(b))
+            .fold(0.0, f64::max)
+    };
+    for method in [Method::Exponential, Method::Rodas4] {
+        let e = worst(&with(method, 1e-5, 1e-7));
+        assert!(e <= 1e-6, "{method:?}, rtol 1e-5: {e:e} rad");
+    }
+}

@@ -252,23 +252,75 @@ fn one_long_step_equals_many_short_ones_with_friction() {
 }
 
 /// `q` bits after 0.5 s of the paper's sine (5 N pretension, 1 ms held steps, and under the smooth
-/// command with 10 ms calls), recorded with the frictionless code before friction was added.
-const BASELINE: [(Method, [u64; 4], [u64; 4]); 3] = [
+/// command with 10 ms calls), recorded with the frictionless code, held and smooth. Recorded
+/// again when the arc angles moved to [`tendon_joint::geometry::kinematics::arc_angle`] (its
+/// own rounding, within 4 ulp of atan2's), and with the exponential method added.
+const BASELINE: [(Method, [u64; 4], [u64; 4]); 4] = [
     (
         Method::Auto,
         [
             4607045503268627686,
-            13748127487071330209,
-            4595426077591388127,
-            4531681807191056026,
+            13748127487070971010,
+            4595426077591388125,
+            4531681807190963614,
         ],
         [
-            4607045502328688941,
-            13748189073409143239,
-            4595426098907774508,
-            4531723234651181716,
+            4607045502328688940,
+            13748189073408765321,
+            4595426098907774533,
+            4531723234651059480,
         ],
     ),
+    (
+        Method::Dopri5,
+        [
+            4607045503268627686,
+            13748127487070971010,
+            4595426077591388125,
+            4531681807190963614,
+        ],
+        [
+            4607045502328688940,
+            13748189073408765321,
+            4595426098907774533,
+            4531723234651059480,
+        ],
+    ),
+    (
+        Method::Rodas4,
+        [
+            4607045503268301802,
+            13748127229732690247,
+            4595426077598778968,
+            4531681768355986149,
+        ],
+        [
+            4607045502329534740,
+            13748189171021680883,
+            4595426098888592773,
+            4531723286523062378,
+        ],
+    ),
+    (
+        Method::Exponential,
+        [
+            4607045503268652113,
+            13748127413025027311,
+            4595426077590834053,
+            4531681842726426044,
+        ],
+        [
+            4607045502329272634,
+            13748189157658969198,
+            4595426098894537003,
+            4531723272935867560,
+        ],
+    ),
+];
+
+/// The same runs recorded before friction was added, with glibc's atan2 for the arc angles
+/// (Auto then took DOPRI5 for held inputs): held, smooth.
+const BEFORE_ARC_ANGLE: [(Method, [u64; 4], [u64; 4]); 2] = [
     (
         Method::Dopri5,
         [
@@ -305,13 +357,18 @@ fn bits(q: &UnitQuaternion<f64>) -> [u64; 4] {
     [q.w.to_bits(), q.i.to_bits(), q.j.to_bits(), q.k.to_bits()]
 }
 
+fn from_bits(b: [u64; 4]) -> UnitQuaternion<f64> {
+    let [w, x, y, z] = b.map(f64::from_bits);
+    UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(w, x, y, z))
+}
+
 #[test]
 fn frictionless_default_is_bit_identical_to_before() {
     let sc = Scenario {
         duration: 0.5,
         ..Scenario::paper_sine()
     };
-    for (method, held, smooth) in BASELINE {
+    let run = |method| {
         let m = Model::new(Params {
             tolerance: Tolerance {
                 rtol: 1e-4,
@@ -324,8 +381,20 @@ fn frictionless_default_is_bit_identical_to_before() {
         .unwrap();
         let a = replay(&m, &sc, &commands(&m, &sc).unwrap()).unwrap();
         let b = replay_smooth(&m, &sc, &smooth_command(&m, &sc).unwrap(), 0.01).unwrap();
-        assert_eq!(bits(a.last().unwrap()), held, "{method:?} held");
-        assert_eq!(bits(b.last().unwrap()), smooth, "{method:?} smooth");
+        (*a.last().unwrap(), *b.last().unwrap())
+    };
+    for (method, held, smooth) in BASELINE {
+        let (a, b) = run(method);
+        assert_eq!(bits(&a), held, "{method:?} held");
+        assert_eq!(bits(&b), smooth, "{method:?} smooth");
+    }
+    // the arc-angle polynomial moved these runs by round-off only (measured: 5e-16 to 4e-13 rad)
+    for (method, held, smooth) in BEFORE_ARC_ANGLE {
+        let (a, b) = run(method);
+        for (q, before) in [(a, held), (b, smooth)] {
+            let moved = q.angle_to(&from_bits(before));
+            assert!(moved < 1e-12, "{method:?}: {moved:e} rad");
+        }
     }
 }
 

@@ -322,19 +322,29 @@ fn the_liveliness_token_is_visible_while_the_rig_runs_and_gone_after() {
         assert!(Instant::now() < deadline, "alive/rig withdrawn after exit");
         std::thread::sleep(Duration::from_millis(10));
     }
-    // at 1 kHz, seq +1 per sample, t = rig time
+    // at 1 kHz, seq +1 per sample, t = rig time. Measurements are published with
+    // CongestionControl::Drop (the rig's loop must never stall), so a loaded machine may drop
+    // one: every gap in seq must then be counted as lost, and a gap of k samples spans k + 1 ms
     let got = measured.drain();
     assert!(got.len() > 100, "{} samples", got.len());
     let mut dts = Vec::new();
+    let mut gaps = 0;
     for w in got.windows(2) {
-        assert_eq!(w[1].seq, w[0].seq + 1);
+        assert!(w[1].seq > w[0].seq, "{w:?}");
         assert!(w[1].t > w[0].t, "{w:?}");
-        dts.push(w[1].t - w[0].t);
+        let k = w[1].seq - w[0].seq;
+        gaps += k - 1;
+        dts.push((w[1].t - w[0].t) / k as f64);
     }
     // samples at the model's 1 ms steps (a stalled machine may make the rig catch up once)
     dts.sort_by(f64::total_cmp);
     let median = dts[dts.len() / 2];
     assert!((median - 1e-3).abs() < 1e-9, "median spacing {median} s");
-    assert_eq!(measured.counts().lost, 0);
+    assert_eq!(measured.counts().lost, gaps);
+    assert!(
+        gaps * 100 <= got.len() as u64,
+        "{gaps} of {} lost",
+        got.len()
+    );
     assert!(n(&s, "samples_measured_tendon") >= got.len() as u64, "{s}");
 }

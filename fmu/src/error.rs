@@ -242,8 +242,10 @@ pub enum StateError {
     TooShort { len: usize, min: usize },
     #[error("not a TendonJoint FMU state (wrong magic)")]
     Magic,
-    #[error("format version {found} is not supported (this FMU reads version {reads})")]
-    FormatVersion { found: u32, reads: u32 },
+    #[error(
+        "format version {found} is not supported (this FMU reads versions {oldest} to {reads})"
+    )]
+    FormatVersion { found: u32, oldest: u32, reads: u32 },
     #[error("length mismatch: the header announces a {announced}-byte payload, the buffer has {len} bytes")]
     Length { announced: u64, len: usize },
     #[error("checksum mismatch: the buffer is corrupted")]
@@ -283,6 +285,9 @@ pub enum StateError {
     Values { saved: usize, expected: usize },
     #[error("its quaternion has norm {0}, not 1")]
     QuaternionNorm(f64),
+    /// The linearisation's flag is neither 1 (with a step size >= 0) nor 0 with zeros after it.
+    #[error("its linearisation flag is {0}: it must be 1 with a step size >= 0, or 0 with 50 zeros after it")]
+    Linearisation(f64),
     /// The parameters it holds build no model.
     #[error(transparent)]
     Model(Box<FmuError>),

@@ -529,6 +529,7 @@ impl<M: FmuModel> Fmu for Instance<M> {
         let mut model = Vec::new();
         self.model.save(&mut model);
         let snap = Snapshot {
+            format: state_format::FORMAT_VERSION,
             version: self.cx.version,
             interface: self.cx.interface,
             mode: self.cx.mode,
@@ -543,7 +544,7 @@ impl<M: FmuModel> Fmu for Instance<M> {
     }
 
     fn restore_bytes(&mut self, bytes: &[u8]) -> FmuResult {
-        let snap = state_format::decode(bytes, self.table().token(), M::SAVED)
+        let snap = state_format::decode(bytes, self.table().token(), M::LAYOUTS)
             .map_err(FmuError::StateRefused)?;
         if snap.version != self.cx.version || snap.interface != self.cx.interface {
             return Err(FmuError::StateRefused(StateError::Instance {
@@ -587,7 +588,7 @@ impl<M: FmuModel> Fmu for Instance<M> {
     }
 
     fn check_serialized(&self, bytes: &[u8]) -> FmuResult {
-        state_format::decode(bytes, self.table().token(), M::SAVED)
+        state_format::decode(bytes, self.table().token(), M::LAYOUTS)
             .map_err(FmuError::SerializedStateRefused)?;
         Ok(())
     }
@@ -753,10 +754,9 @@ mod tests {
         b.iter().map(|x| format!("{x:02x}")).collect()
     }
 
-    #[test]
-    fn the_plant_writes_format_version_1_states() {
-        // The bytes the FMUs of format version 1 wrote for these two states: one of model
-        // exchange in continuous-time mode, one of co-simulation right after initialization.
+    /// The two states of the golden files: one of model exchange in continuous-time mode, one
+    /// of co-simulation right after initialization.
+    fn golden_states() -> (Instance<Plant>, Instance<Plant>) {
         let mut me = plant(FmiVersion::V3, Interface::ModelExchange);
         me.setup_experiment(Some(1e-6), 0.5, Some(3.0)).unwrap();
         me.set_real(&[vr::H + 1, vr::EA, vr::THETA0], &[1e-3, 4000.0, 0.0])
@@ -768,24 +768,91 @@ mod tests {
         me.set_time(0.75).unwrap();
         me.set_continuous_states(&[0.9, 0.1, 0.2, 0.3, 0.4, -0.5, 0.6])
             .unwrap();
-        let bytes = me.snapshot_bytes().unwrap();
-        assert_eq!(
-            hex(&bytes),
-            include_str!("../tests/data/state_v1_plant_me.hex").trim()
-        );
-        let mut again = plant(FmiVersion::V3, Interface::ModelExchange);
-        again.restore_bytes(&bytes).unwrap();
-        assert_eq!(again.snapshot_bytes().unwrap(), bytes);
-
         let mut cs = cs();
         cs.setup_experiment(None, 0.0, None).unwrap();
         cs.set_real(&[vr::TAU_EXT], &[0.01]).unwrap();
         cs.enter_initialization_mode().unwrap();
         cs.exit_initialization_mode().unwrap();
+        (me, cs)
+    }
+
+    #[test]
+    fn the_plant_writes_format_version_2_states() {
+        // the bytes the FMUs of format version 2 wrote for the two golden states
+        let (me, cs) = golden_states();
+        let bytes = me.snapshot_bytes().unwrap();
+
+        assert_eq!(
+            hex(&bytes),
+            include_str!("../tests/data/state_v2_plant_me.hex").trim()
+        );
+        let mut again = plant(FmiVersion::V3, Interface::ModelExchange);
+        again.restore_bytes(&bytes).unwrap();
+        assert_eq!(again.snapshot_bytes().unwrap(), bytes);
         assert_eq!(
             hex(&cs.snapshot_bytes().unwrap()),
-            include_str!("../tests/data/state_v1_plant_cs.hex").trim()
+            include_str!("../tests/data/state_v2_plant_cs.hex").trim()
         );
+    }
+
+    #[test]
+    fn states_of_format_version_1_are_read_and_continue() {
+        // the same two states as written by the FMUs of format version 1 (no linearisation):
+        // restored, each is the state of version 2 (which has none yet either), byte for byte
+        for (old, new, interface) in [
+            (
+                include_str!("../tests/data/state_v1_plant_me.hex"),
+                include_str!("../tests/data/state_v2_plant_me.hex"),
+                Interface::ModelExchange,
+            ),
+            (
+                include_str!("../tests/data/state_v1_plant_cs.hex"),
+                include_str!("../tests/data/state_v2_plant_cs.hex"),
+                Interface::CoSimulation,
+            ),
+        ] {
+            // the golden ME state is of FMI 3.0, the CS one of FMI 2.0 (`cs()`)
+            let mut i = match interface {
+                Interface::ModelExchange => plant(FmiVersion::V3, interface),
+                Interface::CoSimulation => cs(),
+            };
+            i.restore_bytes(&unhex(old)).unwrap();
+            assert_eq!(hex(&i.snapshot_bytes().unwrap()), new.trim());
+        }
+    }
+
+    #[test]
+    fn a_state_with_a_linearisation_continues_bit_for_bit() {
+        // co-simulation at rtol 1e-3, where Auto takes the exponential method for held inputs
+        let mut i = cs();
+        i.setup_experiment(Some(1e-3), 0.0, None).unwrap();
+        i.enter_initialization_mode().unwrap();
+        i.exit_initialization_mode().unwrap();
+        i.set_real(&[vr::H, vr::H + 2], &[2e-4, -1e-4]).unwrap();
+        for _ in 0..20 {
+            let t = i.time();
+            i.do_step(t, 1e-3).unwrap();
+        }
+        let saved = i.snapshot_bytes().unwrap();
+        let vrs = [vr::THETA, vr::THETA + 1, vr::THETA + 2];
+        let run = |i: &mut Instance<Plant>| {
+            for _ in 0..20 {
+                let t = i.time();
+                i.do_step(t, 1e-3).unwrap();
+            }
+            let mut out = [0.0; 3];
+            i.get_real(&vrs, &mut out).unwrap();
+            out.map(f64::to_bits)
+        };
+        let a = run(&mut i);
+        let mut other = cs();
+        other.restore_bytes(&saved).unwrap();
+        assert_eq!(run(&mut other), a);
+        // the saved linearisation is there: flag 1 and a step size of 1 ms
+        let snap =
+            state_format::decode(&saved, i.table().token(), <Plant as FmuModel>::LAYOUTS).unwrap();
+        let at = 9 + 7 + 1;
+        assert_eq!(&snap.model[at..at + 2], &[1.0, 1e-3]);
     }
 
     fn unhex(s: &str) -> Vec<u8> {

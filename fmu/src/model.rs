@@ -4,7 +4,7 @@
 
 use crate::error::{FmuError, FmuResult, StateError};
 use crate::log::Logger;
-use crate::state_format::Fields;
+use crate::state_format::{Fields, Layouts};
 use crate::status::{FmiVersion, Interface, Mode};
 use crate::values::{Lookup, Values};
 use modeldescription::Role;
@@ -44,6 +44,10 @@ pub trait FmuModel: Sized + 'static {
     const N_EVENT_INDICATORS: usize = 0;
     /// Its part of an FMU state (models without FMU state: none).
     const SAVED: Fields = &[];
+    /// Its part of an FMU state of format version 1 (the same unless it changed since).
+    const SAVED_V1: Fields = Self::SAVED;
+    /// Its fields in each format version read.
+    const LAYOUTS: Layouts = [Self::SAVED_V1, Self::SAVED];
 
     /// A model in mode Instantiated, from the start values (at instantiation and reset).
     fn new(cx: &Context<Self::Role>) -> Self;
@@ -134,7 +138,8 @@ pub trait FmuModel: Sized + 'static {
         Err(no_model_exchange(cx))
     }
 
-    /// FMU state: the model's part, the fields of [`FmuModel::SAVED`] in order.
+    /// FMU state: the model's part, the fields of [`FmuModel::SAVED`] in order (`restore` may
+    /// also be given those of [`FmuModel::SAVED_V1`], from a state of format version 1).
     fn save(&self, out: &mut Vec<f64>) {
         let _ = out;
     }

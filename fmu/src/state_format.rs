@@ -6,7 +6,7 @@
 //! ```text
 //! offset  size  field
 //! 0       8     magic "TJFMUST\0"
-//! 8       4     format version (u32) = 1
+//! 8       4     format version (u32) = 2 (1 is still read)
 //! 12      8     payload length P (u64)
 //! 20      P     payload (below)
 //! 20+P    8     FNV-1a 64 checksum (u64) of bytes 0 .. 20+P
@@ -17,8 +17,13 @@
 //! bit 0 event mode used, bit 1 stop time defined, bit 2 tolerance defined), number of values V
 //! (u32), V values (f64: every parameter and input in modelDescription order, Booleans 0/1), the
 //! model's own fields ([`Fields`]; the plant's: co-simulation state q (w, x, y, z), omega (x, y,
-//! z), time, step hint (9 f64), model-exchange states (7 f64), model-exchange time), start time,
-//! stop time, tolerance (3 f64).
+//! z), time, step hint (9 f64), model-exchange states (7 f64), model-exchange time, and since
+//! version 2 the exponential integrator's linearisation: a flag 0/1 and its 7x7 Jacobian by rows
+//! (1 + 49 f64, zeros without one)), start time, stop time, tolerance (3 f64).
+//!
+//! Version 2 changed only the models' fields (the header and the rest are those of version 1): a
+//! model names its fields of each version ([`Layouts`]), and a state of version 1 is read with
+//! the fields it was written with.
 
 use crate::error::StateError;
 use crate::status::{FmiVersion, Interface, Mode};
@@ -30,14 +35,21 @@ pub type Fields = &'static [(&'static str, usize)];
 
 /// Magic at the start of every buffer.
 pub const MAGIC: &[u8; 8] = b"TJFMUST\0";
-/// The format version written (and the only one read).
-pub const FORMAT_VERSION: u32 = 1;
+/// The format version written.
+pub const FORMAT_VERSION: u32 = 2;
+/// The oldest format version read.
+pub const OLDEST_READ: u32 = 1;
+
+/// A model's fields in each format version read: `[version 1, version 2]`.
+pub type Layouts = [Fields; 2];
 const HEADER: usize = 8 + 4 + 8;
 const TRAILER: usize = 8;
 
 /// The content of an FMU state.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Snapshot {
+    /// The format version it was written in (encoding always writes [`FORMAT_VERSION`]).
+    pub format: u32,
     pub version: FmiVersion,
     pub interface: Interface,
     pub mode: Mode,
@@ -134,8 +146,8 @@ impl<'a> Reader<'a> {
 }
 
 /// Read and check a buffer: magic, version, length, checksum, model token, then every field
-/// (the model's: `fields`).
-pub fn decode(bytes: &[u8], token: &str, fields: Fields) -> Result<Snapshot, StateError> {
+/// (the model's: `layouts`, those of the buffer's format version).
+pub fn decode(bytes: &[u8], token: &str, layouts: Layouts) -> Result<Snapshot, StateError> {
     if bytes.len() < HEADER + TRAILER {
         return Err(StateError::TooShort {
             len: bytes.len(),
@@ -145,13 +157,15 @@ pub fn decode(bytes: &[u8], token: &str, fields: Fields) -> Result<Snapshot, Sta
     if &bytes[..8] != MAGIC {
         return Err(StateError::Magic);
     }
-    let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
-    if version != FORMAT_VERSION {
+    let format = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
+    if !(OLDEST_READ..=FORMAT_VERSION).contains(&format) {
         return Err(StateError::FormatVersion {
-            found: version,
+            found: format,
+            oldest: OLDEST_READ,
             reads: FORMAT_VERSION,
         });
     }
+    let fields = layouts[(format - OLDEST_READ) as usize];
     let len = u64::from_le_bytes(bytes[12..20].try_into().expect("8 bytes"));
     let expected = (HEADER as u64)
         .checked_add(len)
@@ -217,6 +231,7 @@ pub fn decode(bytes: &[u8], token: &str, fields: Fields) -> Result<Snapshot, Sta
         return Err(StateError::Trailing(r.b.len() - r.at));
     }
     Ok(Snapshot {
+        format,
         version,
         interface,
         mode,
@@ -363,15 +378,11 @@ mod tests {
         drop(a); // frees s[1] and s[2] (LeakSanitizer / Miri would see a leak otherwise)
     }
 
-    /// The plant's fields (models::plant), as a model's part of the payload.
-    const FIELDS: Fields = &[
-        ("q", 4),
-        ("omega", 3),
-        ("time", 1),
-        ("step hint", 1),
-        ("a continuous state", 7),
-        ("time (model exchange)", 1),
-    ];
+    /// The plant's fields of format version 1 (models::plant), as a model's part of the payload.
+    const FIELDS: Fields = crate::models::plant::SAVED_V1;
+    /// Version 2's plant layout is version 1's and one more field; these tests' sample has
+    /// version 1's fields in both versions, except where a test says otherwise.
+    const LAYOUTS: Layouts = [FIELDS, FIELDS];
 
     fn sample() -> Snapshot {
         let q = [1.0, 0.0, 0.0, 0.0];
@@ -384,6 +395,7 @@ mod tests {
         model.extend(y);
         model.push(me_time);
         Snapshot {
+            format: FORMAT_VERSION,
             version: FmiVersion::V3,
             interface: Interface::ModelExchange,
             mode: Mode::ContinuousTime,
@@ -400,19 +412,49 @@ mod tests {
     fn round_trip() {
         let s = sample();
         let b = encode(&s, "tok");
-        assert_eq!(decode(&b, "tok", FIELDS).unwrap(), s);
+        assert_eq!(decode(&b, "tok", LAYOUTS).unwrap(), s);
     }
 
     #[test]
-    fn the_bytes_are_those_of_format_version_1() {
-        // written by the FMUs of format version 1 for this snapshot
+    fn the_bytes_are_those_of_format_version_2() {
+        // written by the FMUs of format version 2 for this snapshot
         let hex: String = encode(&sample(), "tok")
             .iter()
             .map(|b| format!("{b:02x}"))
             .collect();
         assert_eq!(
             hex,
-            include_str!("../tests/data/state_format_v1_sample.hex").trim()
+            include_str!("../tests/data/state_format_v2_sample.hex").trim()
+        );
+    }
+
+    #[test]
+    fn a_buffer_of_format_version_1_is_read_with_the_fields_of_version_1() {
+        // written by the FMUs of format version 1 for the same snapshot; read with a layout whose
+        // version 2 has one more field, as the plant's has
+        const MORE: Fields = crate::models::plant::SAVED;
+        let v1 = include_str!("../tests/data/state_format_v1_sample.hex").trim();
+        let bytes: Vec<u8> = (0..v1.len())
+            .step_by(2)
+            .map(|i| u8::from_str_radix(&v1[i..i + 2], 16).unwrap())
+            .collect();
+        let got = decode(&bytes, "tok", [FIELDS, MORE]).unwrap();
+        assert_eq!(
+            got,
+            Snapshot {
+                format: 1,
+                ..sample()
+            }
+        );
+        // and a version this FMU does not know is refused, naming what it reads
+        let mut v3 = bytes.clone();
+        v3[8] = 3;
+        let e = decode(&resealed(v3), "tok", LAYOUTS)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("format version 3") && e.contains("1 to 2"),
+            "{e}"
         );
     }
 
@@ -424,7 +466,7 @@ mod tests {
                 let mut c = b.clone();
                 c[i] ^= 1 << bit;
                 assert!(
-                    decode(&c, "tok", FIELDS).is_err(),
+                    decode(&c, "tok", LAYOUTS).is_err(),
                     "flip at byte {i} bit {bit} accepted"
                 );
             }
@@ -452,7 +494,7 @@ mod tests {
         let at = b.len() - TRAILER - 8; // the tolerance slot, last of the payload
         let mut forged = b.clone();
         forged[at..at + 8].copy_from_slice(&1e-6f64.to_le_bytes());
-        let e = decode(&resealed(forged), "tok", FIELDS).unwrap_err();
+        let e = decode(&resealed(forged), "tok", LAYOUTS).unwrap_err();
         assert!(
             matches!(
                 e,
@@ -466,7 +508,7 @@ mod tests {
         // -0.0 is not 0 either: it would come back as +0.0
         let mut forged = b;
         forged[at..at + 8].copy_from_slice(&(-0.0f64).to_le_bytes());
-        assert!(decode(&resealed(forged), "tok", FIELDS).is_err());
+        assert!(decode(&resealed(forged), "tok", LAYOUTS).is_err());
     }
 
     #[test]
@@ -474,16 +516,16 @@ mod tests {
         let b = encode(&sample(), "tok");
         for n in 0..b.len() {
             assert!(
-                decode(&b[..n], "tok", FIELDS).is_err(),
+                decode(&b[..n], "tok", LAYOUTS).is_err(),
                 "truncated to {n} accepted"
             );
         }
         let mut longer = b.clone();
         longer.push(0);
-        assert!(decode(&longer, "tok", FIELDS).is_err());
-        let e = decode(&b, "other", FIELDS).unwrap_err().to_string();
+        assert!(decode(&longer, "tok", LAYOUTS).is_err());
+        let e = decode(&b, "other", LAYOUTS).unwrap_err().to_string();
         assert!(e.contains("token"), "{e}");
-        assert!(decode(&[0u8; 100], "tok", FIELDS)
+        assert!(decode(&[0u8; 100], "tok", LAYOUTS)
             .unwrap_err()
             .to_string()
             .contains("magic"));

@@ -12,7 +12,7 @@ use libfuzzer_sys::fuzz_target;
 use modeldescription::{fnv1a64, FNV64_BASIS};
 use TendonJoint::model::FmuModel;
 use TendonJoint::models::Plant;
-use TendonJoint::state_format::{decode, encode};
+use TendonJoint::state_format::{decode, encode, FORMAT_VERSION};
 
 /// Magic (8), version (4), payload length (8) in front; the checksum (8) behind.
 const HEADER: usize = 20;
@@ -39,11 +39,15 @@ fuzz_target!(|data: &[u8]| {
         rest.to_vec()
     };
     let token = modeldescription::table().token();
-    if let Ok(s) = decode(&bytes, token, <Plant as FmuModel>::SAVED) {
-        assert_eq!(
-            encode(&s, token),
-            bytes,
-            "a decoded state re-encodes differently"
-        );
+    if let Ok(s) = decode(&bytes, token, <Plant as FmuModel>::LAYOUTS) {
+        // a state of the current format re-encodes to its own bytes (an older one is written
+        // in the current format, with other fields)
+        if s.format == FORMAT_VERSION {
+            assert_eq!(
+                encode(&s, token),
+                bytes,
+                "a decoded state re-encodes differently"
+            );
+        }
     }
 });

@@ -31,6 +31,7 @@ fn method_name(m: Method) -> &'static str {
         Method::Auto => "auto",
         Method::Rodas4 => "rodas4",
         Method::Dopri5 => "dopri5",
+        Method::Exponential => "exponential",
     }
 }
 
@@ -149,10 +150,11 @@ impl PyParams {
                 "auto" => Method::Auto,
                 "rodas4" => Method::Rodas4,
                 "dopri5" => Method::Dopri5,
+                "exponential" => Method::Exponential,
                 _ => {
                     return Err(bad(format!(
-                        "method = {m:?}: must be \"auto\", \"rodas4\" or \"dopri5\""
-                    )))
+                    "method = {m:?}: must be \"auto\", \"exponential\", \"rodas4\" or \"dopri5\""
+                )))
                 }
             };
         }

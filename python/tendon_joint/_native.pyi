@@ -110,7 +110,7 @@ class Params:
     ``l_route`` L_route (m), ``inertia`` J_M (3, 3) kg.m2 about the centre in M, ``damping`` B (3,)
     N.m.s/rad, ``link_mass`` (kg), ``com`` c (3,) m in M, ``gravity`` g (3,) m/s2 in F,
     ``gyroscopic`` (gamma = 1 in eq. 7), ``rtol``/``atol`` (integrator), ``method`` ("auto",
-    "rodas4", "dopri5"), ``max_steps`` (the integrator's budget of internal steps per call, >= 1;
+    "exponential", "rodas4", "dopri5"), ``max_steps`` (the integrator's budget of internal steps per call, >= 1;
     a step that needs more raises RuntimeError naming it), ``mu_static``/``mu_kinetic``
     (ball-socket friction, 0 = off). Not validated
     until ``Model(params)``, which names the parameter at fault by its FMU name (EA, J_xy, ...)."""

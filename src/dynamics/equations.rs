@@ -10,7 +10,7 @@
 //! state: outputs, stretches, energy. `Model::rhs` is the frictionless right-hand side every
 //! integrator evaluates; the friction torque `tau_f` is [`super::friction`].
 
-use crate::geometry::kinematics::tendon_geometry;
+use crate::geometry::kinematics::{arc_angle, tendon_geometry};
 use crate::geometry::rotation::{angles_from_quaternion, quaternion_wxyz};
 use crate::mechanics::{stiffness, stretch, tension};
 use crate::model::Model;
@@ -31,7 +31,7 @@ impl Model {
             let a = rm * i;
             let w = a.cross(o);
             let wn = w.norm();
-            let l = r * wn.atan2(a.dot(o));
+            let l = r * arc_angle(wn, a.dot(o));
             let s = stretch(d.h, d.l0, l);
             if s > 0.0 && wn > 0.0 {
                 tau += w * (r * d.k * s / wn);

@@ -5,6 +5,7 @@
 //! right-hand side while sliding, its analytic Jacobian, and the breakaway test at rest; the
 //! stick-slip integration that uses them is `crate::integrate`'s.
 
+use crate::geometry::kinematics::arc_angle;
 use crate::mechanics::stretch;
 use crate::model::Model;
 use crate::{Mat3, Vec3};
@@ -34,7 +35,7 @@ impl Model {
             let a = rm * i;
             let w = a.cross(o);
             let wn = w.norm();
-            let l = r * wn.atan2(a.dot(o));
+            let l = r * arc_angle(wn, a.dot(o));
             let s = stretch(d.h, d.l0, l);
             if s > 0.0 && wn > 0.0 {
                 let t = d.k * s;
@@ -66,7 +67,7 @@ impl Model {
                 let a = rm * i;
                 let w = a.cross(o);
                 let wn = w.norm();
-                let s = stretch(d.h, d.l0, r * wn.atan2(a.dot(o)));
+                let s = stretch(d.h, d.l0, r * arc_angle(wn, a.dot(o)));
                 if s > 0.0 && wn > 0.0 {
                     w.cross(o) * (d.k * s / (wn * r))
                 } else {
@@ -229,7 +230,7 @@ impl Model {
             let w = a.cross(o);
             let wn = w.norm();
             let c = a.dot(o);
-            let s = stretch(d.h, d.l0, r * wn.atan2(c));
+            let s = stretch(d.h, d.l0, r * arc_angle(wn, c));
             if !(s > 0.0 && wn > 0.0) {
                 continue;
             }

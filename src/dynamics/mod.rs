@@ -16,7 +16,7 @@ pub mod jacobian;
 pub mod state;
 
 pub use inputs::{HermiteInput, InputSignal, Inputs};
-pub use state::{Outputs, State, StepError};
+pub use state::{Linearisation, Outputs, State, StepError};
 
 use crate::model::Model;
 use crate::Vec3;

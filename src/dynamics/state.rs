@@ -30,6 +30,75 @@ pub struct State {
     pub time: f64,
     /// Integrator memory: the step size (s) the error control proposes for the next step (0 = none yet).
     pub step_hint: f64,
+    /// Integrator memory of [`Method::Exponential`](crate::Method): the linearisation its steps
+    /// reuse (`None` = none yet; see [`Linearisation`]).
+    pub linearisation: Option<Linearisation>,
+}
+
+/// The linearisation the exponential integrator reuses from step to step and call to call: the
+/// Jacobian `L = df/dy` of eq. 7 at some earlier state, and the matrix functions of `h L` for the
+/// step size `h` it last took. The method is exact for `dy/dt = L y + N(y)` and of order 4 with
+/// any `L` (a stale `L` costs accuracy, which the error control sees, never consistency), so `L`
+/// is formed again only when a step is refused. The matrix functions are a pure
+/// function of `L` and `h`: saving a state saves `L` and `h` ([`Linearisation::jacobian`],
+/// [`Linearisation::step`]), and a state restored from them ([`Linearisation::from_jacobian`])
+/// continues bit for bit.
+#[derive(Clone, Copy)]
+pub struct Linearisation {
+    /// `L`, row i = component i of f.
+    pub(crate) jac: [[f64; 7]; 7],
+    /// The step size (s) it was last used with, and so prefers (0 = none yet).
+    pub(crate) h: f64,
+    /// The matrix functions below are those of `h L`.
+    pub(crate) ready: bool,
+    /// `L` stored by columns (derived, with the matrix functions).
+    pub(crate) jac_columns: [[f64; 7]; 7],
+    /// The step's matrices (stored by columns): `(h/2) phi_1(hL/2)`, `h phi_2(hL/2)`, `h phi_1(hL)`,
+    /// `2h phi_2(hL)`, `h (2 phi_2 - 4 phi_3)(hL)`, `h (4 phi_3 - phi_2)(hL)`, `12 h phi_4(hL)`.
+    pub(crate) m: [[[f64; 7]; 7]; 7],
+}
+
+impl Linearisation {
+    /// A linearisation from its Jacobian (row i = component i of dy/dt) and the step size (s) it
+    /// was last used with (0 = none), its matrix functions not yet computed: what a saved state
+    /// holds of it ([`Linearisation::jacobian`], [`Linearisation::step`]).
+    pub fn from_jacobian(jac: [[f64; 7]; 7], h: f64) -> Linearisation {
+        Linearisation {
+            jac,
+            h,
+            ready: false,
+            jac_columns: [[0.0; 7]; 7],
+            m: [[[0.0; 7]; 7]; 7],
+        }
+    }
+
+    /// The Jacobian `L` (row i = component i of dy/dt, on `[q_w, q_x, q_y, q_z, omega_x,
+    /// omega_y, omega_z]`).
+    pub fn jacobian(&self) -> &[[f64; 7]; 7] {
+        &self.jac
+    }
+
+    /// The step size (s) it was last used with (0 = none yet).
+    pub fn step(&self) -> f64 {
+        self.h
+    }
+}
+
+/// Two linearisations are equal when their Jacobians and step sizes are: the rest is derived
+/// from them.
+impl PartialEq for Linearisation {
+    fn eq(&self, other: &Self) -> bool {
+        self.jac == other.jac && self.h.to_bits() == other.h.to_bits()
+    }
+}
+
+impl std::fmt::Debug for Linearisation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Linearisation")
+            .field("jacobian", &self.jac)
+            .field("step", &self.h)
+            .finish_non_exhaustive()
+    }
 }
 
 /// The observable quantities at a state.
@@ -116,6 +185,7 @@ impl Model {
             omega,
             time: 0.0,
             step_hint: 0.0,
+            linearisation: None,
         }
     }
 }

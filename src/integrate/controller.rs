@@ -61,6 +61,20 @@ pub(crate) const RODAS4_CONTROL: StepController = StepController {
     non_finite: NonFinite::Shrink(0.1),
 };
 
+/// The exponential method's controller: error to the power 1/(3 + 1) (its estimate is that of
+/// an embedded solution of order 3).
+pub(crate) const EXPONENTIAL_CONTROL: StepController = StepController {
+    alpha: 0.25,
+    beta: 0.0,
+    grow_min: 0.2,
+    grow_max: 4.0,
+    reject_exponent: 0.25,
+    shrink_min: 0.1,
+    shrink_max: 0.5,
+    hold_after_reject: false,
+    non_finite: NonFinite::Shrink(0.1),
+};
+
 /// The smallest previous error the PI controller remembers (a near-zero error must not make the
 /// next step explode).
 pub(crate) const ERR_PREV_MIN: f64 = 1e-4;

@@ -14,22 +14,27 @@
 //!   derivative jumps there).
 //! * `dopri5`: the explicit Dormand-Prince 5(4) pair with a PI controller; stability-limited to
 //!   steps of about 1 ms on the prototype, but its steps are cheaper.
+//! * `exponential`: an exponential Runge-Kutta method of order 4, exact for the linearised
+//!   tendon modes, with a Jacobian kept from call to call in [`State::linearisation`]: one step
+//!   of a held 1 ms input where the others take several.
 //!
 //! With dry friction on, `stick_slip` integrates instead (stick and slip as events, each sliding
 //! step by DOPRI5 or, where the friction makes it stiff, by RODAS4).
 //!
 //! Which one runs is decided in one place, [`choose`], from the model's
 //! [`Tolerance::method`](crate::model::Tolerance): [`Method::Auto`] (the default) picks the
-//! measured winner, RODAS4 for smooth inputs ([`Model::advance`]) at `rtol >= 1e-3` and DOPRI5 for
-//! held inputs ([`Model::step`]) and tighter tolerances (`cargo run --release --example
-//! integrator_study`). `q` is projected back to unit norm at the end of each call. Every method is
+//! measured winner: for held inputs ([`Model::step`]) the exponential method at `rtol >= 1e-3`,
+//! for smooth inputs ([`Model::advance`]) RODAS4 at `rtol >= 1e-3`, and DOPRI5 at tighter
+//! tolerances (`cargo run --release --example integrator_study`). `q` is projected back to unit norm at the end of each call. Every method is
 //! deterministic: the result depends only on the state (including [`State::step_hint`]), the
 //! inputs and dt.
 
 pub(crate) mod adaptive;
 pub(crate) mod controller;
 pub(crate) mod dopri5;
+pub(crate) mod exponential;
 pub(crate) mod lu;
+pub(crate) mod phi;
 pub(crate) mod report;
 pub(crate) mod rodas4;
 pub(crate) mod stick_slip;
@@ -55,6 +60,11 @@ pub use stick_slip::{FRICTION_STIFF, STICK_SCAN};
 /// crossover on the README benchmark: DOPRI5 is faster at 1e-4, RODAS4 at 1e-3).
 pub const AUTO_RODAS_RTOL: f64 = 1e-3;
 
+/// [`Method::Auto`] uses the exponential method in [`Model::step`] from this relative tolerance
+/// up (measured in instructions on the README benchmark's held 1 ms steps: 2.4x fewer than DOPRI5
+/// at 1e-3, 9 % more at 1e-4).
+pub const AUTO_EXPONENTIAL_RTOL: f64 = 1e-3;
+
 /// The integrator of a call.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Choice {
@@ -64,6 +74,8 @@ pub enum Choice {
     Rodas4,
     /// `dopri5` in the adaptive loop.
     Dopri5,
+    /// `exponential`, in its own loop (equal steps, the linearisation kept in the state).
+    Exponential,
 }
 
 /// Which integrator advances a call of a model with `params`, for inputs held over the call
@@ -74,10 +86,12 @@ pub fn choose(params: &Params, varying: bool) -> Choice {
     }
     let tol = &params.tolerance;
     match tol.method {
+        Method::Auto if !varying && tol.rtol >= AUTO_EXPONENTIAL_RTOL => Choice::Exponential,
         Method::Auto if varying && tol.rtol >= AUTO_RODAS_RTOL => Choice::Rodas4,
         Method::Auto => Choice::Dopri5,
         Method::Rodas4 => Choice::Rodas4,
         Method::Dopri5 => Choice::Dopri5,
+        Method::Exponential => Choice::Exponential,
     }
 }
 
@@ -149,6 +163,9 @@ impl Model {
             Choice::StickSlip => stick_slip::integrate(eq, y0, t0, dt, hint, tol),
             Choice::Rodas4 => adaptive::integrate::<rodas4::Rodas4, E>(eq, y0, t0, dt, hint, tol),
             Choice::Dopri5 => adaptive::integrate::<dopri5::Dopri5, E>(eq, y0, t0, dt, hint, tol),
+            Choice::Exponential => {
+                exponential::integrate(eq, y0, t0, dt, hint, tol, &mut state.linearisation)
+            }
         }?;
         // project back onto unit quaternions (dq/dt = 0.5 (0, omega) q preserves |q| exactly, so
         // this removes only the integrator's round-off and truncation drift)

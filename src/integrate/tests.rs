@@ -11,16 +11,7 @@ use crate::model::{Friction, Tolerance};
 use crate::scenario::open_loop_command;
 
 fn model(method: Method, rtol: f64, atol: f64) -> Model {
-    Model::new(Params {
-        tolerance: Tolerance {
-            rtol,
-            atol,
-            method,
-            ..Default::default()
-        },
-        ..Params::prototype()
-    })
-    .unwrap()
+    Model::new(Params::prototype().with_tolerance(method, rtol, atol)).unwrap()
 }
 
 /// Pretensioned at theta = (0.2, 0, 0) but commanded with tendon 1 let out by 1 mm: the ball
@@ -48,6 +39,21 @@ fn run(m: &Model, mut s: State, inputs: &Inputs, dt: f64, n: usize) -> (State, u
         slack = now;
     }
     (s, slack_changes)
+}
+
+/// `n` classical RK4 steps of `h` from `y` on eq. 7 with held `inputs` (independent of every
+/// integrator under test): the references of the tests below.
+fn rk4(m: &Model, inputs: &Inputs, mut y: StateVector, h: f64, n: usize) -> StateVector {
+    let drives = m.drives(inputs).unwrap();
+    let f = |y: &StateVector| m.rhs(y, &drives, &inputs.tau_ext);
+    for _ in 0..n {
+        let k1 = f(&y);
+        let k2 = f(&comb7(|i| y[i] + 0.5 * h * k1[i]));
+        let k3 = f(&comb7(|i| y[i] + 0.5 * h * k2[i]));
+        let k4 = f(&comb7(|i| y[i] + h * k3[i]));
+        y = comb7(|i| y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+    }
+    y
 }
 
 #[test]
@@ -127,7 +133,9 @@ fn friction_jacobian_matches_central_differences() {
 }
 
 #[test]
-fn rodas_matches_dopri_reference_through_slack_transitions() {
+fn rodas_and_exponential_match_dopri_reference_through_slack_transitions() {
+    // the exponential method's linearisation is formed with tendon 1 taut or slack and goes
+    // stale at every transition: the error control must see that and form it again
     let reference = model(Method::Dopri5, 1e-12, 1e-14);
     let (s0, inputs) = slack_case(&reference);
     let (r, changes) = run(&reference, s0, &inputs, 1e-3, 200);
@@ -135,17 +143,26 @@ fn rodas_matches_dopri_reference_through_slack_transitions() {
         changes >= 2,
         "tendon 1 must go slack and taut again ({changes} changes)"
     );
-    for (rtol, bound) in [(1e-6, 1e-5), (1e-9, 1e-8)] {
-        let m = model(Method::Rodas4, rtol, rtol * 1e-2);
+    let cases = [
+        (Method::Rodas4, 1e-6, 1e-5),
+        (Method::Rodas4, 1e-9, 1e-8),
+        (Method::Exponential, 1e-3, 1e-4),
+        (Method::Exponential, 1e-4, 1e-5),
+        (Method::Exponential, 1e-6, 1e-7),
+        (Method::Exponential, 1e-9, 1e-9),
+    ];
+    for (method, rtol, bound) in cases {
+        let m = model(method, rtol, rtol * 1e-2);
         let (s, _) = run(&m, s0, &inputs, 1e-3, 200);
         let err = s.q.angle_to(&r.q);
-        assert!(err < bound, "rtol {rtol}: angle error {err:e}");
+        assert!(err < bound, "{method:?}, rtol {rtol}: angle error {err:e}");
         assert!(
             (s.omega - r.omega).norm() < 1e3 * bound,
-            "rtol {rtol}: omega {} vs {}",
+            "{method:?}, rtol {rtol}: omega {} vs {}",
             s.omega,
             r.omega
         );
+        assert_eq!(s.linearisation.is_some(), method == Method::Exponential);
     }
     // and DOPRI5 stays selectable and agrees
     let m = model(Method::Dopri5, 1e-9, 1e-11);
@@ -154,21 +171,63 @@ fn rodas_matches_dopri_reference_through_slack_transitions() {
 }
 
 #[test]
+fn exponential_step_has_local_order_five() {
+    // single steps of h, h/2, h/4 from a taut, moving state with a fresh linearisation, against
+    // RK4 with h/2000 steps: ETDRK4 is of classical order 4, so its local error falls by 2^5 =
+    // 32 when h halves; its linear part is exact, so already at |lambda| h ~ 1 (a loose
+    // tolerance, so that each step is taken whole)
+    let m = model(Method::Exponential, 1e-2, 1e-4);
+    let (s0, mut inputs) = slack_case(&m);
+    inputs.h[0] += 1e-3;
+    let y0 = pack(&s0);
+    let mut errs = Vec::new();
+    for h in [4e-4, 2e-4, 1e-4] {
+        let mut s = s0;
+        s.linearisation = None;
+        // one call of one step: a hint of h and a call of h
+        s.step_hint = h;
+        let rep = m.step(&mut s, h, &inputs).unwrap();
+        assert_eq!((rep.accepted, rep.rejected), (1, 0), "h = {h}");
+        let y = pack(&s);
+        let yr = rk4(&m, &inputs, y0, h / 2000.0, 2000);
+        // the call normalises q: compare the rotation, and omega
+        let qr = UnitQuaternion::new_normalize(Quaternion::new(yr[0], yr[1], yr[2], yr[3]));
+        let err = s.q.angle_to(&qr) + (4..7).map(|i| (y[i] - yr[i]).abs() * h).sum::<f64>();
+        errs.push(err);
+    }
+    let ratios: Vec<f64> = errs.windows(2).map(|w| w[0] / w[1]).collect();
+    assert!(
+        ratios.iter().all(|r| *r > 20.0 && *r < 50.0),
+        "local errors {errs:?}, ratios {ratios:?}"
+    );
+}
+
+#[test]
+fn exponential_is_exact_for_the_linear_part() {
+    // a tiny amplitude around equilibrium makes eq. 7 linear to round-off: one 5 ms step, over
+    // about ten periods of the fastest tendon mode, lands on RK4's 1 us steps
+    let m = model(Method::Exponential, 1e-2, 1e-6);
+    let mut inputs = Inputs::zeros(4);
+    inputs.h = open_loop_command(&m, [0.0; 3], 5.0).unwrap();
+    let s0 = m.initial_state([1e-7, -2e-7, 1e-7], Vec3::new(1e-4, 0.0, -1e-4));
+    let mut s = s0;
+    s.step_hint = 5e-3;
+    let rep = m.step(&mut s, 5e-3, &inputs).unwrap();
+    assert_eq!(rep.accepted, 1, "{rep:?}");
+    let y = rk4(&m, &inputs, pack(&s0), 1e-6, 5000);
+    let q_ref = UnitQuaternion::new_normalize(Quaternion::new(y[0], y[1], y[2], y[3]));
+    let err = s.q.angle_to(&q_ref);
+    assert!(err < 1e-12, "angle error {err:e} (amplitude 2e-7 rad)");
+    let werr = (s.omega - Vec3::new(y[4], y[5], y[6])).norm();
+    assert!(werr < 1e-9, "omega error {werr:e}");
+}
+
+#[test]
 fn rodas_matches_a_fixed_step_rk4_reference() {
     // classical RK4 with 2 us steps on the same right-hand side (independent of both integrators)
     let m = model(Method::Rodas4, 1e-9, 1e-11);
     let (s0, inputs) = slack_case(&m);
-    let drives = m.drives(&inputs).unwrap();
-    let mut y = pack(&s0);
-    let h = 2e-6;
-    for _ in 0..25_000 {
-        let f = |y: &StateVector| m.rhs(y, &drives, &inputs.tau_ext);
-        let k1 = f(&y);
-        let k2 = f(&comb7(|i| y[i] + 0.5 * h * k1[i]));
-        let k3 = f(&comb7(|i| y[i] + 0.5 * h * k2[i]));
-        let k4 = f(&comb7(|i| y[i] + h * k3[i]));
-        y = comb7(|i| y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
-    }
+    let y = rk4(&m, &inputs, pack(&s0), 2e-6, 25_000);
     let q_ref = UnitQuaternion::new_normalize(Quaternion::new(y[0], y[1], y[2], y[3]));
     let mut s = s0;
     m.step(&mut s, 0.05, &inputs).unwrap();
@@ -199,16 +258,7 @@ fn rodas_step_has_local_order_five() {
     let mut errs = Vec::new();
     for h in [1e-4, 5e-5, 2.5e-5] {
         let (y, _) = rodas_step(&mut eq, None, 0.0, &y0, &f0, &jac, &[0.0; 7], h, &tol).unwrap();
-        let mut yr = y0;
-        let hr = h / 2000.0;
-        for _ in 0..2000 {
-            let f = |y: &StateVector| m.rhs(y, &drives, &tau);
-            let k1 = f(&yr);
-            let k2 = f(&comb7(|i| yr[i] + 0.5 * hr * k1[i]));
-            let k3 = f(&comb7(|i| yr[i] + 0.5 * hr * k2[i]));
-            let k4 = f(&comb7(|i| yr[i] + hr * k3[i]));
-            yr = comb7(|i| yr[i] + hr / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
-        }
+        let yr = rk4(&m, &inputs, y0, h / 2000.0, 2000);
         errs.push((0..7).map(|i| (y[i] - yr[i]).abs()).fold(0.0, f64::max));
     }
     let ratios: Vec<f64> = errs.windows(2).map(|w| w[0] / w[1]).collect();
@@ -220,7 +270,7 @@ fn rodas_step_has_local_order_five() {
 
 #[test]
 fn one_long_step_equals_many_short_ones() {
-    for method in [Method::Rodas4, Method::Dopri5] {
+    for method in [Method::Rodas4, Method::Dopri5, Method::Exponential] {
         let m = model(method, 1e-8, 1e-10);
         let (s0, inputs) = slack_case(&m);
         let (a, _) = run(&m, s0, &inputs, 0.1, 1);
@@ -239,7 +289,7 @@ fn one_long_step_equals_many_short_ones() {
 }
 
 #[test]
-fn auto_picks_rodas_for_smooth_loose_runs_and_dopri_otherwise() {
+fn auto_picks_rodas_for_smooth_loose_runs_dopri_for_smooth_tight_ones_and_exponential_for_held() {
     let (rtol, atol) = (1e-3, 1e-5);
     let auto = model(Method::Auto, rtol, atol);
     let (s0, inputs) = slack_case(&auto);
@@ -260,54 +310,81 @@ fn auto_picks_rodas_for_smooth_loose_runs_and_dopri_otherwise() {
         go(&auto, true),
         go(&model(Method::Rodas4, rtol, atol), true)
     );
-    assert_eq!(
-        go(&auto, false),
-        go(&model(Method::Dopri5, rtol, atol), false)
-    );
     let tight = model(Method::Auto, 1e-6, 1e-8);
     assert_eq!(
         go(&tight, true),
         go(&model(Method::Dopri5, 1e-6, 1e-8), true)
     );
+    for (rtol, atol) in [(1e-3, 1e-5), (1e-2, 1e-4)] {
+        let held = go(&model(Method::Exponential, rtol, atol), false);
+        assert_eq!(go(&model(Method::Auto, rtol, atol), false), held);
+        assert!(held.linearisation.is_some());
+    }
+    for (rtol, atol) in [(1e-4, 1e-6), (1e-6, 1e-8)] {
+        let held = go(&model(Method::Dopri5, rtol, atol), false);
+        assert_eq!(go(&model(Method::Auto, rtol, atol), false), held);
+        assert!(held.linearisation.is_none());
+    }
 }
 
 #[test]
 fn deterministic_given_state_and_inputs() {
-    let m = model(Method::Rodas4, 1e-6, 1e-8);
-    let (s0, inputs) = slack_case(&m);
-    let (a, _) = run(&m, s0, &inputs, 1e-3, 50);
-    let (b, _) = run(&m, s0, &inputs, 1e-3, 50);
-    assert_eq!(a, b);
-    // resuming from a snapshot (with its step hint) continues bit for bit
-    let (mid, _) = run(&m, s0, &inputs, 1e-3, 25);
-    let (c, _) = run(&m, mid, &inputs, 1e-3, 25);
-    assert_eq!(a, c);
+    for method in [Method::Rodas4, Method::Dopri5, Method::Exponential] {
+        let m = model(method, 1e-6, 1e-8);
+        let (s0, inputs) = slack_case(&m);
+        let (a, _) = run(&m, s0, &inputs, 1e-3, 50);
+        let (b, _) = run(&m, s0, &inputs, 1e-3, 50);
+        assert_eq!(a, b);
+        // resuming from a snapshot (with its step hint) continues bit for bit
+        let (mid, _) = run(&m, s0, &inputs, 1e-3, 25);
+        let (c, _) = run(&m, mid, &inputs, 1e-3, 25);
+        assert_eq!(a, c);
+        // and so does a snapshot that kept only the linearisation's Jacobian and step (what an
+        // FMU state saves): the matrix functions are formed again from them, to the same bits
+        let mut saved = mid;
+        saved.linearisation = mid
+            .linearisation
+            .map(|l| crate::Linearisation::from_jacobian(*l.jacobian(), l.step()));
+        let (d, _) = run(&m, saved, &inputs, 1e-3, 25);
+        assert_eq!(pack(&a).map(f64::to_bits), pack(&d).map(f64::to_bits));
+        assert_eq!(a.linearisation, d.linearisation);
+        assert_eq!(
+            method == Method::Exponential,
+            a.linearisation.is_some(),
+            "{method:?}"
+        );
+    }
 }
 
 #[test]
 fn energy_is_conserved_without_damping() {
-    let mut p = Params::prototype();
-    p.damping = Vec3::zeros();
-    p.gyroscopic = true;
-    p.inertia[(0, 1)] = 2e-7;
-    p.inertia[(1, 0)] = 2e-7;
-    p.tolerance = Tolerance {
-        rtol: 1e-10,
-        atol: 1e-12,
-        method: Method::Rodas4,
-        ..Default::default()
-    };
-    let m = Model::new(p).unwrap();
-    let (s0, inputs) = slack_case(&m);
-    let inputs = Inputs {
-        tau_ext: Vec3::zeros(),
-        ..inputs
-    };
-    let e0 = m.energy(&s0, &inputs).unwrap();
-    let (s, changes) = run(&m, s0, &inputs, 1e-3, 300);
-    assert!(changes >= 2);
-    let e = m.energy(&s, &inputs).unwrap();
-    assert!(((e - e0) / e0).abs() < 1e-6, "energy {e0} -> {e}");
+    for method in [Method::Rodas4, Method::Exponential] {
+        let mut p = Params::prototype();
+        p.damping = Vec3::zeros();
+        p.gyroscopic = true;
+        p.inertia[(0, 1)] = 2e-7;
+        p.inertia[(1, 0)] = 2e-7;
+        p.tolerance = Tolerance {
+            rtol: 1e-10,
+            atol: 1e-12,
+            method,
+            ..Default::default()
+        };
+        let m = Model::new(p).unwrap();
+        let (s0, inputs) = slack_case(&m);
+        let inputs = Inputs {
+            tau_ext: Vec3::zeros(),
+            ..inputs
+        };
+        let e0 = m.energy(&s0, &inputs).unwrap();
+        let (s, changes) = run(&m, s0, &inputs, 1e-3, 300);
+        assert!(changes >= 2);
+        let e = m.energy(&s, &inputs).unwrap();
+        assert!(
+            ((e - e0) / e0).abs() < 1e-6,
+            "{method:?}: energy {e0} -> {e}"
+        );
+    }
 }
 
 #[test]
@@ -319,16 +396,22 @@ fn advance_through_a_step_signal_matches_dopri() {
         }
     }
     let r = model(Method::Dopri5, 1e-12, 1e-14);
-    let m = model(Method::Rodas4, 1e-8, 1e-10);
-    let (s0, inputs) = slack_case(&m);
-    let h0 = open_loop_command(&m, [0.2, 0.0, 0.0], 5.0).unwrap();
-    let sig = Jump(h0, inputs.h.clone());
-    let (mut a, mut b) = (s0, s0);
-    for _ in 0..10 {
-        r.advance(&mut a, 0.01, &sig).unwrap();
-        m.advance(&mut b, 0.01, &sig).unwrap();
+    for method in [Method::Rodas4, Method::Exponential] {
+        let m = model(method, 1e-8, 1e-10);
+        let (s0, inputs) = slack_case(&m);
+        let h0 = open_loop_command(&m, [0.2, 0.0, 0.0], 5.0).unwrap();
+        let sig = Jump(h0, inputs.h.clone());
+        let (mut a, mut b) = (s0, s0);
+        for _ in 0..10 {
+            r.advance(&mut a, 0.01, &sig).unwrap();
+            m.advance(&mut b, 0.01, &sig).unwrap();
+        }
+        assert!(
+            a.q.angle_to(&b.q) < 1e-6,
+            "{method:?}: {:e}",
+            a.q.angle_to(&b.q)
+        );
     }
-    assert!(a.q.angle_to(&b.q) < 1e-6, "{:e}", a.q.angle_to(&b.q));
 }
 
 #[test]
@@ -355,7 +438,7 @@ fn bad_states_are_errors_not_nan() {
 
 #[test]
 fn a_call_beyond_its_work_budget_is_refused_and_the_state_kept() {
-    for method in [Method::Dopri5, Method::Rodas4] {
+    for method in [Method::Dopri5, Method::Rodas4, Method::Exponential] {
         let free = model(method, 1e-6, 1e-8);
         let (s0, inputs) = slack_case(&free);
         let mut s = s0;

@@ -11,7 +11,7 @@ use crate::values::Lookup;
 use modeldescription::plant::Role;
 use modeldescription::{J_ENTRIES, N_EVENT_INDICATORS, N_STATES, N_TENDONS};
 use nalgebra::{Quaternion, UnitQuaternion};
-use tendon_joint::{Inputs, Layout, Model, Params, State, Vec3};
+use tendon_joint::{Inputs, Layout, Linearisation, Model, Params, State, Vec3};
 
 type Cx = Context<Role>;
 
@@ -34,15 +34,30 @@ pub struct Plant {
     measured: Measured,
 }
 
-/// The plant's part of an FMU state (see [`crate::state_format`]).
-const SAVED: Fields = &[
-    ("q", 4),
-    ("omega", 3),
-    ("time", 1),
-    ("step hint", 1),
-    ("a continuous state", N_STATES),
-    ("time (model exchange)", 1),
-];
+/// The plant's fields of format version 1, then `more`.
+macro_rules! saved_fields {
+    ($($more:expr),*) => {
+        &[
+            ("q", 4),
+            ("omega", 3),
+            ("time", 1),
+            ("step hint", 1),
+            ("a continuous state", N_STATES),
+            ("time (model exchange)", 1),
+            $($more),*
+        ]
+    };
+}
+
+/// The plant's part of an FMU state of format version 1 (see [`crate::state_format`]).
+pub(crate) const SAVED_V1: Fields = saved_fields!();
+
+/// Its part since version 2: version 1's, and the exponential integrator's linearisation (a flag
+/// 0/1, the step size it was last used with, then the Jacobian by rows; zeros without one).
+pub(crate) const SAVED: Fields = saved_fields!(("linearisation", 2 + N_STATES * N_STATES));
+
+/// Where the linearisation starts in the saved fields.
+const AT_LINEARISATION: usize = 9 + N_STATES + 1;
 
 /// [q_w, q_x, q_y, q_z, omega_x, omega_y, omega_z] of a library state.
 pub fn pack(s: &State) -> [f64; N_STATES] {
@@ -55,6 +70,7 @@ fn at_rest() -> State {
         omega: Vec3::zeros(),
         time: 0.0,
         step_hint: 0.0,
+        linearisation: None,
     }
 }
 
@@ -197,6 +213,7 @@ impl Plant {
                     omega: Vec3::new(self.y[4], self.y[5], self.y[6]),
                     time: self.me_time,
                     step_hint: self.sim.step_hint,
+                    linearisation: None,
                 })
             }
         }
@@ -229,6 +246,7 @@ impl FmuModel for Plant {
     const N_STATES: usize = N_STATES;
     const N_EVENT_INDICATORS: usize = N_EVENT_INDICATORS;
     const SAVED: Fields = SAVED;
+    const SAVED_V1: Fields = SAVED_V1;
 
     fn new(cx: &Cx) -> Plant {
         let mut p = Plant {
@@ -464,12 +482,27 @@ impl FmuModel for Plant {
         out.extend([s.omega.x, s.omega.y, s.omega.z, s.time, s.step_hint]);
         out.extend(self.y);
         out.push(self.me_time);
+        match &s.linearisation {
+            Some(l) => {
+                out.extend([1.0, l.step()]);
+                out.extend(l.jacobian().iter().flatten());
+            }
+            None => out.extend([0.0; 2 + N_STATES * N_STATES]),
+        }
     }
 
     fn check_saved(&self, saved: &[f64]) -> Result<(), StateError> {
         let qn = saved[..4].iter().map(|x| x * x).sum::<f64>().sqrt();
         if (qn - 1.0).abs() > 1e-9 {
             return Err(StateError::QuaternionNorm(qn));
+        }
+        if let Some(&flag) = saved.get(AT_LINEARISATION) {
+            let rest = &saved[AT_LINEARISATION + 1..];
+            let step = rest[0];
+            if !(flag == 1.0 && step >= 0.0 || flag == 0.0 && rest.iter().all(|x| x.to_bits() == 0))
+            {
+                return Err(StateError::Linearisation(flag));
+            }
         }
         Ok(())
     }
@@ -489,6 +522,14 @@ impl FmuModel for Plant {
             omega: Vec3::new(saved[4], saved[5], saved[6]),
             time: saved[7],
             step_hint: saved[8],
+            // a state of format version 1 has none: the integrator forms one
+            linearisation: (saved.get(AT_LINEARISATION) == Some(&1.0)).then(|| {
+                let jac = &saved[AT_LINEARISATION + 2..];
+                Linearisation::from_jacobian(
+                    std::array::from_fn(|i| std::array::from_fn(|j| jac[N_STATES * i + j])),
+                    saved[AT_LINEARISATION + 1],
+                )
+            }),
         };
         self.y.copy_from_slice(&saved[9..9 + N_STATES]);
         self.me_time = saved[9 + N_STATES];

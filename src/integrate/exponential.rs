@@ -1,0 +1,258 @@
+//! The exponential integrator ([`Method::Exponential`](crate::Method)): Krogstad's fourth-order
+//! exponential Runge-Kutta method (2005, "Generalized integrating factor methods for stiff PDEs",
+//! J. Comput. Phys. 203, ETDRK4-B) on `dy/dt = L y + N(y, t)`, with `L` a Jacobian of eq. 7 that
+//! is kept from step to step and call to call ([`Linearisation`]), and the error estimate of the
+//! exponential Rosenbrock pair exprb43 (Hochbruck, Ostermann & Schweitzer 2009, "Exponential
+//! Rosenbrock-type methods", SIAM J. Numer. Anal. 47, section 5.2) on its stages.
+//!
+//! Why: the stiff part of eq. 7 is the tendon modes (a few hundred hertz), nearly linear over a
+//! millisecond. A method exact for the linear part follows them over a whole 1 ms held step
+//! (the FMU's case), where DOPRI5 needs several steps and RODAS4 damps them instead. ETDRK4-B is
+//! exact for linear problems and of classical order 4 for any `L` (its order conditions do not
+//! assume that `L` is the Jacobian): a stale `L` only moves work to the explicitly treated `N`.
+//! So the Jacobian and its matrix functions ([`super::phi`]) are formed only when a step is
+//! refused with a stale `L`, or when the step size changes.
+//!
+//! In terms of `D(Y, c) = f(Y, t + c h) - f(y, t) - L (Y - y)` (the change of `N`; `f` moves the
+//! inputs to the stage's time), one step from `y` at `t` is
+//!
+//! ```text
+//! Y2 = y + (h/2) phi_1(hL/2) f(y)                         D2 = D(Y2, 1/2)
+//! Y3 = Y2 + h phi_2(hL/2) D2                              D3 = D(Y3, 1/2)
+//! Y4 = y + h phi_1(hL) f(y) + 2h phi_2(hL) D3             D4 = D(Y4, 1)
+//! y1 = y + h phi_1(hL) f(y) + h (2 phi_2 - 4 phi_3)(hL) (D2 + D3) + h (4 phi_3 - phi_2)(hL) D4
+//! est = 12 h phi_4(hL) (D5 - 4 D3 - (J - L)(y1 - y - 4 (Y3 - y))),    D5 = D(y1, 1)
+//! ```
+//!
+//! `f(y1)` starts the next step (first same as last). The estimate is exprb43's, the difference
+//! between its orders 4 and 3, which compares `N` at the nodes 1/2 and 1 and so sees the
+//! nonlinearity over the step. Its last term is the part of `D5 - 4 D3` that a stale `L` adds
+//! (zero when `L` is the Jacobian at `y`), which the method does not suffer from: it is formed
+//! whenever `L` is stale, by one directional difference of `f` (left in, it would make the
+//! controller shorten steps that need no shortening). A step still refused is tried again
+//! with `L` formed where it starts when that part was the larger (or the step failed outright),
+//! and shortened otherwise.
+//!
+//! Steps within a call are equal (`dt / n`), so that their matrix functions are formed once; the
+//! step grows within a call only when the controller allows twice the current one.
+
+use super::adaptive::keep_going;
+use super::controller::{error_norm, EXPONENTIAL_CONTROL};
+use super::phi::{apply_columns as apply, phi, transpose};
+use super::report::StepReport;
+use super::system::{Eq7, System};
+use crate::dynamics::inputs::Excite;
+use crate::dynamics::state::{comb7, Linearisation, StateVector};
+use crate::dynamics::StepError;
+use crate::model::Tolerance;
+
+impl Linearisation {
+    /// Forms the matrix functions for step `h`; false when they are not finite.
+    fn prepare(&mut self, h: f64) -> bool {
+        if self.ready && self.h == h {
+            return true;
+        }
+        let mut a = self.jac;
+        for v in a.iter_mut().flatten() {
+            *v *= h;
+        }
+        let Some(p) = phi(&a) else {
+            return false;
+        };
+        // stored by columns, for `apply`
+        for i in 0..7 {
+            for j in 0..7 {
+                let (p2, p3) = (p.k[2][i][j], p.k[3][i][j]);
+                self.m[0][j][i] = 0.5 * h * p.half[1][i][j];
+                self.m[1][j][i] = h * p.half[2][i][j];
+                self.m[2][j][i] = h * p.k[1][i][j];
+                self.m[3][j][i] = 2.0 * h * p2;
+                self.m[4][j][i] = h * (2.0 * p2 - 4.0 * p3);
+                self.m[5][j][i] = h * (4.0 * p3 - p2);
+                self.m[6][j][i] = 12.0 * h * p.k[4][i][j];
+            }
+        }
+        self.jac_columns = transpose(&self.jac);
+        self.h = h;
+        self.ready = true;
+        true
+    }
+}
+
+/// One step of size `lin.h` from `y` at absolute time `t` (`f0 = f(y)` there): the new state,
+/// `f` there (inputs at `t + h`), `D5 - 4 D3` (the estimate before its matrix weight) and the
+/// direction `y1 - y - 4 (Y3 - y)` along which a stale `L` changes it.
+#[inline(always)]
+fn exp_step<S: System>(
+    sys: &mut S,
+    t: f64,
+    y: &StateVector,
+    f0: &StateVector,
+    lin: &Linearisation,
+) -> (StateVector, StateVector, StateVector, StateVector) {
+    let h = lin.h;
+    let [a1, a2, b1, b2, c23, e4, _] = &lin.m;
+    let l = &lin.jac_columns;
+    // D(Y) = f(Y) - f0 - L (Y - y)
+    let change = |fy: &StateVector, yy: &StateVector| {
+        let ly = apply(l, &comb7(|i| yy[i] - y[i]));
+        comb7(|i| fy[i] - f0[i] - ly[i])
+    };
+    let k = apply(a1, f0);
+    let y2 = comb7(|i| y[i] + k[i]);
+    if S::VARYING {
+        sys.at(t + 0.5 * h);
+    }
+    let d2 = change(&sys.f(&y2), &y2);
+    let w = apply(a2, &d2);
+    let y3 = comb7(|i| y2[i] + w[i]);
+    let d3 = change(&sys.f(&y3), &y3);
+    let v = apply(b1, f0);
+    let w = apply(b2, &d3);
+    let y4 = comb7(|i| y[i] + v[i] + w[i]);
+    if S::VARYING {
+        sys.at(t + h);
+    }
+    let d4 = change(&sys.f(&y4), &y4);
+    let w = apply(c23, &comb7(|i| d2[i] + d3[i]));
+    let z = apply(e4, &d4);
+    let yn = comb7(|i| y[i] + v[i] + w[i] + z[i]);
+    let fn_ = sys.f(&yn);
+    let d5 = change(&fn_, &yn);
+    let v = comb7(|i| d5[i] - 4.0 * d3[i]);
+    let w = comb7(|i| (yn[i] - y[i]) - 4.0 * (y3[i] - y[i]));
+    (yn, fn_, v, w)
+}
+
+/// `remaining` cut into equal steps of at most `want`: the step size and how many.
+fn partition(remaining: f64, want: f64, cached: f64) -> (f64, u64) {
+    // keep the step whose matrix functions are formed when it fits a whole number of times and
+    // is within a factor of two below what the controller wants
+    if cached > 0.0 && cached <= want * (1.0 + 1e-12) && cached >= 0.5 * want {
+        let n = (remaining / cached).round();
+        if n >= 1.0 && (n * cached - remaining).abs() <= 1e-12 * remaining {
+            return (cached, n as u64);
+        }
+    }
+    let n = (remaining / want * (1.0 - 1e-12)).ceil().max(1.0);
+    (remaining / n, n as u64)
+}
+
+/// Integrates `y` from absolute time `t0` over `dt`, starting with the step size `hint` (0: none)
+/// and the linearisation `lin` (updated on success). Returns the state, the step size proposed
+/// for the next call, and the counts.
+pub(crate) fn integrate<E: Excite>(
+    sys: &mut Eq7<'_, E>,
+    y: StateVector,
+    t0: f64,
+    dt: f64,
+    hint: f64,
+    tol: &Tolerance,
+    lin: &mut Option<Linearisation>,
+) -> Result<(StateVector, f64, StepReport), StepError> {
+    // the linearisation is changed in place (it is 2.7 KB, and most calls leave it as it is),
+    // and put back as it was if the call fails
+    let mut before: Option<Option<Linearisation>> = None;
+    let result = integrate_with(sys, y, t0, dt, hint, tol, lin, &mut before);
+    if result.is_err() {
+        if let Some(b) = before {
+            *lin = b;
+        }
+    }
+    result
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn integrate_with<E: Excite>(
+    sys: &mut Eq7<'_, E>,
+    mut y: StateVector,
+    t0: f64,
+    dt: f64,
+    hint: f64,
+    tol: &Tolerance,
+    memory: &mut Option<Linearisation>,
+    before: &mut Option<Option<Linearisation>>,
+) -> Result<(StateVector, f64, StepReport), StepError> {
+    let control = EXPONENTIAL_CONTROL;
+    let mut rep = StepReport::default();
+    let want = if hint > 0.0 { hint } else { dt.min(1e-4) };
+    let (mut h, mut left) = partition(dt, want, memory.as_ref().map_or(0.0, |m| m.h));
+    let mut t = 0.0;
+    let mut proposal = h;
+    // the linearisation was formed at the current point
+    let mut fresh = false;
+    let mut f0: Option<StateVector> = None;
+    while t < dt {
+        sys.at(t0 + t);
+        let fy = *f0.get_or_insert_with(|| {
+            rep.evaluations += 1;
+            sys.f(&y)
+        });
+        if memory.as_ref().is_none_or(|m| !(m.ready && m.h == h)) {
+            before.get_or_insert(*memory);
+        }
+        let m = match memory.as_mut() {
+            Some(m) => m,
+            None => {
+                rep.evaluations += 3;
+                fresh = true;
+                memory.insert(Linearisation::from_jacobian(sys.jacobian(&y, &fy), 0.0))
+            }
+        };
+        // the error norm of the step, and that of the part a stale L added to the raw estimate
+        let (y_new, f_new, err, stale) = if m.prepare(h) {
+            let (yn, fnew, v, w) = exp_step(sys, t0 + t, &y, &fy, m);
+            rep.evaluations += 4;
+            let mut err = error_norm(&apply(&m.m[6], &v), &y, &yn, tol);
+            let mut stale = 0.0;
+            if !fresh && err.is_finite() {
+                // a stale L adds (J - L)(delta_5 - 4 delta_3) to D_5 - 4 D_3, a term the method
+                // itself does not suffer from (it is exact for any L); take it out with one
+                // directional difference of f along w, and judge the step by the rest
+                let wn = w.iter().map(|x| x * x).sum::<f64>().sqrt();
+                let yn_norm = y.iter().map(|x| x * x).sum::<f64>().sqrt();
+                if wn > 0.0 {
+                    let eps = 1.4901161193847656e-8 * (1.0 + yn_norm) / wn;
+                    sys.at(t0 + t);
+                    let fw = sys.f(&comb7(|i| y[i] + eps * w[i]));
+                    rep.evaluations += 1;
+                    let lw = apply(&m.jac_columns, &w);
+                    let jw = comb7(|i| (fw[i] - fy[i]) / eps - lw[i]);
+                    stale = error_norm(&apply(&m.m[6], &jw), &y, &yn, tol);
+                    err = error_norm(&apply(&m.m[6], &comb7(|i| v[i] - jw[i])), &y, &yn, tol);
+                }
+            }
+            let ok = yn.iter().all(|v| v.is_finite()) && err.is_finite();
+            (yn, fnew, if ok { err } else { f64::INFINITY }, stale)
+        } else {
+            (y, fy, f64::INFINITY, 0.0)
+        };
+        if err <= 1.0 {
+            left -= 1;
+            t = if left == 0 { dt } else { t + h };
+            y = y_new;
+            // f at the new point, with the inputs at its time (first same as last)
+            f0 = Some(f_new);
+            fresh = false;
+            rep.accepted += 1;
+            proposal = h * control.grow(err, 0.0);
+            if left > 0 && proposal >= 2.0 * h {
+                (h, left) = partition(dt - t, proposal, h);
+            }
+        } else {
+            rep.rejected += 1;
+            if !fresh && (stale > err || !err.is_finite()) {
+                // L is further from the Jacobian here than the step is from being accepted:
+                // form it here and try the same step again
+                before.get_or_insert(*memory);
+                *memory = None;
+            } else {
+                let fac = control.reject_factor(err).unwrap_or(0.1);
+                (h, left) = partition(dt - t, h * fac, 0.0);
+            }
+        }
+        keep_going(&rep, tol, t0, t, dt, h)?;
+    }
+    Ok((y, proposal, rep))
+}
