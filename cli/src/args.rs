@@ -94,6 +94,16 @@ pub enum Command {
         /// Absolute tolerance of the integrator.
         #[arg(long, default_value_t = 1e-5)]
         atol: f64,
+        /// The integrator: auto, exponential, rodas4 or dopri5.
+        #[arg(long, default_value = "auto", value_parser = parse_method)]
+        method: tendon_joint::Method,
+        /// Only this case: smooth or held (default both).
+        #[arg(long, value_parser = ["smooth", "held"])]
+        only: Option<String>,
+        /// Skip the 1e-12 reference runs (the errors are then null): for counting the timed runs'
+        /// instructions alone (scripts/instructions.sh).
+        #[arg(long)]
+        no_reference: bool,
     },
     /// A virtual rig on zenoh: follows cmd/tendon with the prototype's imperfections (friction,
     /// tracker noise, layout errors), publishes measured/tendon and measured/joint, and guards
@@ -365,5 +375,19 @@ pub fn vec3(v: &Option<Vec<f64>>, what: &str) -> Result<Vec3, String> {
             }
             Ok(Vec3::new(v[0], v[1], v[2]))
         }
+    }
+}
+
+/// An integrator by name.
+fn parse_method(s: &str) -> Result<tendon_joint::Method, String> {
+    use tendon_joint::Method;
+    match s {
+        "auto" => Ok(Method::Auto),
+        "exponential" => Ok(Method::Exponential),
+        "rodas4" => Ok(Method::Rodas4),
+        "dopri5" => Ok(Method::Dopri5),
+        _ => Err(format!(
+            "method {s:?}: must be auto, exponential, rodas4 or dopri5"
+        )),
     }
 }

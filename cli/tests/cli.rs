@@ -124,3 +124,29 @@ fn simulate_writes_csv_with_every_column() {
     assert_eq!(text.lines().count(), 202);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn bench_runs_one_case_with_a_chosen_method_and_without_its_reference() {
+    let v = json(&[
+        "bench",
+        "--json",
+        "--repeat",
+        "1",
+        "--only",
+        "held",
+        "--method",
+        "exponential",
+        "--no-reference",
+    ]);
+    assert_eq!(v["method"], "exponential");
+    assert!(v["held_1ms"]["realtime_factor"].as_f64().unwrap() > 0.0);
+    assert!(v["held_1ms"]["max_angle_error_rad"].is_null());
+    assert!(v["realtime_factor"].is_null(), "{v}");
+    // with its reference: the error is there, and small
+    let v = json(&["bench", "--json", "--repeat", "1", "--only", "held"]);
+    let err = v["held_1ms"]["max_angle_error_rad"].as_f64().unwrap();
+    assert!(err < 1e-6, "{err}");
+    let (code, _, stderr) = run(&["bench", "--method", "euler"]);
+    assert_ne!(code, 0);
+    assert!(stderr.contains("euler"), "{stderr}");
+}

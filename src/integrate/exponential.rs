@@ -21,14 +21,16 @@
 //! Y3 = Y2 + h phi_2(hL/2) D2                              D3 = D(Y3, 1/2)
 //! Y4 = y + h phi_1(hL) f(y) + 2h phi_2(hL) D3             D4 = D(Y4, 1)
 //! y1 = y + h phi_1(hL) f(y) + h (2 phi_2 - 4 phi_3)(hL) (D2 + D3) + h (4 phi_3 - phi_2)(hL) D4
-//! est = 12 h phi_4(hL) (D5 - 4 D3 - (J - L)(y1 - y - 4 (Y3 - y))),    D5 = D(y1, 1)
+//! est = 12 h phi_4(hL) (D5 - 4 D3 - (J - L) w + h df/dt),    w = y1 - y - 4 (Y3 - y),
+//!                                                              D5 = D(y1, 1)
 //! ```
 //!
 //! `f(y1)` starts the next step (first same as last). The estimate is exprb43's, the difference
 //! between its orders 4 and 3, which compares `N` at the nodes 1/2 and 1 and so sees the
-//! nonlinearity over the step. Its last term is the part of `D5 - 4 D3` that a stale `L` adds
-//! (zero when `L` is the Jacobian at `y`), which the method does not suffer from: it is formed
-//! whenever `L` is stale, by one directional difference of `f` (left in, it would make the
+//! nonlinearity over the step. Its last terms are the parts of `D5 - 4 D3` that a stale `L` adds
+//! (zero when `L` is the Jacobian at `y`) and that inputs varying in time add, first-order terms
+//! that the method does not suffer from (it is exact for any `L` and of order 4): they are formed
+//! whenever `L` is stale or the inputs vary, by one directional difference of `f` (left in, they would make the
 //! controller shorten steps that need no shortening). A step still refused is tried again
 //! with `L` formed where it starts when that part was the larger (or the step failed outright),
 //! and shortened otherwise.
@@ -206,19 +208,22 @@ fn integrate_with<E: Excite>(
             rep.evaluations += 4;
             let mut err = error_norm(&apply(&m.m[6], &v), &y, &yn, tol);
             let mut stale = 0.0;
-            if !fresh && err.is_finite() {
+            if (!fresh || E::VARYING) && err.is_finite() {
                 // a stale L adds (J - L)(delta_5 - 4 delta_3) to D_5 - 4 D_3, a term the method
                 // itself does not suffer from (it is exact for any L); take it out with one
                 // directional difference of f along w, and judge the step by the rest
                 let wn = w.iter().map(|x| x * x).sum::<f64>().sqrt();
                 let yn_norm = y.iter().map(|x| x * x).sum::<f64>().sqrt();
                 if wn > 0.0 {
+                    // inputs that vary add -h df/dt to D_5 - 4 D_3 in the same way (its nodes'
+                    // times: h - 4 h/2): one difference along (-w, +h) in (y, t) takes out both
                     let eps = 1.4901161193847656e-8 * (1.0 + yn_norm) / wn;
+                    sys.at(t0 + t + eps * h);
+                    let fw = sys.f(&comb7(|i| y[i] - eps * w[i]));
                     sys.at(t0 + t);
-                    let fw = sys.f(&comb7(|i| y[i] + eps * w[i]));
                     rep.evaluations += 1;
                     let lw = apply(&m.jac_columns, &w);
-                    let jw = comb7(|i| (fw[i] - fy[i]) / eps - lw[i]);
+                    let jw = comb7(|i| -(fw[i] - fy[i]) / eps - lw[i]);
                     stale = error_norm(&apply(&m.m[6], &jw), &y, &yn, tol);
                     err = error_norm(&apply(&m.m[6], &comb7(|i| v[i] - jw[i])), &y, &yn, tol);
                 }

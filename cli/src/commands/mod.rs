@@ -37,7 +37,25 @@ pub fn run(cli: Cli) -> CliResult {
         } => geometry::closure(&layout, &pose, t_min, &torque, json),
         Command::Fk { h, torque } => geometry::fk(layout, &h, &torque, json),
         Command::Simulate(args) => simulate::simulate(layout, &args, json),
-        Command::Bench { repeat, rtol, atol } => simulate::bench(layout, repeat, rtol, atol, json),
+        Command::Bench {
+            repeat,
+            rtol,
+            atol,
+            method,
+            only,
+            no_reference,
+        } => simulate::bench(
+            layout,
+            simulate::BenchOptions {
+                repeat,
+                rtol,
+                atol,
+                method,
+                only,
+                reference: !no_reference,
+            },
+            json,
+        ),
         Command::Workspace(args) => analysis::workspace(&layout, &args, json),
         Command::Sensitivity(args) => analysis::sensitivity(layout, &args, json),
         #[cfg(feature = "zenoh")]

@@ -6,7 +6,7 @@ use crate::output::{print_value, CliResult};
 use serde_json::json;
 use std::time::Instant;
 use tendon_joint::scenario::{self, Reference, Scenario};
-use tendon_joint::{Layout, Method, Model, Params, Tolerance};
+use tendon_joint::{Layout, Method, Model};
 use tendon_joint_cli::plot;
 
 /// `simulate`: a scenario run from rest, written as CSV (and a plot).
@@ -69,26 +69,37 @@ pub fn simulate(layout: Layout, args: &SimArgs, json: bool) -> CliResult {
     Ok(())
 }
 
+/// The orientation after each call of a run, or why it stopped.
+type Orientations = Result<Vec<nalgebra::UnitQuaternion<f64>>, String>;
+
+/// What `bench` runs.
+pub struct BenchOptions {
+    /// Timed repetitions (the median is reported).
+    pub repeat: usize,
+    /// The integrator's tolerances and method.
+    pub rtol: f64,
+    pub atol: f64,
+    pub method: Method,
+    /// Only "smooth" or "held" (None: both).
+    pub only: Option<String>,
+    /// Run the 1e-12 references and report the errors against them.
+    pub reference: bool,
+}
+
 /// `bench`: the paper's sine, smooth and held over 1 ms steps, timed and against a tight reference.
-pub fn bench(layout: Layout, repeat: usize, rtol: f64, atol: f64, json: bool) -> CliResult {
-    let model = Model::new(Params {
-        tolerance: Tolerance {
-            rtol,
-            atol,
-            ..Default::default()
-        },
-        ..model_for(layout)?.params().clone()
-    })
+pub fn bench(layout: Layout, o: BenchOptions, json: bool) -> CliResult {
+    let model = Model::new(
+        model_for(layout)?
+            .params()
+            .clone()
+            .with_tolerance(o.method, o.rtol, o.atol),
+    )
     .map_err(|e| e.to_string())?;
-    let reference_model = Model::new(Params {
-        tolerance: Tolerance {
-            rtol: 1e-12,
-            atol: 1e-14,
-            method: Method::Dopri5,
-            ..Default::default()
-        },
-        ..model.params().clone()
-    })
+    let reference_model = Model::new(model.params().clone().with_tolerance(
+        Method::Dopri5,
+        1e-12,
+        1e-14,
+    ))
     .map_err(|e| e.to_string())?;
     let sc = Scenario::paper_sine();
     let median = |walls: &mut Vec<f64>| {
@@ -101,44 +112,53 @@ pub fn bench(layout: Layout, repeat: usize, rtol: f64, atol: f64, json: bool) ->
             .map(|(x, y)| x.angle_to(y))
             .fold(0.0, f64::max)
     };
+    // each case: (median wall, error against the reference or None), or None when not run
+    let runs = |case: &str,
+                run: &dyn Fn(&Model) -> Orientations|
+     -> Result<Option<(f64, Option<f64>)>, String> {
+        if o.only.as_deref().is_some_and(|c| c != case) {
+            return Ok(None);
+        }
+        let mut walls = Vec::new();
+        let mut got = Vec::new();
+        for _ in 0..o.repeat.max(1) {
+            let t0 = Instant::now();
+            got = run(&model)?;
+            walls.push(t0.elapsed().as_secs_f64());
+        }
+        let err = if o.reference {
+            Some(max_angle(&got, &run(&reference_model)?))
+        } else {
+            None
+        };
+        Ok(Some((median(&mut walls), err)))
+    };
     // The benchmark: the command as a smooth signal (the integrator picks its own steps),
     // sampled every 10 ms.
     let smooth = scenario::smooth_command(&model, &sc).map_err(|e| e.to_string())?;
-    let mut walls = Vec::new();
-    let mut fast = Vec::new();
-    for _ in 0..repeat.max(1) {
-        let t0 = Instant::now();
-        fast = scenario::replay_smooth(&model, &sc, &smooth, 0.01).map_err(|e| e.to_string())?;
-        walls.push(t0.elapsed().as_secs_f64());
-    }
-    let wall = median(&mut walls);
-    let reference =
-        scenario::replay_smooth(&reference_model, &sc, &smooth, 0.01).map_err(|e| e.to_string())?;
-    let err = max_angle(&fast, &reference);
+    let smooth_run = runs("smooth", &|m| {
+        scenario::replay_smooth(m, &sc, &smooth, 0.01).map_err(|e| e.to_string())
+    })?;
     // The co-simulation case: the command held over 1 ms steps (what an FMU importer does).
     let cmds = scenario::commands(&model, &sc).map_err(|e| e.to_string())?;
-    let mut walls = Vec::new();
-    let mut held = Vec::new();
-    for _ in 0..repeat.max(1) {
-        let t0 = Instant::now();
-        held = scenario::replay(&model, &sc, &cmds).map_err(|e| e.to_string())?;
-        walls.push(t0.elapsed().as_secs_f64());
-    }
-    let held_wall = median(&mut walls);
-    let held_ref = scenario::replay(&reference_model, &sc, &cmds).map_err(|e| e.to_string())?;
+    let held_run = runs("held", &|m| {
+        scenario::replay(m, &sc, &cmds).map_err(|e| e.to_string())
+    })?;
+    let method = format!("{:?}", o.method).to_lowercase();
     let out = json!({
         "scenario": "paper open-loop sine: theta1 = 20 deg sin(2 pi 0.5 t), 10 s, t_min = 5 N, smooth command, sampled every 10 ms",
         "simulated_s": sc.duration,
-        "wall_s": wall,
-        "realtime_factor": sc.duration / wall,
-        "max_angle_error_rad": err,
-        "rtol": rtol,
-        "atol": atol,
+        "wall_s": smooth_run.map(|r| r.0),
+        "realtime_factor": smooth_run.map(|r| sc.duration / r.0),
+        "max_angle_error_rad": smooth_run.and_then(|r| r.1),
+        "rtol": o.rtol,
+        "atol": o.atol,
+        "method": method,
         "held_1ms": {
             "scenario": "the same command held over 1 ms steps (Model::step, as an FMU doStep)",
-            "wall_s": held_wall,
-            "realtime_factor": sc.duration / held_wall,
-            "max_angle_error_rad": max_angle(&held, &held_ref),
+            "wall_s": held_run.map(|r| r.0),
+            "realtime_factor": held_run.map(|r| sc.duration / r.0),
+            "max_angle_error_rad": held_run.and_then(|r| r.1),
         },
     });
     print_value(&out, json);
