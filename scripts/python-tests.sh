@@ -8,7 +8,7 @@
 #      tests/python/test_bindings.py compares with;
 #   4. pytest tests/python (extra arguments are passed on, e.g. -k rollback): the FMU tests, the
 #      package's tests, its Dask sweep on a loopback LocalCluster, and the tour notebook
-#      (examples/python/tour.ipynb, executed by nbclient).
+#      (examples/python/tour.ipynb, executed by nbclient); then the 60 s soak on its own.
 # Exits non-zero when any step or test fails.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -33,4 +33,14 @@ export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/tendon-joint/target}"
 .venv/bin/python -m pip install --quiet --disable-pip-version-check ./python
 cargo build --release --quiet -p tendon_joint_cli --bin tendon-joint
 
-exec .venv/bin/python -m pytest tests/python "$@"
+# The soak runs last, in a pytest process of its own: it bounds the measurements a busy machine
+# drops (1 %), and in the same process as the other tests it saw twice as many (1.9 % against
+# 0.9 % alone, 2026-12-19). With -k and the like, a run that selects nothing (exit 5) is fine.
+status=0
+.venv/bin/python -m pytest tests/python --ignore=tests/python/test_soak.py "$@" || status=$?
+[ "$status" -eq 5 ] && status=0
+soak=0
+.venv/bin/python -m pytest tests/python/test_soak.py "$@" || soak=$?
+[ "$soak" -eq 5 ] && soak=0
+[ "$status" -ne 0 ] && exit "$status"
+exit "$soak"
