@@ -33,9 +33,9 @@ export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/tendon-joint/target}"
 .venv/bin/python -m pip install --quiet --disable-pip-version-check ./python
 cargo build --release --quiet -p tendon_joint_cli --bin tendon-joint
 
-# The soak runs last, in a pytest process of its own: it bounds the measurements a busy machine
-# drops (1 %), and in the same process as the other tests it saw twice as many (1.9 % against
-# 0.9 % alone, 2026-12-19). With -k and the like, a run that selects nothing (exit 5) is fine.
+# The soak runs last, in a pytest process of its own, so that what it measures (among others, the
+# measurements a busy machine drops) is not shared with the other tests' leftovers. With -k and
+# the like, a run that selects nothing (exit 5) is fine.
 status=0
 .venv/bin/python -m pytest tests/python --ignore=tests/python/test_soak.py "$@" || status=$?
 [ "$status" -eq 5 ] && status=0

@@ -66,8 +66,11 @@ THREAD_BOUND = 2
 #: the twin's recovery bound) lost under load counts as congestion; runs of 76 were seen when a
 #: restarting rig and the others compete for this machine's 2 cores
 CONGESTION_RUN = 200
-#: and at most this fraction of a key's samples
-CONGESTION_FRACTION = 0.01
+#: and at most this fraction of a key's samples. The same 60 s soak on an idle machine dropped
+#: 0.9 %, 1.9 % and 2.5 % of measured/* on 2026-12-19 (7 % with builds beside it), where the 10-min
+#: soak of 2026-12-16 dropped 0.25 %: the machine's speed moves it. A lost back-pressure or a
+#: stalled subscriber loses far more (the twin outputs lost a tenth under Drop, link.rs).
+CONGESTION_FRACTION = 0.05
 #: stderr lines that mean a crash even when the exit status looks fine
 CRASH_MARKERS = ("panicked", "Traceback", "Segmentation fault", "SIGSEGV", "core dumped", "fatal runtime error")
 
