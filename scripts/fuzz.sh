@@ -20,7 +20,7 @@ while [ $# -gt 0 ]; do
     *) targets+=("$1"); shift ;;
   esac
 done
-[ ${#targets[@]} -gt 0 ] || targets=(state_format payloads layout_files fmi_api)
+[ ${#targets[@]} -gt 0 ] || targets=(state_format payloads layout_files fmi_api recordings)
 # the fuzz build is the nightly toolchain's, in its own target directory; the project's clippy
 # wrapper (scripts/test.sh) is the stable toolchain's and stays out of it
 unset RUSTC_WORKSPACE_WRAPPER CLIPPY_ARGS

@@ -16,7 +16,7 @@ bash scripts/setup.sh
 echo "== cargo fmt --check"
 cargo fmt --all -- --check
 echo "== the core's documentation, links checked"
-RUSTDOCFLAGS="-D warnings" cargo doc --quiet -p tendon_joint --no-deps --features files,parallel
+RUSTDOCFLAGS="-D warnings" cargo doc --quiet -p tendon_joint --no-deps --features files,parallel,calibration
 RUSTC_WORKSPACE_WRAPPER="$(rustc --print sysroot)/bin/clippy-driver"
 export RUSTC_WORKSPACE_WRAPPER
 # clippy-driver reads its lint flags from CLIPPY_ARGS, each followed by this separator

@@ -25,11 +25,13 @@
 //! * [`control`]: the controllers (eqs. 9-12) and the tracker, and their closed loop.
 //! * [`analysis`]: workspace maps, layout optimisation, sensitivity.
 //! * `files` (feature `files`): layout files in TOML and JSON.
+//! * `calibration` (feature `calibration`): the rig's parameters identified from its recordings.
 //!
 //! Units are SI everywhere (m, N, rad, s). Angles are radians in every interface.
 //!
-//! Features: `files` (layout files: toml, serde_json) and `parallel` (the analyses on all cores:
-//! rayon). Both are off by default; the results do not depend on `parallel`.
+//! Features: `files` (layout files: toml, serde_json), `calibration` (levenberg-marquardt; it
+//! turns on `files`) and `parallel` (the analyses, and the calibration's Jacobians, on all cores:
+//! rayon). All three are off by default; the results do not depend on `parallel`.
 
 pub mod geometry;
 
@@ -53,6 +55,9 @@ pub mod analysis;
 
 #[cfg(feature = "files")]
 pub mod files;
+
+#[cfg(feature = "calibration")]
+pub mod calibration;
 
 pub use dynamics::{HermiteInput, InputSignal, Inputs, Linearisation, Outputs, State, StepError};
 pub use geometry::{Layout, LayoutError};

@@ -20,6 +20,8 @@ Examples:
   tendon-joint workspace --tension 1 50 --gravity   wrench-feasible workspace
   tendon-joint layout optimize --seed 3 --out best.toml   design a layout, then use --layout best.toml
   tendon-joint sensitivity --error 0.001      trajectory error for 1 mm layout errors
+  tendon-joint excite --out cmd.csv           a 60 s excitation for calibration
+  tendon-joint calibrate run.csv --out rig.toml   the rig's parameters from a recording
   tendon-joint rig                            a virtual rig on tcp/127.0.0.1:7447 (zenoh)
   tendon-joint twin --fmu dist/2.0/TendonJoint.fmu   the FMU shadowing that rig
   tendon-joint bench-zenoh --seconds 10       loopback latency at 1 kHz, as JSON
@@ -83,6 +85,12 @@ pub enum Command {
     Workspace(WorkspaceArgs),
     /// Sensitivity of the open-loop trajectory to a displaced origin or insertion (section III).
     Sensitivity(SensitivityArgs),
+    /// A command trajectory (CSV: t,h1..hN) that makes a rig's unknowns observable, within its
+    /// limits and the force-closure workspace, with pretension.
+    Excite(ExciteArgs),
+    /// The rig's parameters (tendon points, actuator offsets, EA, B, friction, m c) from a
+    /// recording (CSV), with standard errors and what the recording cannot determine.
+    Calibrate(CalibrateArgs),
     /// Benchmark: the paper's open-loop sine, timed, with its error against a 1e-12 reference.
     Bench {
         /// Timed repetitions (the median is reported).
@@ -390,4 +398,63 @@ fn parse_method(s: &str) -> Result<tendon_joint::Method, String> {
             "method {s:?}: must be auto, exponential, rodas4 or dopri5"
         )),
     }
+}
+
+/// Options of `excite`.
+#[derive(Args, Debug)]
+pub struct ExciteArgs {
+    /// The commands' CSV (t,h1..hN).
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+    /// The rig's params file (default: the prototype on --layout).
+    #[arg(long, value_name = "FILE")]
+    pub params: Option<PathBuf>,
+    /// Length (s).
+    #[arg(long, default_value_t = 60.0, value_name = "S")]
+    pub duration: f64,
+    /// Command period (s).
+    #[arg(long, default_value_t = 1e-3, value_name = "S")]
+    pub dt: f64,
+    /// Amplitude of theta1 and theta2 (deg).
+    #[arg(long, default_value_t = 15.0, value_name = "DEG")]
+    pub tilt: f64,
+    /// Amplitude of theta3 (deg).
+    #[arg(long, default_value_t = 10.0, value_name = "DEG")]
+    pub roll: f64,
+    /// The minimum tension swept between these two levels (N).
+    #[arg(long, num_args = 2, default_values_t = [3.0, 8.0], value_names = ["LOW", "HIGH"])]
+    pub pretension: Vec<f64>,
+    /// Fade in and out (s).
+    #[arg(long, default_value_t = 2.0, value_name = "S")]
+    pub ramp: f64,
+    /// The rig's position limit (m): refused, not clamped, when exceeded.
+    #[arg(long, default_value_t = 0.01, value_name = "M")]
+    pub pos_limit: f64,
+    /// The rig's rate limit (m/s): refused, not clamped, when exceeded.
+    #[arg(long, default_value_t = 0.05, value_name = "M_PER_S")]
+    pub rate_limit: f64,
+    /// Seed of the multisine's phases.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+}
+
+/// Options of `calibrate`.
+#[derive(Args, Debug)]
+pub struct CalibrateArgs {
+    /// The recording (CSV: t,h1..hN,theta1,theta2,theta3; see docs/calibration.md).
+    pub recording: PathBuf,
+    /// The calibrated params file (.toml, or .json by extension).
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+    /// The nominal params file the fit starts from (default: the prototype on --layout).
+    #[arg(long, value_name = "FILE")]
+    pub params: Option<PathBuf>,
+    /// Keep these at their nominal values: points, offsets, EA, B, friction, mc, or one name
+    /// (O1.e2, h0_3, mc_x, ...); repeatable.
+    #[arg(long, value_name = "WHAT")]
+    pub fix: Vec<String>,
+    /// A virtual rig's hidden truth (a params file): the report adds each unknown's true value
+    /// and how many standard errors the estimate is from it (studies of the method).
+    #[arg(long, value_name = "FILE")]
+    pub truth: Option<PathBuf>,
 }

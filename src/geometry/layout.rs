@@ -19,13 +19,15 @@ pub enum Point {
 }
 
 impl Point {
-    fn letter(self) -> char {
+    /// `O` or `I`.
+    pub fn letter(self) -> char {
         match self {
             Point::Origin => 'O',
             Point::Insertion => 'I',
         }
     }
-    fn word(self) -> &'static str {
+    /// `origin` or `insertion`.
+    pub fn word(self) -> &'static str {
         match self {
             Point::Origin => "origin",
             Point::Insertion => "insertion",

@@ -1,6 +1,7 @@
 //! One function per subcommand, and [`run`], which picks it.
 
 mod analysis;
+mod calibration;
 mod geometry;
 mod simulate;
 
@@ -58,6 +59,8 @@ pub fn run(cli: Cli) -> CliResult {
         ),
         Command::Workspace(args) => analysis::workspace(&layout, &args, json),
         Command::Sensitivity(args) => analysis::sensitivity(layout, &args, json),
+        Command::Excite(args) => calibration::excite(layout, &args, json),
+        Command::Calibrate(args) => calibration::calibrate(layout, &args, json),
         #[cfg(feature = "zenoh")]
         Command::Rig(args) => Ok(crate::services::rig::main(&args, layout)?),
         #[cfg(feature = "zenoh")]

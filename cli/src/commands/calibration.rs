@@ -1,0 +1,194 @@
+//! The calibration subcommands: `excite` (a command trajectory that makes the rig's unknowns
+//! observable) and `calibrate` (the rig's parameters from a recording).
+
+use crate::args::{CalibrateArgs, ExciteArgs};
+use crate::output::{print_value, CliResult};
+use serde_json::json;
+use std::time::Instant;
+use tendon_joint::calibration::{
+    calibrate as fit, excite as make_excitation, ExciteOptions, FitOptions, Recording, RigParams,
+    Unknown,
+};
+use tendon_joint::{Layout, Params};
+
+/// The nominal rig: `--params FILE`, else the prototype on the layout of `--layout`.
+fn nominal(layout: Layout, params: &Option<std::path::PathBuf>) -> CliResult<RigParams> {
+    Ok(match params {
+        Some(p) => RigParams::load(p)?,
+        None => RigParams::nominal(Params {
+            layout,
+            ..Params::prototype()
+        }),
+    })
+}
+
+/// `excite`: the excitation's commands as CSV (t,h1..hN).
+pub fn excite(layout: Layout, args: &ExciteArgs, json: bool) -> CliResult {
+    let rig = nominal(layout, &args.params)?;
+    let model = rig.model()?;
+    let opts = ExciteOptions {
+        duration: args.duration,
+        dt: args.dt,
+        tilt: args.tilt.to_radians(),
+        roll: args.roll.to_radians(),
+        pretension: [args.pretension[0], args.pretension[1]],
+        ramp: args.ramp,
+        pos_limit: args.pos_limit,
+        rate_limit: args.rate_limit,
+        seed: args.seed,
+    };
+    let commands = make_excitation(&model, &opts)?;
+    let rec = Recording {
+        commands,
+        ..Default::default()
+    };
+    rec.save_csv(&args.out)?;
+    let max_h = rec
+        .commands
+        .iter()
+        .flat_map(|c| c.h.iter())
+        .fold(0.0f64, |m, h| m.max(h.abs()));
+    let max_rate = rec
+        .commands
+        .windows(2)
+        .flat_map(|w| {
+            w[0].h
+                .iter()
+                .zip(&w[1].h)
+                .map(|(a, b)| (b - a).abs() / (w[1].t - w[0].t))
+        })
+        .fold(0.0f64, f64::max);
+    print_value(
+        &json!({
+            "out": args.out.display().to_string(),
+            "commands": rec.commands.len(),
+            "duration_s": args.duration,
+            "max_abs_h_m": max_h,
+            "max_rate_m_per_s": max_rate,
+        }),
+        json,
+    );
+    Ok(())
+}
+
+/// `calibrate`: fits the rig's unknowns to a recording, writes the params file and reports.
+pub fn calibrate(layout: Layout, args: &CalibrateArgs, json: bool) -> CliResult {
+    let rig = nominal(layout, &args.params)?;
+    let rec = Recording::load_csv(&args.recording)?;
+    let mut opts = FitOptions::for_rig(&rig);
+    for name in &args.fix {
+        let before = opts.unknowns.len();
+        opts.unknowns.retain(|u| !fixed_by(u, name));
+        if opts.unknowns.len() == before {
+            return Err(format!(
+                "--fix {name}: no such unknown (points, offsets, EA, B, friction, mc, or a name such as O1.e2)"
+            )
+            .into());
+        }
+    }
+    if opts.unknowns.is_empty() {
+        return Err("--fix: nothing is left to fit".into());
+    }
+    let truth = args.truth.as_deref().map(RigParams::load).transpose()?;
+    let start = Instant::now();
+    let report = fit(&rec, &rig, &opts)?;
+    let wall = start.elapsed().as_secs_f64();
+    let undetermined: Vec<&str> = report
+        .estimates
+        .iter()
+        .filter(|e| e.value.is_none())
+        .map(|e| e.name.as_str())
+        .collect();
+    let text = report
+        .rig
+        .to_text(args.out.extension().is_some_and(|e| e == "json"));
+    let text = if args.out.extension().is_some_and(|e| e == "json") {
+        text
+    } else {
+        format!(
+            "# calibrated by `tendon-joint calibrate {}` ({} frames)\n# not determined by the recording, left where the fit's weak prior held them: {}\n{text}",
+            args.recording.display(),
+            report.frames,
+            if undetermined.is_empty() { "none".to_string() } else { undetermined.join(", ") }
+        )
+    };
+    std::fs::write(&args.out, text).map_err(|e| format!("{}: {e}", args.out.display()))?;
+    // (true value, (estimate - truth) / standard error) of each unknown, with --truth
+    let against: Vec<Option<(f64, Option<f64>)>> = opts
+        .unknowns
+        .iter()
+        .zip(&report.estimates)
+        .map(|(u, e)| {
+            truth.as_ref().map(|t| {
+                let v = u.value(t, &rig);
+                (v, e.value.zip(e.standard_error).map(|(x, se)| (x - v) / se))
+            })
+        })
+        .collect();
+    if json {
+        let mut v = serde_json::to_value(&report)?;
+        if truth.is_some() {
+            for (e, a) in v["estimates"]
+                .as_array_mut()
+                .expect("estimates are a list")
+                .iter_mut()
+                .zip(&against)
+            {
+                let (t, dev) = a.expect("a truth for every unknown");
+                e["truth"] = json!(t);
+                e["deviation_in_standard_errors"] = json!(dev);
+            }
+        }
+        v["wall_s"] = json!(wall);
+        v["out"] = json!(args.out.display().to_string());
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        println!(
+            "{} frames ({} skipped), {} evaluations in {wall:.1} s: {}",
+            report.frames, report.skipped, report.evaluations, report.termination
+        );
+        println!(
+            "residual RMS (deg)  before {:.3} {:.3} {:.3}  after {:.3} {:.3} {:.3}",
+            report.residual_before_deg[0],
+            report.residual_before_deg[1],
+            report.residual_before_deg[2],
+            report.residual_after_deg[0],
+            report.residual_after_deg[1],
+            report.residual_after_deg[2]
+        );
+        for (e, a) in report.estimates.iter().zip(&against) {
+            let vs_truth = match a {
+                Some((t, Some(dev))) => format!("; truth {t:+.6e}, {dev:+.2} standard errors off"),
+                Some((t, None)) => format!("; truth {t:+.6e}"),
+                None => String::new(),
+            };
+            match (e.value, e.standard_error) {
+                (Some(v), Some(se)) => println!(
+                    "{:8} {v:+.6e} +/- {se:.2e} {} (nominal {:+.6e}{vs_truth})",
+                    e.name, e.unit, e.nominal
+                ),
+                _ => println!(
+                    "{:8} not determined by this recording (standard error {:.2} prior ranges; nominal {:+.6e} {}{vs_truth})",
+                    e.name, e.relative_error, e.nominal, e.unit
+                ),
+            }
+        }
+        for c in &report.undetermined {
+            println!("{}", c.words);
+        }
+        println!("gauge: {}", report.gauge);
+        println!("wrote {}", args.out.display());
+    }
+    Ok(())
+}
+
+/// Whether `--fix name` removes `u` from the fit.
+fn fixed_by(u: &Unknown, name: &str) -> bool {
+    match name {
+        "points" => matches!(u, Unknown::Point { .. }),
+        "offsets" => matches!(u, Unknown::Offset { .. }),
+        "friction" => matches!(u, Unknown::StaticFriction | Unknown::KineticFriction),
+        "mc" => matches!(u, Unknown::GravityMoment { .. }),
+        other => u.name() == other,
+    }
+}

@@ -1,0 +1,415 @@
+//! The fit: nonlinear least squares of the simulated against the measured joint angles, through
+//! the dynamics the FMU runs ([`predict`]: eq. 7 through [`Model::step`](crate::Model::step)), by
+//! the Levenberg-Marquardt method (the `levenberg-marquardt` crate, a MINPACK port over nalgebra),
+//! with forward-difference Jacobians (on all cores with the feature `parallel`).
+//!
+//! * **Residuals.** For each frame and angle, `(theta_measured - theta_predicted) / sigma` with the
+//!   tracker's standard deviation of that angle, through Huber's loss (`k` sigmas: quadratic within,
+//!   linear beyond, so an outlier pulls with a bounded force): the residual handed to the solver is
+//!   `sign(r) sqrt(2 rho(r))`, whose squares sum to the loss. Dropouts are frames that are absent.
+//! * **Prior.** Each fit coordinate `z` (see [`super::unknowns`]) also has the residual
+//!   `z / PRIOR_SIGMA`: a weak prior (3 prior ranges) that holds what the data cannot see near the
+//!   nominal value instead of letting it drift, and leaves what the data sees alone.
+//! * **Standard errors** from the data's Jacobian at the optimum, `cov = s^2 (J^T J)^+`, `s^2` the
+//!   residual variance per degree of freedom, through the singular value decomposition of J.
+//! * **Identifiability.** Each right singular vector is a combination of unknowns whose standard
+//!   error is `s / sigma_k` (in prior ranges). A combination is undetermined when that exceeds
+//!   [`UNDETERMINED`]; each unknown whose own standard error does is reported undetermined (value
+//!   `None`), and the combinations are named in words.
+
+use super::error::CalibrationError;
+use super::recording::{predict, Recording};
+use super::rig::RigParams;
+use super::unknowns::{apply, Unknown};
+use crate::control::tracker::TrackerSpec;
+use crate::geometry::rotation::angles_from_quaternion;
+use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
+use nalgebra::{storage::Owned, DMatrix, DVector, Dyn};
+use serde::Serialize;
+use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
+
+/// The prior's standard deviation, in prior ranges.
+pub const PRIOR_SIGMA: f64 = 3.0;
+/// A combination (or an unknown) whose standard error exceeds this many prior ranges is
+/// undetermined by the recording.
+pub const UNDETERMINED: f64 = 0.3;
+/// The forward-difference step of the solver's Jacobians, in prior ranges.
+const FD_STEP: f64 = 1e-3;
+/// The central-difference step of the Jacobian the standard errors and the identifiability
+/// analysis are drawn from, in prior ranges. It is 10x the solver's so that the integrator's
+/// adaptive-step noise (about its tolerance, and not smooth in the parameters) is divided by a
+/// 10x larger step: with the solver's step, that noise alone adds singular values of a few
+/// (prior ranges) to combinations the data does not determine, and they would pass as determined.
+const ANALYSIS_STEP: f64 = 1e-2;
+/// The whitened residual of a trial point the model refuses (the trust region then shrinks).
+const REFUSED: f64 = 1e3;
+
+/// Options of [`calibrate`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct FitOptions {
+    /// What to fit (default: [`Unknown::all`], friction when the nominal model has it on).
+    pub unknowns: Vec<Unknown>,
+    /// Standard deviation of each measured angle (rad).
+    pub sigma: [f64; 3],
+    /// Huber's threshold (in sigmas); infinity = plain least squares.
+    pub huber: f64,
+    /// At most this many evaluations of the residuals (Jacobian columns included).
+    pub max_evaluations: usize,
+    /// The simulation's relative tolerance during the fit (the nominal's absolute tolerance and
+    /// method stay): the fit needs the prediction well within the tracker's noise, not more.
+    pub rtol: f64,
+    /// The solver stops when an iteration lowers the loss by less than this fraction.
+    pub ftol: f64,
+}
+
+impl FitOptions {
+    /// The defaults for `nominal`: every unknown, the paper's tracker noise, Huber at 2 sigma.
+    pub fn for_rig(nominal: &RigParams) -> FitOptions {
+        FitOptions {
+            unknowns: Unknown::all(nominal.params.layout.len(), nominal.params.friction.is_on()),
+            sigma: TrackerSpec::paper().angle_sigmas(),
+            huber: 2.0,
+            max_evaluations: 2000,
+            rtol: 1e-3,
+            ftol: 1e-5,
+        }
+    }
+}
+
+/// One unknown's estimate.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Estimate {
+    /// Short name (`O1.e1`, `EA`, ...).
+    pub name: String,
+    /// Unit of `nominal`, `value` and `standard_error`.
+    pub unit: &'static str,
+    /// The nominal value.
+    pub nominal: f64,
+    /// The estimate; `None` when the recording does not determine it.
+    pub value: Option<f64>,
+    /// Its standard error; `None` with `value`.
+    pub standard_error: Option<f64>,
+    /// The standard error in prior ranges (what [`UNDETERMINED`] bounds).
+    pub relative_error: f64,
+}
+
+/// A combination of unknowns the recording does not determine.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Combination {
+    /// Its standard error, in prior ranges.
+    pub relative_error: f64,
+    /// The unknowns that make it up (weight >= 0.2 in the unit combination), heaviest first.
+    pub terms: Vec<(String, f64)>,
+    /// The same in words.
+    pub words: String,
+}
+
+/// The result of [`calibrate`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CalibrationReport {
+    /// The calibrated rig (undetermined unknowns held near nominal by the prior).
+    pub rig: RigParams,
+    /// Each unknown's estimate.
+    pub estimates: Vec<Estimate>,
+    /// The combinations the recording does not determine, weakest first.
+    pub undetermined: Vec<Combination>,
+    /// The singular values of the whitened Jacobian (prior ranges), largest first.
+    pub singular_values: Vec<f64>,
+    /// RMS of measured minus predicted, per angle, with the nominal parameters (deg).
+    pub residual_before_deg: [f64; 3],
+    /// The same with the calibrated parameters (deg).
+    pub residual_after_deg: [f64; 3],
+    /// Frames used.
+    pub frames: usize,
+    /// Samples the recording skipped (non-finite).
+    pub skipped: usize,
+    /// Residuals beyond Huber's threshold at the optimum (outliers, down-weighted).
+    pub outliers: usize,
+    /// Evaluations of the residuals.
+    pub evaluations: usize,
+    /// Trial points the model refused (the solver stepped back from them).
+    pub refused_trials: usize,
+    /// Why the solver stopped.
+    pub termination: String,
+    /// The gauge this calibration fixes.
+    pub gauge: &'static str,
+}
+
+/// What the report says of the gauge.
+pub const GAUGE: &str = "the tracker's base body is F and its end-effector body is M (registration fixed at the identity): a rotation of either frame is otherwise the same as a rotation of every origin (and gravity) or every insertion (and c)";
+
+struct Problem<'a> {
+    rec: &'a Recording,
+    nominal: &'a RigParams,
+    unknowns: &'a [Unknown],
+    times: Vec<f64>,
+    sigma: [f64; 3],
+    huber: f64,
+    rtol: f64,
+    z: DVector<f64>,
+    r: DVector<f64>,
+    refused: AtomicUsize,
+    evaluations: AtomicUsize,
+}
+
+impl Problem<'_> {
+    /// Measured minus predicted angles (rad) with the fit coordinates `z`.
+    fn raw(&self, z: &[f64]) -> Result<Vec<[f64; 3]>, CalibrationError> {
+        self.evaluations.fetch_add(1, Relaxed);
+        let mut rig = apply(self.nominal, self.unknowns, z)?;
+        rig.params.tolerance.rtol = self.rtol;
+        let model = rig.model()?;
+        let poses = predict(&model, &rig.offsets, &self.rec.commands, &self.times)?;
+        Ok(self
+            .rec
+            .usable_frames()
+            .iter()
+            .zip(&poses)
+            .map(|(f, q)| {
+                let th = angles_from_quaternion(q);
+                let mut d = [0.0; 3];
+                for i in 0..3 {
+                    let e = f.theta[i] - th[i];
+                    d[i] = e.sin().atan2(e.cos()); // wrapped to (-pi, pi]
+                }
+                d
+            })
+            .collect())
+    }
+
+    /// The solver's residuals: whitened, through Huber's loss, and the prior.
+    fn residuals_at(&self, z: &[f64]) -> DVector<f64> {
+        let m = 3 * self.times.len() + z.len();
+        match self.raw(z) {
+            Ok(d) => {
+                let mut r = DVector::zeros(m);
+                for (j, dj) in d.iter().enumerate() {
+                    for i in 0..3 {
+                        r[3 * j + i] = huber(dj[i] / self.sigma[i], self.huber);
+                    }
+                }
+                for (k, zk) in z.iter().enumerate() {
+                    r[3 * self.times.len() + k] = zk / PRIOR_SIGMA;
+                }
+                r
+            }
+            Err(_) => {
+                self.refused.fetch_add(1, Relaxed);
+                DVector::from_element(m, REFUSED)
+            }
+        }
+    }
+}
+
+/// `sign(r) sqrt(2 rho(r))` of Huber's loss with threshold `k`.
+fn huber(r: f64, k: f64) -> f64 {
+    if r.abs() <= k {
+        r
+    } else {
+        r.signum() * (2.0 * k * r.abs() - k * k).sqrt()
+    }
+}
+
+impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
+    type ResidualStorage = Owned<f64, Dyn>;
+    type JacobianStorage = Owned<f64, Dyn, Dyn>;
+    type ParameterStorage = Owned<f64, Dyn>;
+
+    fn set_params(&mut self, z: &DVector<f64>) {
+        self.z.copy_from(z);
+        self.r = self.residuals_at(z.as_slice());
+    }
+    fn params(&self) -> DVector<f64> {
+        self.z.clone()
+    }
+    fn residuals(&self) -> Option<DVector<f64>> {
+        Some(self.r.clone())
+    }
+    fn jacobian(&self) -> Option<DMatrix<f64>> {
+        Some(self.differences(FD_STEP, false))
+    }
+}
+
+impl Problem<'_> {
+    /// The Jacobian of the residuals by forward (or central) differences of `step`.
+    fn differences(&self, step: f64, central: bool) -> DMatrix<f64> {
+        let n = self.z.len();
+        let column = |k: usize| {
+            let mut z = self.z.clone();
+            z[k] += step;
+            let plus = self.residuals_at(z.as_slice());
+            if central {
+                z[k] -= 2.0 * step;
+                (plus - self.residuals_at(z.as_slice())) / (2.0 * step)
+            } else {
+                (plus - &self.r) / step
+            }
+        };
+        #[cfg(feature = "parallel")]
+        let cols: Vec<DVector<f64>> = {
+            use rayon::prelude::*;
+            (0..n).into_par_iter().map(column).collect()
+        };
+        #[cfg(not(feature = "parallel"))]
+        let cols: Vec<DVector<f64>> = (0..n).map(column).collect();
+        DMatrix::from_columns(&cols)
+    }
+}
+
+fn rms_deg(d: &[[f64; 3]]) -> [f64; 3] {
+    let mut out = [0.0; 3];
+    for (i, o) in out.iter_mut().enumerate() {
+        let s: f64 = d.iter().map(|x| x[i] * x[i]).sum();
+        *o = (s / d.len().max(1) as f64).sqrt().to_degrees();
+    }
+    out
+}
+
+/// Calibrates `nominal` to `rec`: see the module's documentation.
+pub fn calibrate(
+    rec: &Recording,
+    nominal: &RigParams,
+    opts: &FitOptions,
+) -> Result<CalibrationReport, CalibrationError> {
+    nominal.model()?;
+    if rec.n_tendons() != nominal.params.layout.len() {
+        return Err(CalibrationError::option(
+            "recording",
+            format!(
+                "{} actuators, the params have {} tendons",
+                rec.n_tendons(),
+                nominal.params.layout.len()
+            ),
+        ));
+    }
+    for (i, s) in opts.sigma.iter().enumerate() {
+        if !(s.is_finite() && *s > 0.0) {
+            return Err(CalibrationError::option(
+                &format!("sigma[{}]", i + 1),
+                format!("{s}: must be finite and > 0 rad"),
+            ));
+        }
+    }
+    if opts.huber.is_nan() || opts.huber <= 0.0 {
+        return Err(CalibrationError::option(
+            "huber",
+            format!("{}: must be > 0 sigmas", opts.huber),
+        ));
+    }
+    let frames = rec.usable_frames();
+    let n = opts.unknowns.len();
+    if frames.len() * 3 < n + 1 {
+        return Err(CalibrationError::option(
+            "recording",
+            format!(
+                "{} frames within the commands' span: too few for {n} unknowns",
+                frames.len()
+            ),
+        ));
+    }
+    let z0: Vec<f64> = opts
+        .unknowns
+        .iter()
+        .map(|u| u.z_of(nominal, nominal))
+        .collect();
+    let mut problem = Problem {
+        rec,
+        nominal,
+        unknowns: &opts.unknowns,
+        times: frames.iter().map(|f| f.t).collect(),
+        sigma: opts.sigma,
+        huber: opts.huber,
+        rtol: opts.rtol,
+        z: DVector::from_vec(z0.clone()),
+        r: DVector::zeros(0),
+        refused: AtomicUsize::new(0),
+        evaluations: AtomicUsize::new(0),
+    };
+    let before = problem.raw(&z0)?;
+    problem.set_params(&DVector::from_vec(z0));
+    let (problem, report) = LevenbergMarquardt::new()
+        .with_patience(opts.max_evaluations.div_ceil(n + 1).max(1))
+        .with_ftol(opts.ftol)
+        .minimize(problem);
+    let z = problem.z.clone();
+    let after = problem.raw(z.as_slice())?;
+    let rig = apply(nominal, &opts.unknowns, z.as_slice())?;
+
+    // the data's Jacobian at the optimum (without the prior's rows)
+    let jac = problem.differences(ANALYSIS_STEP, true);
+    let m_data = 3 * frames.len();
+    let j = jac.rows(0, m_data).into_owned();
+    let r = problem.r.rows(0, m_data);
+    let dof = (m_data - n).max(1) as f64;
+    let s = (r.norm_squared() / dof).sqrt();
+    let svd = j.svd(false, true);
+    let v_t = svd.v_t.as_ref().expect("V^T was asked for");
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|a, b| svd.singular_values[*b].total_cmp(&svd.singular_values[*a]));
+    let mut rel_var = vec![0.0; n];
+    let mut undetermined = Vec::new();
+    for &k in &order {
+        let sk = svd.singular_values[k];
+        let se = if sk > 0.0 { s / sk } else { f64::INFINITY };
+        for (i, v) in rel_var.iter_mut().enumerate() {
+            *v += (v_t[(k, i)] * se).powi(2);
+        }
+        if se > UNDETERMINED {
+            let mut terms: Vec<(String, f64)> = (0..n)
+                .filter(|&i| v_t[(k, i)].abs() >= 0.2)
+                .map(|i| (opts.unknowns[i].name(), v_t[(k, i)]))
+                .collect();
+            terms.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
+            let words = (0..n)
+                .filter(|&i| v_t[(k, i)].abs() >= 0.2)
+                .map(|i| format!("{:+.2} x {}", v_t[(k, i)], opts.unknowns[i].words()))
+                .collect::<Vec<_>>()
+                .join(", ");
+            undetermined.push(Combination {
+                relative_error: se,
+                terms,
+                words: format!("not determined (standard error {se:.2} prior ranges): {words}"),
+            });
+        }
+    }
+    undetermined.reverse(); // weakest first
+    let estimates = opts
+        .unknowns
+        .iter()
+        .enumerate()
+        .map(|(i, u)| {
+            let rel = rel_var[i].sqrt();
+            let se = rel * u.dvalue_dz(z[i], nominal).abs();
+            let known = rel <= UNDETERMINED;
+            Estimate {
+                name: u.name(),
+                unit: u.unit(),
+                nominal: u.value(nominal, nominal),
+                value: known.then(|| u.value(&rig, nominal)),
+                standard_error: known.then_some(se),
+                relative_error: rel,
+            }
+        })
+        .collect();
+    let outliers = problem
+        .raw(z.as_slice())?
+        .iter()
+        .flat_map(|d| (0..3).map(move |i| (d[i] / opts.sigma[i]).abs()))
+        .filter(|x| *x > opts.huber)
+        .count();
+    Ok(CalibrationReport {
+        rig,
+        estimates,
+        undetermined,
+        singular_values: order.iter().map(|&k| svd.singular_values[k]).collect(),
+        residual_before_deg: rms_deg(&before),
+        residual_after_deg: rms_deg(&after),
+        frames: frames.len(),
+        skipped: rec.skipped,
+        outliers,
+        evaluations: problem.evaluations.load(Relaxed),
+        refused_trials: problem.refused.load(Relaxed),
+        termination: format!("{:?}", report.termination),
+        gauge: GAUGE,
+    })
+}

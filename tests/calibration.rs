@@ -1,0 +1,248 @@
+//! Calibration (feature `calibration`): recordings and their CSV layout, params files, the
+//! excitation, and the fit against virtual rigs whose truth it is not told.
+
+use tendon_joint::calibration::fit::UNDETERMINED;
+use tendon_joint::calibration::*;
+use tendon_joint::control::tracker::TrackerSpec;
+use tendon_joint::geometry::rotation::angles_from_quaternion;
+use tendon_joint::Friction;
+
+fn short(duration: f64) -> ExciteOptions {
+    ExciteOptions {
+        duration,
+        ..Default::default()
+    }
+}
+
+/// Sum over frames and angles of the squared whitened residual of `rig` (the fit's loss without
+/// Huber and the prior): the floor a fit is measured against when `rig` is the truth.
+fn whitened_rms(rec: &Recording, rig: &RigParams, sigma: [f64; 3]) -> [f64; 3] {
+    let frames = rec.usable_frames();
+    let times: Vec<f64> = frames.iter().map(|f| f.t).collect();
+    let q = predict(&rig.model().unwrap(), &rig.offsets, &rec.commands, &times).unwrap();
+    let mut s = [0.0; 3];
+    for (f, q) in frames.iter().zip(&q) {
+        let th = angles_from_quaternion(q);
+        for i in 0..3 {
+            s[i] += ((f.theta[i] - th[i]) / sigma[i]).powi(2);
+        }
+    }
+    s.map(|x| (x / frames.len() as f64).sqrt())
+}
+
+#[test]
+fn csv_round_trip() {
+    let model = RigParams::prototype().model().unwrap();
+    let cmds = excite(&model, &short(5.0)).unwrap();
+    let truth = RigParams::prototype()
+        .perturbed(&Departure::default(), 1)
+        .unwrap();
+    let rec = record_virtual(&truth, &cmds, &TrackerSpec::paper(), 2).unwrap();
+    assert_eq!(rec.frames.len(), 101); // 0 .. 5 s at 20 Hz
+    let text = rec.to_csv_string();
+    let back = Recording::from_csv_str(&text, "x.csv").unwrap();
+    assert_eq!(back, rec);
+}
+
+#[test]
+fn csv_errors_name_the_line_and_skip_non_finite_samples() {
+    let head = "t,h1,h2,h3,h4,theta1,theta2,theta3\n";
+    let ok =
+        format!("{head}0,0,0,0,0,,,\n0.05,,,,,0.1,0,0\n0.1,nan,0,0,0,0.2,0,0\n0.15,,,,,inf,0,0\n");
+    let rec = Recording::from_csv_str(&ok, "a.csv").unwrap();
+    assert_eq!(rec.commands.len(), 1);
+    assert_eq!(rec.frames.len(), 2);
+    assert_eq!(rec.skipped, 2);
+    let cases = [
+        (
+            format!("{head}0,0,0,0,0,,,\n0.1,0,0,,0,,,\n"),
+            "b.csv:3:",
+            "filled in part",
+        ),
+        (
+            format!("{head}0.2,0,0,0,0,,,\n0.1,0,0,0,0,,,\n"),
+            "b.csv:3:",
+            "backwards",
+        ),
+        (
+            format!("{head}0,0,0,0,0,,,\n0.1,0,0\n"),
+            "b.csv:3:",
+            "cells",
+        ),
+        (format!("{head}0,0,x,0,0,,,\n"), "b.csv:2:", "`h2` = `x`"),
+        (
+            "t,h1,h2,h3,h4,speed\n".to_string(),
+            "b.csv:1:",
+            "unknown column `speed`",
+        ),
+        ("t,h1,h2,h3\n".to_string(), "b.csv:1:", "N >= 4"),
+        (String::new(), "b.csv:0:", "no header"),
+    ];
+    for (text, at, what) in cases {
+        let e = Recording::from_csv_str(&text, "b.csv")
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with(at) && e.contains(what), "{e}");
+    }
+}
+
+#[test]
+fn params_files_round_trip_and_name_the_file() {
+    let dir = std::env::temp_dir().join(format!("tj-cal-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let truth = RigParams::prototype()
+        .perturbed(&Departure::default(), 4)
+        .unwrap();
+    for name in ["rig.toml", "rig.json"] {
+        let p = dir.join(name);
+        truth.save(&p).unwrap();
+        assert_eq!(RigParams::load(&p).unwrap(), truth, "{name}");
+    }
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, "offsets = [0, 0, 0, 0]\n[params]\nea = -1\n").unwrap();
+    let e = RigParams::load(&bad).unwrap_err().to_string();
+    assert!(e.contains("bad.toml"), "{e}");
+    let mut short_offsets = truth.clone();
+    short_offsets.offsets.pop();
+    let e = short_offsets.model().unwrap_err().to_string();
+    assert!(e.contains("offsets"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn excitation_keeps_the_limits_and_starts_and_ends_at_home() {
+    let model = RigParams::prototype().model().unwrap();
+    let opts = short(20.0);
+    let cmds = excite(&model, &opts).unwrap();
+    assert_eq!(cmds.len(), 20_001);
+    for w in cmds.windows(2) {
+        for (a, b) in w[0].h.iter().zip(&w[1].h) {
+            assert!(b.abs() <= opts.pos_limit);
+            assert!((b - a).abs() / opts.dt <= opts.rate_limit);
+        }
+    }
+    let (start, _) = tendon_joint::calibration::excite::reference(&opts, 0.0);
+    let (end, _) = tendon_joint::calibration::excite::reference(&opts, opts.duration);
+    assert_eq!(start, [0.0; 3]);
+    assert_eq!(end, [0.0; 3]);
+    // every axis moves: at least half its amplitude somewhere
+    let mut peak = [0.0f64; 3];
+    for k in 0..=2000 {
+        let (th, _) = tendon_joint::calibration::excite::reference(&opts, k as f64 * 0.01);
+        for i in 0..3 {
+            peak[i] = peak[i].max(th[i].abs());
+        }
+    }
+    assert!(
+        peak[0] > 0.5 * opts.tilt && peak[1] > 0.5 * opts.tilt && peak[2] > 0.5 * opts.roll,
+        "{peak:?}"
+    );
+    // a limit the trajectory would break is refused and named, never clamped
+    let tight = ExciteOptions {
+        pos_limit: 1e-3,
+        ..opts
+    };
+    let e = excite(&model, &tight).unwrap_err().to_string();
+    assert!(e.starts_with("--pos-limit"), "{e}");
+    let fast = ExciteOptions {
+        rate_limit: 1e-3,
+        ..opts
+    };
+    let e = excite(&model, &fast).unwrap_err().to_string();
+    assert!(e.starts_with("--rate-limit"), "{e}");
+}
+
+/// With EA, B and the gravity moment known, the geometry and the offsets are recovered: every
+/// determined estimate within 3 standard errors of the truth, the residual down to the truth's.
+#[test]
+fn recovers_points_and_offsets_when_the_stiffness_is_known() {
+    let nominal = RigParams::prototype();
+    let cmds = excite(&nominal.model().unwrap(), &short(20.0)).unwrap();
+    for seed in [3, 5] {
+        let truth = nominal
+            .perturbed(
+                &Departure {
+                    friction: Friction::OFF,
+                    ..Default::default()
+                },
+                seed,
+            )
+            .unwrap();
+        let rec = record_virtual(&truth, &cmds, &TrackerSpec::paper(), seed + 100).unwrap();
+        let mut start = nominal.clone();
+        start.params.ea = truth.params.ea;
+        start.params.damping = truth.params.damping;
+        let mut opts = FitOptions::for_rig(&start);
+        opts.unknowns
+            .retain(|u| matches!(u, Unknown::Point { .. } | Unknown::Offset { .. }));
+        let rep = calibrate(&rec, &start, &opts).unwrap();
+        let mut determined = 0;
+        for (u, e) in opts.unknowns.iter().zip(&rep.estimates) {
+            let t = u.value(&truth, &start);
+            if let (Some(v), Some(se)) = (e.value, e.standard_error) {
+                determined += 1;
+                assert!(
+                    (v - t).abs() <= 3.0 * se,
+                    "seed {seed} {}: {v} vs {t} +/- {se}",
+                    e.name
+                );
+            } else {
+                assert!(e.relative_error > UNDETERMINED);
+            }
+        }
+        // 20 s determine every offset and some of the 16 point coordinates (the rest are reported
+        // undetermined, and checked above to be beyond the bound)
+        assert!(
+            rep.estimates[16..].iter().all(|e| e.value.is_some()),
+            "seed {seed}: an offset undetermined"
+        );
+        assert!(determined > 4, "seed {seed}: {determined} of 20 determined");
+        let floor = whitened_rms(&rec, &truth, opts.sigma);
+        let after = whitened_rms(&rec, &rep.rig, opts.sigma);
+        let before = whitened_rms(&rec, &start, opts.sigma);
+        for i in 0..3 {
+            assert!(
+                after[i] <= 1.05 * floor[i],
+                "seed {seed} angle {i}: {after:?} vs {floor:?}"
+            );
+        }
+        assert!(
+            before[2] > 1.5 * after[2],
+            "seed {seed}: {before:?} -> {after:?}"
+        );
+    }
+}
+
+/// Orientation alone at the tracker's 20 Hz cannot tell the tendons' stiffness from the link's
+/// gravity moment (statics scale with their ratio, and the tendon modes are far above the frame
+/// rate): the report says so instead of printing values.
+#[test]
+fn stiffness_and_gravity_moment_are_reported_undetermined() {
+    let nominal = RigParams::prototype();
+    let cmds = excite(&nominal.model().unwrap(), &short(10.0)).unwrap();
+    let truth = nominal
+        .perturbed(
+            &Departure {
+                friction: Friction::OFF,
+                ..Default::default()
+            },
+            3,
+        )
+        .unwrap();
+    let rec = record_virtual(&truth, &cmds, &TrackerSpec::paper(), 9).unwrap();
+    let rep = calibrate(&rec, &nominal, &FitOptions::for_rig(&nominal)).unwrap();
+    let ea = rep.estimates.iter().find(|e| e.name == "EA").unwrap();
+    assert_eq!(ea.value, None);
+    assert_eq!(ea.standard_error, None);
+    assert!(rep
+        .undetermined
+        .iter()
+        .any(|c| c.terms.iter().any(|t| t.0 == "EA")
+            && c.terms.iter().any(|t| t.0.starts_with("mc_"))));
+    // the determined part still fits: the residual falls to the truth's floor
+    let floor = whitened_rms(&rec, &truth, FitOptions::for_rig(&nominal).sigma);
+    let after = whitened_rms(&rec, &rep.rig, FitOptions::for_rig(&nominal).sigma);
+    for i in 0..3 {
+        assert!(after[i] <= 1.05 * floor[i], "{after:?} vs {floor:?}");
+    }
+}
