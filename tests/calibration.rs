@@ -246,3 +246,26 @@ fn stiffness_and_gravity_moment_are_reported_undetermined() {
         assert!(after[i] <= 1.05 * floor[i], "{after:?} vs {floor:?}");
     }
 }
+
+#[test]
+fn an_idle_start_is_dropped() {
+    let c = |t: f64, h: f64| CommandSample { t, h: vec![h; 4] };
+    let mut rec = Recording {
+        commands: vec![
+            c(0.0, 0.0),
+            c(0.1, 0.0),
+            c(0.2, 0.0),
+            c(0.3, 1e-4),
+            c(0.4, 2e-4),
+        ],
+        ..Default::default()
+    };
+    assert_eq!(rec.trim_idle_start(), 3);
+    assert_eq!(rec.commands[0], c(0.3, 1e-4));
+    assert_eq!(rec.trim_idle_start(), 0); // moving from the first command on: nothing to drop
+    let mut moving = Recording {
+        commands: vec![c(0.0, 1e-4), c(0.1, 2e-4)],
+        ..Default::default()
+    };
+    assert_eq!(moving.trim_idle_start(), 0);
+}

@@ -10,6 +10,8 @@
 #[cfg(feature = "link")]
 pub mod link;
 pub mod protocol;
+#[cfg(feature = "mcap")]
+pub mod recording;
 
 #[cfg(feature = "link")]
 pub use link::{open, BridgeError, Counts, Inbox, Liveliness, NodeMode, Options, Outbox};

@@ -31,7 +31,7 @@ use zenoh::{Session, Wait};
 pub fn qos(topic: Topic) -> (CongestionControl, Priority, bool) {
     match topic {
         Topic::CmdTendon => (CongestionControl::Block, Priority::RealTime, true),
-        Topic::MeasuredTendon | Topic::MeasuredJoint => {
+        Topic::MeasuredTendon | Topic::MeasuredJoint | Topic::TruthJoint => {
             (CongestionControl::Drop, Priority::DataHigh, true)
         }
         Topic::TwinState | Topic::TwinResidual => (CongestionControl::Block, Priority::Data, true),

@@ -30,6 +30,8 @@ pub struct Keys {
     pub cmd_tendon: String,
     pub measured_tendon: String,
     pub measured_joint: String,
+    /// A virtual rig's true orientation (tests only; a real rig has none).
+    pub truth_joint: String,
     pub twin_state: String,
     pub twin_residual: String,
     pub fault: String,
@@ -76,6 +78,7 @@ impl Keys {
             cmd_tendon: k("cmd/tendon"),
             measured_tendon: k("measured/tendon"),
             measured_joint: k("measured/joint"),
+            truth_joint: k("truth/joint"),
             twin_state: k("twin/state"),
             twin_residual: k("twin/residual"),
             fault: k("fault"),
@@ -92,6 +95,8 @@ pub enum Topic {
     CmdTendon,
     MeasuredTendon,
     MeasuredJoint,
+    /// `truth/joint`: a virtual rig's true orientation (the payload of `measured/joint`).
+    TruthJoint,
     TwinState,
     TwinResidual,
     Fault,

@@ -25,7 +25,9 @@ Examples:
   tendon-joint rig                            a virtual rig on tcp/127.0.0.1:7447 (zenoh)
   tendon-joint twin --fmu dist/2.0/TendonJoint.fmu   the FMU shadowing that rig
   tendon-joint bench-zenoh --seconds 10       loopback latency at 1 kHz, as JSON
-  tendon-joint router --listen tcp/127.0.0.1:7450   a zenoh router for the rig, drivers and twins";
+  tendon-joint router --listen tcp/127.0.0.1:7450   a zenoh router for the rig, drivers and twins
+  tendon-joint record --duration 60 --out run.mcap   the rig's keys into MCAP
+  tendon-joint drive cmd.csv                  play a command file on the rig in real time";
 
 /// Tendon-driven spherical joint: kinematics, statics and dynamics of the paper's 3-DOF joint.
 ///
@@ -89,8 +91,11 @@ pub enum Command {
     /// limits and the force-closure workspace, with pretension.
     Excite(ExciteArgs),
     /// The rig's parameters (tendon points, actuator offsets, EA, B, friction, m c) from a
-    /// recording (CSV), with standard errors and what the recording cannot determine.
+    /// recording (MCAP or CSV), with standard errors and what the recording cannot determine.
     Calibrate(CalibrateArgs),
+    /// A hidden truth for a virtual rig (`rig --truth`): the nominal params departed from as the
+    /// calibration issue's acceptance case says, seeded.
+    Truth(TruthArgs),
     /// Benchmark: the paper's open-loop sine, timed, with its error against a 1e-12 reference.
     Bench {
         /// Timed repetitions (the median is reported).
@@ -130,6 +135,14 @@ pub enum Command {
     /// twins connect to so that each sees the others' samples.
     #[cfg(feature = "zenoh")]
     Router(crate::services::router::RouterArgs),
+    /// Record a rig's keys (commands, measurements, truth, twin, faults) into an MCAP file, one
+    /// channel per key with its JSON Schema, for Foxglove, Rerun, rosbag2 and `calibrate`.
+    #[cfg(feature = "zenoh")]
+    Record(crate::services::record::RecordArgs),
+    /// Play a command file (CSV t,h1..h4, as `excite` writes it) on the rig in real time, after
+    /// checking every command against the rig's limits.
+    #[cfg(feature = "zenoh")]
+    Drive(crate::services::drive::DriveArgs),
 }
 
 #[derive(Subcommand)]
@@ -441,8 +454,12 @@ pub struct ExciteArgs {
 /// Options of `calibrate`.
 #[derive(Args, Debug)]
 pub struct CalibrateArgs {
-    /// The recording (CSV: t,h1..hN,theta1,theta2,theta3; see docs/calibration.md).
+    /// The recording: MCAP (`tendon-joint record`: measured/tendon and measured/joint of
+    /// --rig-id) or CSV (t,h1..hN,theta1,theta2,theta3), by extension; see docs/calibration.md.
     pub recording: PathBuf,
+    /// The rig whose keys an MCAP recording is read for.
+    #[arg(long, default_value = "rig0", value_name = "RIG")]
+    pub rig_id: String,
     /// The calibrated params file (.toml, or .json by extension).
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
@@ -453,8 +470,41 @@ pub struct CalibrateArgs {
     /// (O1.e2, h0_3, mc_x, ...); repeatable.
     #[arg(long, value_name = "WHAT")]
     pub fix: Vec<String>,
+    /// The integrator's relative tolerance during the fit (the standard errors' Jacobian is
+    /// taken at a thousandth of it).
+    #[arg(long, default_value_t = 1e-4)]
+    pub rtol: f64,
     /// A virtual rig's hidden truth (a params file): the report adds each unknown's true value
     /// and how many standard errors the estimate is from it (studies of the method).
     #[arg(long, value_name = "FILE")]
     pub truth: Option<PathBuf>,
+}
+
+/// Options of `truth`.
+#[derive(Args, Debug)]
+pub struct TruthArgs {
+    /// The params file to write (.toml, or .json by extension).
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+    /// The nominal params file (default: the prototype on --layout).
+    #[arg(long, value_name = "FILE")]
+    pub params: Option<PathBuf>,
+    /// Seed of the departures.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Every origin and insertion moved along a random tangent by up to this (m).
+    #[arg(long, default_value_t = 1e-3, value_name = "M")]
+    pub point: f64,
+    /// Every actuator offset uniform in [-this, this] (m).
+    #[arg(long, default_value_t = 0.5e-3, value_name = "M")]
+    pub offset: f64,
+    /// EA multiplied by this.
+    #[arg(long, default_value_t = 0.7)]
+    pub ea_factor: f64,
+    /// B multiplied by this.
+    #[arg(long, default_value_t = 2.0)]
+    pub damping_factor: f64,
+    /// The truth's friction coefficients mu_s and mu_k (0 0: none).
+    #[arg(long, num_args = 2, default_values_t = [0.3, 0.25], value_names = ["MU_S", "MU_K"])]
+    pub friction: Vec<f64>,
 }

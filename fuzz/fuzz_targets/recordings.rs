@@ -1,12 +1,16 @@
-//! Recordings (the calibration's CSV layout) and params files (TOML and JSON): arbitrary text is
-//! parsed without a panic; a recording that parses has finite, strictly increasing times and
-//! writes and reads back equal; a params file that parses builds a model or is refused by name.
+//! Recordings (MCAP, and the calibration's CSV layout) and params files (TOML and JSON): arbitrary
+//! bytes are read as MCAP without a panic; arbitrary text is parsed without a panic; a recording
+//! that parses has finite, strictly increasing times and writes and reads back equal; a params
+//! file that parses builds a model or is refused by name.
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
 use tendon_joint::calibration::{Recording, RigParams};
 
 fuzz_target!(|data: &[u8]| {
+    if let Ok(messages) = tendon_joint_bridge::recording::read_mcap(data) {
+        assert!(messages.len() <= data.len());
+    }
     let Ok(text) = std::str::from_utf8(data) else {
         return;
     };

@@ -41,6 +41,13 @@ const FD_STEP: f64 = 1e-3;
 /// 10x larger step: with the solver's step, that noise alone adds singular values of a few
 /// (prior ranges) to combinations the data does not determine, and they would pass as determined.
 const ANALYSIS_STEP: f64 = 1e-2;
+/// The analysis Jacobian's integrator tolerance, as a fraction of the fit's: the adaptive steps'
+/// noise is about the tolerance, and it adds to every column of a finite-difference Jacobian a
+/// random part that grows with the number of residuals as the data's own columns do. On a
+/// recording of 8,000 frames, a fit at rtol 1e-3 with this Jacobian at 1e-5 called EA determined
+/// (1,866 +/- 171 N, the truth 4,200 N) and an offset 76 standard errors from its truth; at
+/// 1e-4 and 1e-6 both were undetermined, as they are.
+pub const ANALYSIS_RTOL_FACTOR: f64 = 1e-3;
 /// The whitened residual of a trial point the model refuses (the trust region then shrinks).
 const REFUSED: f64 = 1e3;
 
@@ -56,7 +63,8 @@ pub struct FitOptions {
     /// At most this many evaluations of the residuals (Jacobian columns included).
     pub max_evaluations: usize,
     /// The simulation's relative tolerance during the fit (the nominal's absolute tolerance and
-    /// method stay): the fit needs the prediction well within the tracker's noise, not more.
+    /// method stay); the Jacobian of the standard errors is taken at a thousandth of it
+    /// ([`ANALYSIS_RTOL_FACTOR`]).
     pub rtol: f64,
     /// The solver stops when an iteration lowers the loss by less than this fraction.
     pub ftol: f64,
@@ -70,7 +78,7 @@ impl FitOptions {
             sigma: TrackerSpec::paper().angle_sigmas(),
             huber: 2.0,
             max_evaluations: 2000,
-            rtol: 1e-3,
+            rtol: 1e-4,
             ftol: 1e-5,
         }
     }
@@ -336,6 +344,9 @@ pub fn calibrate(
     let rig = apply(nominal, &opts.unknowns, z.as_slice())?;
 
     // the data's Jacobian at the optimum (without the prior's rows)
+    let mut problem = problem;
+    problem.rtol = opts.rtol * ANALYSIS_RTOL_FACTOR;
+    problem.set_params(&z);
     let jac = problem.differences(ANALYSIS_STEP, true);
     let m_data = 3 * frames.len();
     let j = jac.rows(0, m_data).into_owned();

@@ -59,6 +59,22 @@ impl Recording {
         self.commands.first().map_or(0, |c| c.h.len())
     }
 
+    /// Drops an idle start: when the first two or more commands are the same, they go, so that
+    /// the recording starts at the first command that moved the rig (a rig recorded before its
+    /// driver started holds one position, often all zero with every tendon slack, where no static
+    /// equilibrium starts the simulation). Returns how many commands were dropped.
+    pub fn trim_idle_start(&mut self) -> usize {
+        let Some(first) = self.commands.first() else {
+            return 0;
+        };
+        let same = self.commands.iter().take_while(|c| c.h == first.h).count();
+        if same < 2 || same == self.commands.len() {
+            return 0;
+        }
+        self.commands.drain(..same);
+        same
+    }
+
     /// The frames within the commands' span (the ones a simulation of the commands can predict).
     pub fn usable_frames(&self) -> &[Frame] {
         let (Some(first), Some(last)) = (self.commands.first(), self.commands.last()) else {

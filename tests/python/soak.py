@@ -39,7 +39,7 @@ from pathlib import Path
 
 import zenoh
 
-from zenoh_util import RIG_BIN, ROOT, free_port, keys
+from zenoh_util import RIG_BIN, ROOT, client_session, free_port, keys
 
 K = keys()
 PY = sys.executable
@@ -77,22 +77,6 @@ CRASH_MARKERS = ("panicked", "Traceback", "Segmentation fault", "SIGSEGV", "core
 
 def now() -> float:
     return time.monotonic()
-
-
-# ---------------------------------------------------------------- sessions
-
-
-def client_session(connect: str) -> zenoh.Session:
-    """A client session of the router: explicit endpoint, no listener, multicast and gossip scouting
-    off, reconnecting every 100-200 ms (the bridge's period) when the router is gone."""
-    conf = zenoh.Config()
-    conf.insert_json5("mode", '"client"')
-    conf.insert_json5("connect/endpoints", json.dumps([connect]))
-    conf.insert_json5("listen/endpoints", "[]")
-    conf.insert_json5("scouting/multicast/enabled", "false")
-    conf.insert_json5("scouting/gossip/enabled", "false")
-    conf.insert_json5("connect/retry", '{"period_init_ms": 100, "period_max_ms": 200, "period_increase_factor": 2.0}')
-    return zenoh.open(conf)
 
 
 # ---------------------------------------------------------------- processes

@@ -108,14 +108,16 @@ def put(pub_or_session, key_or_payload, payload=None):
         pub_or_session.put(key_or_payload, json.dumps(payload).encode(), encoding=zenoh.Encoding.APPLICATION_JSON)
 
 
-class Rig:
-    """`tendon-joint rig` as a child process, bounded by --duration and killed on exit."""
+class Service:
+    """A `tendon-joint` service (`rig`, `router`, `record`, ...) as a child process, ready once it
+    printed its first line; stopped with SIGTERM (the services finish cleanly on it: `record`
+    writes its file's summary), killed if it does not stop within 10 s."""
 
-    def __init__(self, *args: str, duration: float = 30.0):
+    def __init__(self, *args: str):
         if not RIG_BIN.is_file():
             raise RuntimeError(f"{RIG_BIN} is missing: scripts/python-tests.sh builds it")
         self.proc = subprocess.Popen(
-            [str(RIG_BIN), "rig", "--duration", str(duration), *args],
+            [str(RIG_BIN), *args],
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             text=True,
@@ -123,7 +125,7 @@ class Rig:
         self.ready_line = self.proc.stdout.readline()
         if not self.ready_line:
             err = self.proc.stderr.read()
-            raise RuntimeError(f"the rig exited before it was ready: {err}")
+            raise RuntimeError(f"`tendon-joint {args[0]}` exited before it was ready: {err}")
 
     def stop(self) -> tuple[str, str]:
         if self.proc.poll() is None:
@@ -135,11 +137,37 @@ class Rig:
             out, err = self.proc.communicate()
         return out, err
 
+    def last_json(self) -> dict:
+        """Stops the service and returns the JSON object of its last line of output."""
+        out, err = self.stop()
+        assert self.proc.returncode == 0, err
+        return json.loads(out.strip().splitlines()[-1])
+
     def __enter__(self):
         return self
 
     def __exit__(self, *exc):
         self.stop()
+
+
+class Rig(Service):
+    """`tendon-joint rig` as a child process, bounded by --duration."""
+
+    def __init__(self, *args: str, duration: float = 30.0):
+        super().__init__("rig", "--duration", str(duration), *args)
+
+
+def client_session(connect: str) -> zenoh.Session:
+    """A client session of a router: explicit endpoint, no listener, multicast and gossip scouting
+    off, reconnecting every 100-200 ms (the bridge's period) when the router is gone."""
+    conf = zenoh.Config()
+    conf.insert_json5("mode", '"client"')
+    conf.insert_json5("connect/endpoints", json.dumps([connect]))
+    conf.insert_json5("listen/endpoints", "[]")
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    conf.insert_json5("scouting/gossip/enabled", "false")
+    conf.insert_json5("connect/retry", '{"period_init_ms": 100, "period_max_ms": 200, "period_increase_factor": 2.0}')
+    return zenoh.open(conf)
 
 
 def thread_count() -> int:

@@ -1,13 +1,13 @@
 //! The calibration subcommands: `excite` (a command trajectory that makes the rig's unknowns
 //! observable) and `calibrate` (the rig's parameters from a recording).
 
-use crate::args::{CalibrateArgs, ExciteArgs};
+use crate::args::{CalibrateArgs, ExciteArgs, TruthArgs};
 use crate::output::{print_value, CliResult};
 use serde_json::json;
 use std::time::Instant;
 use tendon_joint::calibration::{
-    calibrate as fit, excite as make_excitation, ExciteOptions, FitOptions, Recording, RigParams,
-    Unknown,
+    calibrate as fit, excite as make_excitation, Departure, ExciteOptions, FitOptions, Recording,
+    RigParams, Unknown,
 };
 use tendon_joint::{Layout, Params};
 
@@ -74,8 +74,13 @@ pub fn excite(layout: Layout, args: &ExciteArgs, json: bool) -> CliResult {
 /// `calibrate`: fits the rig's unknowns to a recording, writes the params file and reports.
 pub fn calibrate(layout: Layout, args: &CalibrateArgs, json: bool) -> CliResult {
     let rig = nominal(layout, &args.params)?;
-    let rec = Recording::load_csv(&args.recording)?;
+    let mut rec = load_recording(&args.recording, &args.rig_id)?;
+    let idle = rec.trim_idle_start();
     let mut opts = FitOptions::for_rig(&rig);
+    if !(args.rtol.is_finite() && args.rtol > 0.0 && args.rtol <= 0.1) {
+        return Err(format!("--rtol = {}: must be in (0, 0.1]", args.rtol).into());
+    }
+    opts.rtol = args.rtol;
     for name in &args.fix {
         let before = opts.unknowns.len();
         opts.unknowns.retain(|u| !fixed_by(u, name));
@@ -140,11 +145,12 @@ pub fn calibrate(layout: Layout, args: &CalibrateArgs, json: bool) -> CliResult 
             }
         }
         v["wall_s"] = json!(wall);
+        v["idle_commands_dropped"] = json!(idle);
         v["out"] = json!(args.out.display().to_string());
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         println!(
-            "{} frames ({} skipped), {} evaluations in {wall:.1} s: {}",
+            "{} frames ({} skipped; {idle} idle commands before the first move dropped), {} evaluations in {wall:.1} s: {}",
             report.frames, report.skipped, report.evaluations, report.termination
         );
         println!(
@@ -180,6 +186,94 @@ pub fn calibrate(layout: Layout, args: &CalibrateArgs, json: bool) -> CliResult 
         println!("wrote {}", args.out.display());
     }
     Ok(())
+}
+
+/// `truth`: a virtual rig's hidden truth, written as a params file.
+pub fn truth(layout: Layout, args: &TruthArgs, json: bool) -> CliResult {
+    let rig = nominal(layout, &args.params)?;
+    for (name, v) in [
+        ("--point", args.point),
+        ("--offset", args.offset),
+        ("--ea-factor", args.ea_factor),
+        ("--damping-factor", args.damping_factor),
+    ] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(format!("{name} = {v}: must be finite and >= 0").into());
+        }
+    }
+    let departure = Departure {
+        point: args.point,
+        offset: args.offset,
+        ea_factor: args.ea_factor,
+        damping_factor: args.damping_factor,
+        friction: tendon_joint::Friction {
+            mu_static: args.friction[0],
+            mu_kinetic: args.friction[1],
+        },
+    };
+    let truth = rig.perturbed(&departure, args.seed)?;
+    truth.save(&args.out)?;
+    print_value(
+        &json!({
+            "out": args.out.display().to_string(),
+            "seed": args.seed,
+            "offsets": truth.offsets,
+            "EA": truth.params.ea,
+        }),
+        json,
+    );
+    Ok(())
+}
+
+/// A recording from an MCAP file (by extension) or a CSV file.
+///
+/// From MCAP, the rig's own streams on its own clock: `measured/tendon` (the positions its
+/// actuators hold) are the commands and `measured/joint` (its tracker's angles) the frames, each
+/// at its payload's `t`. A sample that is not a valid payload (the protocol refuses non-finite
+/// numbers) is skipped and counted, and so is a sample whose t does not advance.
+fn load_recording(path: &std::path::Path, rig: &str) -> CliResult<Recording> {
+    if path.extension().is_none_or(|e| e != "mcap") {
+        return Ok(Recording::load_csv(path)?);
+    }
+    use tendon_joint::calibration::{CommandSample, Frame};
+    use tendon_joint_bridge::protocol::decode;
+    use tendon_joint_bridge::{JointSample, Keys, TendonSample};
+    let name = path.display();
+    let keys = Keys::new(rig).map_err(|e| format!("--rig-id: {e}"))?;
+    let bytes = std::fs::read(path).map_err(|e| format!("{name}: {e}"))?;
+    let messages =
+        tendon_joint_bridge::recording::read_mcap(&bytes).map_err(|e| format!("{name}: {e}"))?;
+    let mut rec = Recording::default();
+    for m in &messages {
+        if m.topic == keys.measured_tendon {
+            match decode::<TendonSample>(&m.topic, &m.data) {
+                Ok(p) if rec.commands.last().is_none_or(|c| c.t < p.t) => {
+                    rec.commands.push(CommandSample {
+                        t: p.t,
+                        h: p.h.to_vec(),
+                    })
+                }
+                _ => rec.skipped += 1,
+            }
+        } else if m.topic == keys.measured_joint {
+            match decode::<JointSample>(&m.topic, &m.data) {
+                Ok(p) if rec.frames.last().is_none_or(|f| f.t < p.t) => rec.frames.push(Frame {
+                    t: p.t,
+                    theta: p.theta,
+                }),
+                _ => rec.skipped += 1,
+            }
+        }
+    }
+    for (key, n) in [
+        (&keys.measured_tendon, rec.commands.len()),
+        (&keys.measured_joint, rec.frames.len()),
+    ] {
+        if n == 0 {
+            return Err(format!("{name}: no channel {key} with samples (--rig-id {rig})").into());
+        }
+    }
+    Ok(rec)
 }
 
 /// Whether `--fix name` removes `u` from the fit.

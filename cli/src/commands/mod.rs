@@ -61,6 +61,7 @@ pub fn run(cli: Cli) -> CliResult {
         Command::Sensitivity(args) => analysis::sensitivity(layout, &args, json),
         Command::Excite(args) => calibration::excite(layout, &args, json),
         Command::Calibrate(args) => calibration::calibrate(layout, &args, json),
+        Command::Truth(args) => calibration::truth(layout, &args, json),
         #[cfg(feature = "zenoh")]
         Command::Rig(args) => Ok(crate::services::rig::main(&args, layout)?),
         #[cfg(feature = "zenoh")]
@@ -69,5 +70,9 @@ pub fn run(cli: Cli) -> CliResult {
         Command::BenchZenoh(args) => Ok(crate::services::bench::main(&args)?),
         #[cfg(feature = "zenoh")]
         Command::Router(args) => Ok(crate::services::router::main(&args, json)?),
+        #[cfg(feature = "zenoh")]
+        Command::Record(args) => Ok(crate::services::record::main(&args)?),
+        #[cfg(feature = "zenoh")]
+        Command::Drive(args) => Ok(crate::services::drive::main(&args)?),
     }
 }

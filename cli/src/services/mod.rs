@@ -1,10 +1,13 @@
 //! The stand-alone programs of the rig bridge (contracts.md section 5), behind the `zenoh`
 //! feature: `tendon-joint rig` (a virtual rig), `tendon-joint twin` (an FMU in shadow
-//! mode as a service), `tendon-joint router` (a zenoh router on explicit endpoints) and
-//! `tendon-joint bench-zenoh` (loopback latency).
+//! mode as a service), `tendon-joint router` (a zenoh router on explicit endpoints),
+//! `tendon-joint bench-zenoh` (loopback latency), `tendon-joint record` (the rig's keys into
+//! MCAP) and `tendon-joint drive` (a command file played on the rig).
 
 pub mod bench;
+pub mod drive;
 pub mod fmu;
+pub mod record;
 pub mod rig;
 pub mod router;
 pub mod session;

@@ -2,8 +2,9 @@
 //!
 //! It subscribes to `cmd/tendon`, holds the last accepted command on its actuators and runs the
 //! prototype model (with friction, tracker noise and, optionally, layout errors) in a fixed-step
-//! loop paced by the wall clock. It publishes `measured/tendon` (the h it holds) and
-//! `measured/joint` (the tracker's q and theta of the simulated joint) at `--rate`, and faults on
+//! loop paced by the wall clock. It publishes `measured/tendon` (the h it holds from that t on)
+//! and `measured/joint` (the tracker's q and theta of the simulated joint at t) at `--rate`,
+//! before each step, and faults on
 //! `fault`: watchdog, position and rate limits, malformed payloads, lost commands.
 //!
 //! With `--lockstep` the model is not paced by the wall clock: each command advances it to the
@@ -18,6 +19,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tendon_joint::analysis::sensitivity::{displaced, tangent_basis};
+use tendon_joint::calibration::RigParams;
 use tendon_joint::control::tracker::{OpticalTracker, TrackerSpec, Xoshiro256pp};
 use tendon_joint::geometry::layout::Point;
 use tendon_joint::geometry::rotation::quaternion_wxyz;
@@ -89,6 +91,12 @@ pub struct RigArgs {
     /// Seed of the tracker noise and of the layout error.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// A hidden truth (a params file: points, actuator offsets, EA, B, friction, link mass, as
+    /// `calibrate` writes them): the rig runs it instead of the prototype (--layout, --mu-s,
+    /// --mu-k and --layout-error then do not apply) and also publishes its true orientation on
+    /// truth/joint (for tests of the calibration and the twin).
+    #[arg(long, value_name = "FILE")]
+    pub truth: Option<PathBuf>,
     /// Advance the model to each command's t when it arrives and publish both measurements at
     /// once with that t, instead of running on the wall clock (benchmarks, tests).
     #[arg(long)]
@@ -117,6 +125,7 @@ impl RigArgs {
             no_tracker_noise: false,
             layout_error: 0.0,
             seed: 1,
+            truth: None,
             lockstep: false,
             json_summary: false,
         }
@@ -194,7 +203,28 @@ pub struct Summary {
 }
 
 /// The rig model: the prototype with friction and the (perturbed) layout.
-pub fn rig_model(args: &RigArgs, layout: Layout) -> Result<Model, String> {
+/// The rig's model and its actuator offsets: `--truth`'s, else the prototype's on `layout` with
+/// the friction and layout error of the options (and no offsets).
+pub fn rig_model(args: &RigArgs, layout: Layout) -> Result<(Model, Vec<f64>), String> {
+    if let Some(path) = &args.truth {
+        if args.layout_error != 0.0 {
+            return Err(
+                "--truth and --layout-error: the truth already says where the points are".into(),
+            );
+        }
+        let truth = RigParams::load(path).map_err(|e| format!("--truth: {e}"))?;
+        let model = truth
+            .model()
+            .map_err(|e| format!("--truth {}: {e}", path.display()))?;
+        if model.n_tendons() != 4 {
+            return Err(format!(
+                "--truth {}: the rig protocol carries 4 actuator positions; the truth has {} tendons",
+                path.display(),
+                model.n_tendons()
+            ));
+        }
+        return Ok((model, truth.offsets));
+    }
     if layout.len() != 4 {
         return Err(format!(
             "the rig protocol carries 4 actuator positions; the layout has {} tendons",
@@ -210,6 +240,7 @@ pub fn rig_model(args: &RigArgs, layout: Layout) -> Result<Model, String> {
         },
         ..Params::prototype()
     })
+    .map(|m| (m, vec![0.0; 4]))
     .map_err(|e| format!("rig model: {e} (check --mu-s / --mu-k / --layout-error)"))
 }
 
@@ -239,8 +270,13 @@ struct Rig<'a> {
     keys: Keys,
     model: Model,
     state: State,
+    /// The positions the actuators hold (what the encoders read and measured/tendon publishes).
     inputs: Inputs,
+    /// The actuators' zero offsets: the tendons are displaced by `inputs.h + offsets`.
+    offsets: Vec<f64>,
     tracker: Option<OpticalTracker>,
+    /// truth/joint, with --truth.
+    truth_out: Option<Outbox>,
     started: Instant,
     tendon_out: Outbox,
     joint_out: Outbox,
@@ -455,10 +491,20 @@ impl Rig<'_> {
         }
     }
 
+    /// The model's inputs: the held positions plus the actuators' offsets.
+    fn tendon_inputs(&self) -> Inputs {
+        let mut i = self.inputs.clone();
+        for (h, o) in i.h.iter_mut().zip(&self.offsets) {
+            *h += o;
+        }
+        i
+    }
+
     /// Advance the model by `dt` with the held h; a failing step is reported and skipped.
     fn advance(&mut self, dt: f64) {
         let to = self.state.time + dt;
-        if let Err(e) = self.model.step(&mut self.state, dt, &self.inputs) {
+        let inputs = self.tendon_inputs();
+        if let Err(e) = self.model.step(&mut self.state, dt, &inputs) {
             self.summary.model_errors += 1;
             let n = self.summary.model_errors;
             if n <= 10 || n.is_power_of_two() {
@@ -488,10 +534,21 @@ impl Rig<'_> {
                 (theta, quaternion_wxyz(&q))
             }
             None => {
-                let o = self.model.outputs(&self.state, &self.inputs);
+                let o = self.model.outputs(&self.state, &self.tendon_inputs());
                 (o.theta, o.q)
             }
         };
+        if let Some(out) = &mut self.truth_out {
+            let o = self.model.outputs(&self.state, &self.inputs);
+            if let Err(e) = out.publish(|seq| JointSample {
+                seq,
+                t,
+                q: o.q,
+                theta: o.theta,
+            }) {
+                eprintln!("rig {}: {e}", self.keys.rig);
+            }
+        }
         match self
             .joint_out
             .publish(|seq| JointSample { seq, t, q, theta })
@@ -526,7 +583,7 @@ pub fn run(
 ) -> Result<Summary, String> {
     args.validate()?;
     let keys = Keys::new(&args.rig_id).map_err(|e| format!("--rig-id: {e}"))?;
-    let model = rig_model(args, layout)?;
+    let (model, offsets) = rig_model(args, layout)?;
     let tracker = if args.no_tracker_noise {
         None
     } else {
@@ -550,6 +607,13 @@ pub fn run(
             .map_err(|e| e.to_string())?;
         let fault_out =
             Outbox::new(&session, &keys.fault, Topic::Fault).map_err(|e| e.to_string())?;
+        let truth_out = match &args.truth {
+            Some(_) => Some(
+                Outbox::new(&session, &keys.truth_joint, Topic::TruthJoint)
+                    .map_err(|e| e.to_string())?,
+            ),
+            None => None,
+        };
         let token = declare_token(&session, &keys.alive_rig).map_err(|e| e.to_string())?;
         let n = model.n_tendons();
         let state = model.initial_state([0.0; 3], Vec3::zeros());
@@ -559,7 +623,9 @@ pub fn run(
             model,
             state,
             inputs: Inputs::zeros(n),
+            offsets,
             tracker,
+            truth_out,
             started: Instant::now(),
             tendon_out,
             joint_out,
@@ -613,6 +679,16 @@ pub fn run(
                 let now = rig.rig_time();
                 let mut steps = 0;
                 while rig.state.time + args.step <= now + 1e-12 {
+                    // published before the step: the pose at t and the positions held from t on,
+                    // as in lockstep (what `calibrate` reads a recording as)
+                    if rig.state.time >= next_pub - 1e-9 {
+                        let t = rig.state.time;
+                        rig.publish(t);
+                        next_pub += period;
+                        if next_pub < t {
+                            next_pub = t + period;
+                        }
+                    }
                     if steps >= MAX_CATCH_UP_STEPS {
                         let behind = now - rig.state.time;
                         rig.advance(behind);
@@ -620,14 +696,6 @@ pub fn run(
                     }
                     rig.advance(args.step);
                     steps += 1;
-                    if rig.state.time >= next_pub - 1e-9 {
-                        let t = rig.state.time;
-                        rig.publish(t);
-                        next_pub += period;
-                        if next_pub < rig.state.time {
-                            next_pub = rig.state.time + period;
-                        }
-                    }
                 }
                 // wait for the next step (a command wakes the loop early)
                 let due = rig.started + Duration::from_secs_f64(rig.state.time + args.step);

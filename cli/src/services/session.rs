@@ -1,12 +1,40 @@
 //! What every service shares: its Zenoh session options (explicit endpoints, no scouting), the
 //! Ctrl-C flag that stops it, and a free loopback port for the benchmark's own rig.
 
+use clap::Args;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, OnceLock};
 use std::time::Duration;
 use tendon_joint_bridge::link::parse_endpoints;
-use tendon_joint_bridge::{NodeMode, Options};
+use tendon_joint_bridge::{NodeMode, Options, DEFAULT_RIG};
+
+/// How a client of the rig reaches it: the options `record`, `drive` and `twin` share.
+#[derive(Args, Clone, Debug)]
+pub struct ClientArgs {
+    /// Endpoints of the rig (or a router), comma-separated.
+    #[arg(long, default_value = "tcp/127.0.0.1:7447", value_name = "ENDPOINTS")]
+    pub connect: String,
+    /// A zenoh JSON5 configuration file (TLS, user/password, ACL). Scouting stays off.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Rig id: keys are tendonjoint/<RIG>/...
+    #[arg(long, default_value = DEFAULT_RIG, value_name = "RIG")]
+    pub rig_id: String,
+}
+
+impl ClientArgs {
+    /// The rig's keys (refused, naming --rig-id, for an id that is not one key chunk).
+    pub fn keys(&self) -> Result<tendon_joint_bridge::Keys, String> {
+        tendon_joint_bridge::Keys::new(&self.rig_id).map_err(|e| format!("--rig-id: {e}"))
+    }
+
+    /// A session on --connect (no listener) with --config, opened within 5 s.
+    pub fn open(&self) -> Result<tendon_joint_bridge::Session, String> {
+        let opts = session_options(&self.connect, "", &self.config, Duration::from_secs(5));
+        tendon_joint_bridge::open(&opts).map_err(|e| e.to_string())
+    }
+}
 
 /// The stop flag of the long-running services, raised by Ctrl-C (SIGINT).
 pub fn interrupt_flag() -> Arc<AtomicBool> {

@@ -9,7 +9,6 @@ use serde::Serialize;
 use std::path::PathBuf;
 use std::sync::atomic::Ordering;
 use std::time::Instant;
-use tendon_joint_bridge::DEFAULT_RIG;
 
 /// Options of `tendon-joint twin`.
 #[derive(Args, Clone, Debug)]
@@ -17,15 +16,9 @@ pub struct TwinArgs {
     /// The FMU (FMI 2.0, co-simulation) with the rig bridge's variables.
     #[arg(long, default_value = "dist/2.0/TendonJoint.fmu", value_name = "FILE")]
     pub fmu: PathBuf,
-    /// Endpoints of the rig (or a router), comma-separated.
-    #[arg(long, default_value = "tcp/127.0.0.1:7447", value_name = "ENDPOINTS")]
-    pub connect: String,
-    /// A zenoh JSON5 configuration file (TLS, user/password, ACL), passed to the FMU.
-    #[arg(long, value_name = "FILE")]
-    pub config: Option<PathBuf>,
-    /// Rig id: keys are tendonjoint/<RIG>/...
-    #[arg(long, default_value = DEFAULT_RIG, value_name = "RIG")]
-    pub rig_id: String,
+    /// How to reach the rig.
+    #[command(flatten)]
+    pub link: super::session::ClientArgs,
     /// Communication step of the FMU (s).
     #[arg(long, default_value_t = 1e-3, value_name = "S")]
     pub step: f64,
@@ -123,26 +116,27 @@ pub fn run(args: &TwinArgs) -> Result<TwinSummary, String> {
     }
     let stop = super::session::interrupt_flag();
     let settings = ShadowSettings {
-        connect: args.connect.clone(),
+        connect: args.link.connect.clone(),
         config: args
+            .link
             .config
             .as_ref()
             .map(|p| p.display().to_string())
             .unwrap_or_default(),
-        rig_id: args.rig_id.clone(),
+        rig_id: args.link.rig_id.clone(),
         rig_timeout: args.rig_timeout,
     };
     let mut fmu = ShadowFmu::open(&args.fmu, &settings)?;
     eprintln!(
         "twin: {} in shadow mode, following rig {} at {}",
         args.fmu.display(),
-        args.rig_id,
-        args.connect
+        args.link.rig_id,
+        args.link.connect
     );
     let started = Instant::now();
     let mut s = TwinSummary {
         fmu: args.fmu.display().to_string(),
-        rig_id: args.rig_id.clone(),
+        rig_id: args.link.rig_id.clone(),
         fresh_threshold: args.fresh,
         ..TwinSummary::default()
     };

@@ -1,0 +1,334 @@
+//! Recordings of a rig's keys in MCAP (feature `mcap`), the log format that Foxglove, Rerun and
+//! rosbag2 read: one channel per key (its topic is the key expression), JSON message encoding with
+//! a JSON Schema per channel, log time = when the recorder received the sample, publish time =
+//! the payload's `t` (the publisher's clock), both in ns. Chunks are uncompressed (the crate's
+//! compression features are off: nothing here needs them).
+
+use crate::protocol::{decode, Fault, JointSample, Keys, Residual, TendonSample, Topic, TwinState};
+use std::collections::BTreeMap;
+use std::io::{Seek, Write};
+
+/// What went wrong with a recording.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordingError {
+    /// The MCAP writer or reader failed.
+    #[error("{0}")]
+    Mcap(String),
+}
+
+fn mcap_err(e: mcap::McapError) -> RecordingError {
+    RecordingError::Mcap(e.to_string())
+}
+
+/// The keys a recording holds, with their topics: every key of the rig protocol that carries
+/// samples.
+pub fn recorded_keys(keys: &Keys) -> Vec<(String, Topic)> {
+    vec![
+        (keys.cmd_tendon.clone(), Topic::CmdTendon),
+        (keys.measured_tendon.clone(), Topic::MeasuredTendon),
+        (keys.measured_joint.clone(), Topic::MeasuredJoint),
+        (keys.truth_joint.clone(), Topic::TruthJoint),
+        (keys.twin_state.clone(), Topic::TwinState),
+        (keys.twin_residual.clone(), Topic::TwinResidual),
+        (keys.fault.clone(), Topic::Fault),
+    ]
+}
+
+const NUMBER: &str = r#"{"type":"number"}"#;
+
+fn array(n: usize, what: &str) -> String {
+    format!(
+        r#"{{"type":"array","items":{NUMBER},"minItems":{n},"maxItems":{n},"description":"{what}"}}"#
+    )
+}
+
+/// The JSON Schema of a topic's payload (docs/protocol.md).
+pub fn json_schema(topic: Topic) -> (&'static str, String) {
+    let head = r#""seq":{"type":"integer","minimum":0,"description":"+1 per sample of its publisher"},"t":{"type":"number","description":"s, the publisher's clock"}"#;
+    let (name, fields, required): (&str, String, &str) = match topic {
+        Topic::CmdTendon | Topic::MeasuredTendon => (
+            "tendonjoint.TendonSample",
+            format!(r#""h":{}"#, array(4, "actuator positions h_n (m), a pull positive")),
+            r#"["seq","t","h"]"#,
+        ),
+        Topic::MeasuredJoint | Topic::TruthJoint => (
+            "tendonjoint.JointSample",
+            format!(
+                r#""q":{},"theta":{}"#,
+                array(4, "orientation M to F, unit quaternion [w, x, y, z]"),
+                array(3, "[theta1, theta2, theta3] (rad), R = Rz(theta2) Ry(theta1) Rx(theta3)")
+            ),
+            r#"["seq","t","q","theta"]"#,
+        ),
+        Topic::TwinState => (
+            "tendonjoint.TwinState",
+            format!(
+                r#""theta":{},"omega":{},"q":{},"tension":{},"L":{}"#,
+                array(3, "rad"),
+                array(3, "rad/s, in F"),
+                array(4, "[w, x, y, z]"),
+                array(4, "N"),
+                array(4, "arc lengths (m)")
+            ),
+            r#"["seq","t","theta","omega","q","tension","L"]"#,
+        ),
+        Topic::TwinResidual => (
+            "tendonjoint.Residual",
+            format!(
+                r#""dtheta":{},"angle":{{"type":"number","description":"rad, in [0, pi]"}}"#,
+                array(3, "measured minus predicted (rad)")
+            ),
+            r#"["seq","t","dtheta","angle"]"#,
+        ),
+        Topic::Fault => (
+            "tendonjoint.Fault",
+            r#""kind":{"type":"string"},"key":{"type":"string"},"detail":{"type":"string"},"count":{"type":"integer","minimum":0}"#.to_string(),
+            r#"["seq","t","kind","key","detail","count"]"#,
+        ),
+    };
+    (
+        name,
+        format!(
+            r#"{{"$schema":"https://json-schema.org/draft/2020-12/schema","title":"{name}","type":"object","properties":{{{head},{fields}}},"required":{required}}}"#
+        ),
+    )
+}
+
+/// `t` (s) of a payload of `topic` on `key`, when it is valid (decodes, numbers finite).
+pub fn payload_time(topic: Topic, key: &str, bytes: &[u8]) -> Option<f64> {
+    match topic {
+        Topic::CmdTendon | Topic::MeasuredTendon => {
+            decode::<TendonSample>(key, bytes).ok().map(|p| p.t)
+        }
+        Topic::MeasuredJoint | Topic::TruthJoint => {
+            decode::<JointSample>(key, bytes).ok().map(|p| p.t)
+        }
+        Topic::TwinState => decode::<TwinState>(key, bytes).ok().map(|p| p.t),
+        Topic::TwinResidual => decode::<Residual>(key, bytes).ok().map(|p| p.t),
+        Topic::Fault => decode::<Fault>(key, bytes).ok().map(|p| p.t),
+    }
+}
+
+/// Counts of a recording.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct RecordCounts {
+    /// Messages written, per key.
+    pub written: BTreeMap<String, u64>,
+    /// Samples not written because they were not valid payloads of their key (or had t < 0,
+    /// which an MCAP publish time cannot hold), per key.
+    pub malformed: BTreeMap<String, u64>,
+}
+
+/// Writes the samples of a rig's keys into an MCAP file.
+pub struct McapRecorder<W: Write + Seek> {
+    writer: mcap::Writer<W>,
+    channels: Vec<(String, Topic, u16)>,
+    sequence: u32,
+    counts: RecordCounts,
+}
+
+impl<W: Write + Seek> McapRecorder<W> {
+    /// A recorder of `keys` writing to `w`: a schema and a channel per key of [`recorded_keys`].
+    pub fn new(w: W, keys: &Keys) -> Result<Self, RecordingError> {
+        let mut writer = mcap::WriteOptions::new()
+            .compression(None)
+            .profile("")
+            .library(concat!("tendon-joint ", env!("CARGO_PKG_VERSION")))
+            .create(w)
+            .map_err(mcap_err)?;
+        let mut channels = Vec::new();
+        let mut schemas: BTreeMap<&str, u16> = BTreeMap::new();
+        for (key, topic) in recorded_keys(keys) {
+            let (name, schema) = json_schema(topic);
+            let id = match schemas.get(name) {
+                Some(id) => *id,
+                None => {
+                    let id = writer
+                        .add_schema(name, "jsonschema", schema.as_bytes())
+                        .map_err(mcap_err)?;
+                    schemas.insert(name, id);
+                    id
+                }
+            };
+            let channel = writer
+                .add_channel(id, &key, "json", &BTreeMap::new())
+                .map_err(mcap_err)?;
+            channels.push((key, topic, channel));
+        }
+        Ok(McapRecorder {
+            writer,
+            channels,
+            sequence: 0,
+            counts: RecordCounts::default(),
+        })
+    }
+
+    /// Records one sample received on `key` at `log_time` (ns since the Unix epoch). Returns
+    /// whether it was written: a key that is not recorded is ignored, an invalid payload is
+    /// counted in [`RecordCounts::malformed`].
+    pub fn record(
+        &mut self,
+        key: &str,
+        bytes: &[u8],
+        log_time: u64,
+    ) -> Result<bool, RecordingError> {
+        let Some((k, topic, channel)) = self.channels.iter().find(|c| c.0 == key) else {
+            return Ok(false);
+        };
+        let Some(t) = payload_time(*topic, key, bytes).filter(|t| *t >= 0.0) else {
+            *self.counts.malformed.entry(k.clone()).or_default() += 1;
+            return Ok(false);
+        };
+        let header = mcap::records::MessageHeader {
+            channel_id: *channel,
+            sequence: self.sequence,
+            log_time,
+            publish_time: (t * 1e9).round() as u64,
+        };
+        self.writer
+            .write_to_known_channel(&header, bytes)
+            .map_err(mcap_err)?;
+        self.sequence = self.sequence.wrapping_add(1);
+        *self.counts.written.entry(k.clone()).or_default() += 1;
+        Ok(true)
+    }
+
+    /// The counts so far.
+    pub fn counts(&self) -> &RecordCounts {
+        &self.counts
+    }
+
+    /// Writes the summary and the footer.
+    pub fn finish(mut self) -> Result<RecordCounts, RecordingError> {
+        self.writer.finish().map_err(mcap_err)?;
+        Ok(self.counts)
+    }
+}
+
+/// One message of a recording.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordedMessage {
+    /// The channel's topic (the key expression).
+    pub topic: String,
+    /// When it was received (ns since the Unix epoch).
+    pub log_time: u64,
+    /// The payload's `t` (ns).
+    pub publish_time: u64,
+    /// The payload.
+    pub data: Vec<u8>,
+}
+
+const MAGIC: &[u8] = b"\x89MCAP0\r\n";
+/// The opcode of a chunk, whose records are nested.
+const CHUNK: u8 = 0x06;
+
+/// Walks the records of an MCAP file (and the records nested in its uncompressed chunks) and
+/// checks that each fits in what contains it, so that a corrupted length is an error naming its
+/// byte offset before the `mcap` crate reads the file: the crate's reader (0.26) panics on some
+/// lengths (found by the `recordings` fuzz target: a record whose length runs past the end).
+fn check_layout(bytes: &[u8]) -> Result<(), String> {
+    if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
+        return Err("not an MCAP file (no magic at its start)".into());
+    }
+    let finished = bytes.len() >= 2 * MAGIC.len() && &bytes[bytes.len() - MAGIC.len()..] == MAGIC;
+    let to = if finished {
+        bytes.len() - MAGIC.len()
+    } else {
+        bytes.len()
+    };
+    let u64_at = |b: &[u8], at: usize| -> Option<u64> {
+        b.get(at..at + 8)
+            .map(|x| u64::from_le_bytes(x.try_into().expect("8 bytes")))
+    };
+    // records in bytes[from..to], their offsets reported from the file's start
+    fn walk(
+        bytes: &[u8],
+        from: usize,
+        to: usize,
+        u64_at: &dyn Fn(&[u8], usize) -> Option<u64>,
+    ) -> Result<(), String> {
+        let mut at = from;
+        while at < to {
+            let opcode = bytes[at];
+            let len = u64_at(&bytes[..to], at + 1)
+                .ok_or_else(|| format!("broken at byte {at}: a record header runs past its end"))?;
+            let body = at + 9;
+            let end = usize::try_from(len)
+                .ok()
+                .and_then(|l| body.checked_add(l))
+                .filter(|e| *e <= to)
+                .ok_or_else(|| {
+                    format!(
+                        "broken at byte {at} of {}: a record (opcode {opcode:#04x}) of {len} bytes runs past the end of its {}",
+                        bytes.len(),
+                        if from == MAGIC.len() { "file" } else { "chunk" }
+                    )
+                })?;
+            if opcode == CHUNK {
+                // start, end, uncompressed size (u64 each), crc (u32), compression (u32 + bytes),
+                // records (u64 + bytes)
+                let clen = bytes
+                    .get(body + 28..body + 32)
+                    .map(|x| u32::from_le_bytes(x.try_into().expect("4 bytes")) as usize)
+                    .ok_or_else(|| {
+                        format!("broken at byte {at}: a chunk header runs past its end")
+                    })?;
+                let rec_len_at = body + 32 + clen;
+                let compressed = clen > 0;
+                let rlen = u64_at(&bytes[..end], rec_len_at).ok_or_else(|| {
+                    format!("broken at byte {at}: a chunk header runs past its end")
+                })?;
+                let rstart = rec_len_at + 8;
+                let rend = usize::try_from(rlen)
+                    .ok()
+                    .and_then(|l| rstart.checked_add(l))
+                    .filter(|e| *e <= end)
+                    .ok_or_else(|| {
+                        format!("broken at byte {at}: a chunk's records run past the chunk")
+                    })?;
+                if !compressed {
+                    walk(bytes, rstart, rend, u64_at)?;
+                }
+            }
+            at = end;
+        }
+        Ok(())
+    }
+    walk(bytes, MAGIC.len(), to, &u64_at)?;
+    if !finished {
+        return Err(format!(
+            "truncated after byte {}: its records are whole but its end (footer and magic) is missing, the recording was not finished",
+            bytes.len()
+        ));
+    }
+    Ok(())
+}
+
+/// Every message of an MCAP file, in file order. A file that is truncated or corrupted is an
+/// error saying where it broke: the byte offset of a record that does not fit, or after how
+/// many messages (and which log time) the reader stopped.
+pub fn read_mcap(bytes: &[u8]) -> Result<Vec<RecordedMessage>, RecordingError> {
+    check_layout(bytes).map_err(RecordingError::Mcap)?;
+    let stream = mcap::MessageStream::new(bytes).map_err(|e| {
+        RecordingError::Mcap(format!("not an MCAP file, or its start is damaged: {e}"))
+    })?;
+    let mut out: Vec<RecordedMessage> = Vec::new();
+    for m in stream {
+        let m = m.map_err(|e| {
+            RecordingError::Mcap(format!(
+                "broken after {} messages{}: {e}",
+                out.len(),
+                out.last()
+                    .map(|l| format!(" (the last at log time {} ns)", l.log_time))
+                    .unwrap_or_default()
+            ))
+        })?;
+        out.push(RecordedMessage {
+            topic: m.channel.topic.clone(),
+            log_time: m.log_time,
+            publish_time: m.publish_time,
+            data: m.data.into_owned(),
+        });
+    }
+    Ok(out)
+}
