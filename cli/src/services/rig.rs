@@ -2,9 +2,9 @@
 //!
 //! It subscribes to `cmd/tendon`, holds the last accepted command on its actuators and runs the
 //! prototype model (with friction, tracker noise and, optionally, layout errors) in a fixed-step
-//! loop paced by the wall clock. It publishes `measured/tendon` (the h it holds from that t on)
-//! and `measured/joint` (the tracker's q and theta of the simulated joint at t) at `--rate`,
-//! before each step, and faults on
+//! loop paced by the wall clock. It publishes `measured/tendon` (the h it held over the step that
+//! ended at t) and `measured/joint` (the tracker's q and theta of the simulated joint at t) at
+//! `--rate`, after each step, and faults on
 //! `fault`: watchdog, position and rate limits, malformed payloads, lost commands.
 //!
 //! With `--lockstep` the model is not paced by the wall clock: each command advances it to the
@@ -679,16 +679,6 @@ pub fn run(
                 let now = rig.rig_time();
                 let mut steps = 0;
                 while rig.state.time + args.step <= now + 1e-12 {
-                    // published before the step: the pose at t and the positions held from t on,
-                    // as in lockstep (what `calibrate` reads a recording as)
-                    if rig.state.time >= next_pub - 1e-9 {
-                        let t = rig.state.time;
-                        rig.publish(t);
-                        next_pub += period;
-                        if next_pub < t {
-                            next_pub = t + period;
-                        }
-                    }
                     if steps >= MAX_CATCH_UP_STEPS {
                         let behind = now - rig.state.time;
                         rig.advance(behind);
@@ -696,6 +686,16 @@ pub fn run(
                     }
                     rig.advance(args.step);
                     steps += 1;
+                    // published after the step: the pose at t and the positions held over the
+                    // step that ended at t (lockstep publishes the positions held from t on)
+                    if rig.state.time >= next_pub - 1e-9 {
+                        let t = rig.state.time;
+                        rig.publish(t);
+                        next_pub += period;
+                        if next_pub < rig.state.time {
+                            next_pub = rig.state.time + period;
+                        }
+                    }
                 }
                 // wait for the next step (a command wakes the loop early)
                 let due = rig.started + Duration::from_secs_f64(rig.state.time + args.step);
