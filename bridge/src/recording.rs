@@ -236,70 +236,66 @@ fn check_layout(bytes: &[u8]) -> Result<(), String> {
     } else {
         bytes.len()
     };
-    let u64_at = |b: &[u8], at: usize| -> Option<u64> {
-        b.get(at..at + 8)
-            .map(|x| u64::from_le_bytes(x.try_into().expect("8 bytes")))
-    };
-    // records in bytes[from..to], their offsets reported from the file's start
-    fn walk(
-        bytes: &[u8],
-        from: usize,
-        to: usize,
-        u64_at: &dyn Fn(&[u8], usize) -> Option<u64>,
-    ) -> Result<(), String> {
-        let mut at = from;
-        while at < to {
-            let opcode = bytes[at];
-            let len = u64_at(&bytes[..to], at + 1)
-                .ok_or_else(|| format!("broken at byte {at}: a record header runs past its end"))?;
-            let body = at + 9;
-            let end = usize::try_from(len)
-                .ok()
-                .and_then(|l| body.checked_add(l))
-                .filter(|e| *e <= to)
-                .ok_or_else(|| {
-                    format!(
-                        "broken at byte {at} of {}: a record (opcode {opcode:#04x}) of {len} bytes runs past the end of its {}",
-                        bytes.len(),
-                        if from == MAGIC.len() { "file" } else { "chunk" }
-                    )
-                })?;
-            if opcode == CHUNK {
-                // start, end, uncompressed size (u64 each), crc (u32), compression (u32 + bytes),
-                // records (u64 + bytes)
-                let clen = bytes
-                    .get(body + 28..body + 32)
-                    .map(|x| u32::from_le_bytes(x.try_into().expect("4 bytes")) as usize)
-                    .ok_or_else(|| {
-                        format!("broken at byte {at}: a chunk header runs past its end")
-                    })?;
-                let rec_len_at = body + 32 + clen;
-                let compressed = clen > 0;
-                let rlen = u64_at(&bytes[..end], rec_len_at).ok_or_else(|| {
-                    format!("broken at byte {at}: a chunk header runs past its end")
-                })?;
-                let rstart = rec_len_at + 8;
-                let rend = usize::try_from(rlen)
-                    .ok()
-                    .and_then(|l| rstart.checked_add(l))
-                    .filter(|e| *e <= end)
-                    .ok_or_else(|| {
-                        format!("broken at byte {at}: a chunk's records run past the chunk")
-                    })?;
-                if !compressed {
-                    walk(bytes, rstart, rend, u64_at)?;
-                }
-            }
-            at = end;
-        }
-        Ok(())
-    }
-    walk(bytes, MAGIC.len(), to, &u64_at)?;
+    walk_records(bytes, MAGIC.len(), to)?;
     if !finished {
         return Err(format!(
             "truncated after byte {}: its records are whole but its end (footer and magic) is missing, the recording was not finished",
             bytes.len()
         ));
+    }
+    Ok(())
+}
+
+/// The little-endian u64 at `at` in `b`, if it is all there.
+fn u64_at(b: &[u8], at: usize) -> Option<u64> {
+    b.get(at..at.checked_add(8)?)
+        .map(|x| u64::from_le_bytes(x.try_into().expect("8 bytes")))
+}
+
+/// The end of `len` bytes from `start`, when it is within `limit`.
+fn span_end(start: usize, len: u64, limit: usize) -> Option<usize> {
+    usize::try_from(len)
+        .ok()
+        .and_then(|l| start.checked_add(l))
+        .filter(|e| *e <= limit)
+}
+
+/// Checks the records in `bytes[from..to]` (and those nested in uncompressed chunks); offsets
+/// are reported from the file's start.
+fn walk_records(bytes: &[u8], from: usize, to: usize) -> Result<(), String> {
+    let mut at = from;
+    while at < to {
+        let opcode = bytes[at];
+        let len = u64_at(&bytes[..to], at + 1)
+            .ok_or_else(|| format!("broken at byte {at}: a record header runs past its end"))?;
+        let body = at + 9;
+        let end = span_end(body, len, to).ok_or_else(|| {
+            format!(
+                "broken at byte {at} of {}: a record (opcode {opcode:#04x}) of {len} bytes runs past the end of its {}",
+                bytes.len(),
+                if from == MAGIC.len() { "file" } else { "chunk" }
+            )
+        })?;
+        if opcode == CHUNK {
+            // start, end, uncompressed size (u64 each), crc (u32), compression (u32 + bytes),
+            // records (u64 + bytes)
+            let chunk = &bytes[..end];
+            let header = || format!("broken at byte {at}: a chunk header runs past its end");
+            let clen = chunk
+                .get(body + 28..body + 32)
+                .map(|x| u32::from_le_bytes(x.try_into().expect("4 bytes")) as usize)
+                .ok_or_else(header)?;
+            let rec_len_at = body + 32 + clen;
+            let rlen = u64_at(chunk, rec_len_at).ok_or_else(header)?;
+            let rend = span_end(rec_len_at + 8, rlen, end).ok_or_else(|| {
+                format!("broken at byte {at}: a chunk's records run past the chunk")
+            })?;
+            if clen == 0 {
+                // uncompressed: its records are checked like the file's
+                walk_records(bytes, rec_len_at + 8, rend)?;
+            }
+        }
+        at = end;
     }
     Ok(())
 }
