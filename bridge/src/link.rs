@@ -21,10 +21,17 @@ use zenoh::{Session, Wait};
 /// - Commands: `Block` (a command is never dropped by zenoh; a gap in `seq` is then a real
 ///   loss the rig reports), priority `RealTime`, express (sent at once, not batched).
 /// - Measurements: `Drop` (a late measurement is worth less than a fresh one; the publisher
-///   must never stall the rig's loop), `DataHigh`, express.
-/// - Twin outputs: `Block`, `Data`, express: the predictions are the twin's product; a shadow
-///   run that replays a recorded stream publishes them in bursts, and `Drop` lost a tenth of
-///   them (measured). A twin the network cannot keep up with falls behind instead.
+///   must never stall the rig's loop), `DataHigh`, not express.
+/// - Twin outputs: `Block`, `Data`, not express: the predictions are the twin's product; a
+///   shadow run that replays a recorded stream publishes them in bursts, and `Drop` lost a tenth
+///   of them (measured). A twin the network cannot keep up with falls behind instead.
+///
+/// Why measurements and twin outputs are not express: zenoh batches a non-express message only
+/// under back-pressure (an idle link sends it at once), but an express one takes a batch of its
+/// own, and a link's queue holds two batches per priority. A rig that catches up after being
+/// descheduled publishes a burst; as express, every sample past the second waited for a free batch
+/// and `Drop` discarded it after 1 ms. The 60 s soak (`scripts/soak.sh --seconds 60 --rig-period
+/// 15`) dropped 15 % of measured/* that way, and none as not express, in one sitting.
 /// - Faults: `Block`, `InteractiveHigh`: rare, and each one matters.
 ///
 /// Reliability is the link's: TCP and TLS links are reliable.
@@ -32,9 +39,9 @@ pub fn qos(topic: Topic) -> (CongestionControl, Priority, bool) {
     match topic {
         Topic::CmdTendon => (CongestionControl::Block, Priority::RealTime, true),
         Topic::MeasuredTendon | Topic::MeasuredJoint | Topic::TruthJoint => {
-            (CongestionControl::Drop, Priority::DataHigh, true)
+            (CongestionControl::Drop, Priority::DataHigh, false)
         }
-        Topic::TwinState | Topic::TwinResidual => (CongestionControl::Block, Priority::Data, true),
+        Topic::TwinState | Topic::TwinResidual => (CongestionControl::Block, Priority::Data, false),
         Topic::Fault => (CongestionControl::Block, Priority::InteractiveHigh, false),
     }
 }

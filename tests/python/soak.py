@@ -66,11 +66,14 @@ THREAD_BOUND = 2
 #: the twin's recovery bound) lost under load counts as congestion; runs of 76 were seen when a
 #: restarting rig and the others compete for this machine's 2 cores
 CONGESTION_RUN = 200
-#: and at most this fraction of a key's samples. The same 60 s soak on an idle machine dropped
-#: 0.9 %, 1.9 %, 2.5 % and 5.5 % of measured/* on 2026-12-19 (7 % with builds beside it), where the
-#: 10-min soak of 2026-12-16 dropped 0.25 %: the machine's speed moves it (the rise is unexplained;
-#: see the closing note of session 7). A stalled subscriber or a lost back-pressure loses more.
-CONGESTION_FRACTION = 0.10
+#: and at most this fraction of a key's samples. With measured/* express, the 60 s soak dropped
+#: 0.9-5.5 % of them on an idle machine on 2026-12-19, and 15-29 % on 2026-12-20 with half the
+#: CPU stolen by the host (top's `st`): each express sample takes a batch of its own, and the
+#: catch-up bursts of a descheduled rig overflowed the two-batch queue (docs/protocol.md, QoS).
+#: Not express, two runs dropped none, in the same sitting. A stalled subscriber loses more.
+CONGESTION_FRACTION = 0.02
+#: how long the monitor waits, after the publishers have stopped, for their last samples (s)
+DELIVERY_WAIT = 5.0
 #: stderr lines that mean a crash even when the exit status looks fine
 CRASH_MARKERS = ("panicked", "Traceback", "Segmentation fault", "SIGSEGV", "core dumped", "fatal runtime error")
 
@@ -536,7 +539,7 @@ class Soak:
             for p in self.procs:
                 if p.name == name:
                     p.stop("term")
-        time.sleep(0.3)
+        self.delivery_wait = self.await_delivery(DELIVERY_WAIT)
         self.injector.close()
         self.monitor.close()
         for p in self.procs:
@@ -625,6 +628,23 @@ class Soak:
             elif p.name == "driver":
                 pub[K["cmd"]].append(j.get("steps"))
         return pub
+
+    def await_delivery(self, timeout: float) -> float:
+        """After the publishers have stopped: wait until the monitor holds the last sample each of
+        them says it sent, or `timeout` s. Under load the router's queue to the monitor holds
+        samples for a while; closing the monitor at once would count them as lost. Returns the wait."""
+        started = now()
+        while now() - started < timeout:
+            published = self.published()
+            with self.monitor.lock:
+                pending = [key for key, pubs in published.items()
+                           if pubs and pubs[-1] is not None and not (
+                               (incs := self.monitor.streams[key].incarnations)
+                               and len(incs) >= len(pubs) and incs[-1].last_seq >= pubs[-1] - 1)]
+            if not pending:
+                break
+            time.sleep(0.05)
+        return now() - started
 
     def recoveries(self) -> list[dict]:
         """Per fault: from the moment the rig / router / twin is back (for a burst: its end) to the
@@ -745,6 +765,7 @@ class Soak:
             "rig_summaries": rigs,
             "twin_summaries": twins,
             "driver_summary": driver,
+            "delivery_wait_s": round(getattr(self, "delivery_wait", 0.0), 3),
             "logs": str(self.out),
         }
 
