@@ -7,6 +7,7 @@ use crate::geometry::kinematics::rest_lengths;
 use crate::geometry::{Layout, LayoutError};
 use crate::statics::require_closure_at_home;
 use crate::{Mat3, Vec3};
+use nalgebra::Rotation3;
 use serde::{Deserialize, Serialize};
 
 /// The integration method ([`Tolerance::method`]); [`crate::integrate`] documents each.
@@ -104,6 +105,12 @@ pub struct Params {
     /// parameters = off), which keeps the contract's frictionless model.
     #[serde(default)]
     pub friction: Friction,
+    /// Actuator zero offsets `h0_n` (m), one per tendon, or none (= all 0, the default; absent in
+    /// serialised parameters = none): the actuator reads `h_n` where the model's eq. 2 sees
+    /// `h_n + h0_n`, because an encoder's zero is never exactly where the tendon's rest length is.
+    /// The model folds them into its rest lengths ([`Model::rest_lengths`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub actuator_offsets: Vec<f64>,
 }
 
 /// Coulomb dry friction with stiction between ball and socket (the `tau_f` of contract section 3,
@@ -193,7 +200,13 @@ impl Params {
             gyroscopic: true,
             tolerance: Tolerance::default(),
             friction: Friction::OFF,
+            actuator_offsets: Vec::new(),
         }
+    }
+
+    /// The actuator offset `h0_n` of tendon `n` (m): 0 when none are given.
+    pub fn actuator_offset(&self, n: usize) -> f64 {
+        self.actuator_offsets.get(n).copied().unwrap_or(0.0)
     }
 }
 
@@ -287,6 +300,25 @@ impl Model {
         for (n, g) in ["g_x", "g_y", "g_z"].iter().zip(p.gravity.iter()) {
             check(n, *g, true, "must be finite")?;
         }
+        let n_tendons = p.layout.len();
+        if !(p.actuator_offsets.is_empty() || p.actuator_offsets.len() == n_tendons) {
+            return Err(ModelError::bad(
+                "h0_1",
+                p.actuator_offsets.len() as f64,
+                &format!(
+                    "actuator offsets: give one per tendon ({n_tendons}) or none, not {}",
+                    p.actuator_offsets.len()
+                ),
+            ));
+        }
+        for (n, h0) in p.actuator_offsets.iter().enumerate() {
+            check(
+                &format!("h0_{}", n + 1),
+                *h0,
+                true,
+                "actuator offset must be finite (m)",
+            )?;
+        }
         let f = p.friction;
         check(
             "mu_k",
@@ -359,7 +391,11 @@ impl Model {
         }
         let inertia_inv = chol.inverse();
         Ok(Model {
-            rest_lengths: rest_lengths(&p.layout),
+            rest_lengths: rest_lengths(&p.layout)
+                .iter()
+                .enumerate()
+                .map(|(n, l0)| l0 - p.actuator_offset(n))
+                .collect(),
             weight: p.gravity * p.link_mass,
             inertia_inv,
             params,
@@ -383,8 +419,21 @@ impl Model {
     pub fn n_tendons(&self) -> usize {
         self.params.layout.len()
     }
-    /// Rest lengths `L0_n` (m), eq. 2.
+    /// Rest lengths as the actuators see them (m): `L0_n - h0_n`, eq. 2's `L0_n` less the
+    /// actuator offset ([`Params::actuator_offsets`]), so that the stretch `h_n - (L0_n - h0_n -
+    /// L_n)` is eq. 2's with the actuator at `h_n + h0_n`.
     pub fn rest_lengths(&self) -> &[f64] {
         &self.rest_lengths
+    }
+
+    /// Inverse kinematics of inextensible tendons for this model's actuators (m): `h_n = L0_n -
+    /// h0_n - L_n(R)`, eq. 2 with the actuator offsets ([`crate::geometry::kinematics::actuator_positions`] is the
+    /// layout's, without them).
+    pub fn actuator_positions(&self, rot: &Rotation3<f64>) -> Vec<f64> {
+        crate::geometry::kinematics::arc_lengths(self.layout(), rot)
+            .iter()
+            .zip(&self.rest_lengths)
+            .map(|(l, l0)| l0 - l)
+            .collect()
     }
 }

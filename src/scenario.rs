@@ -2,7 +2,6 @@
 //! communication step with the inputs held between samples (as an FMU importer does).
 
 use crate::dynamics::InputSignal;
-use crate::geometry::kinematics::{actuator_positions, rest_lengths};
 use crate::geometry::rotation::{quaternion_wxyz, rotation_from_angles};
 use crate::mechanics::stretch_for_tension;
 use crate::statics::{min_pretension, StaticsError};
@@ -128,8 +127,9 @@ fn step_count(duration: f64, dt: f64) -> Result<usize, ScenarioError> {
 }
 
 /// The open-loop command for reference angles `theta` (rad): `h = h_kin(theta) + h_t` with
-/// `h_kin = L0 - L(R)` (eqs. 1-2) and, when `t_min > 0`, the stretch `h_t = K^-1 t` (eq. 10) of the
-/// minimum-pretension tensions `t` (eq. 9) with the model's length-dependent stiffness.
+/// `h_kin = L0 - h0 - L(R)` (eqs. 1-2, with the model's actuator offsets h0) and, when `t_min > 0`,
+/// the stretch `h_t = K^-1 t` (eq. 10) of the minimum-pretension tensions `t` (eq. 9) with the
+/// model's length-dependent stiffness.
 pub fn open_loop_command(
     model: &Model,
     theta: [f64; 3],
@@ -137,10 +137,10 @@ pub fn open_loop_command(
 ) -> Result<Vec<f64>, StaticsError> {
     let rot = rotation_from_angles(theta);
     let layout = model.layout();
-    let mut h = actuator_positions(layout, &rot);
+    let mut h = model.actuator_positions(&rot);
     if t_min > 0.0 {
         let t = min_pretension(layout, &rot, t_min, &Vec3::zeros())?;
-        let l0 = rest_lengths(layout);
+        let l0 = model.rest_lengths();
         let p = model.params();
         for n in 0..h.len() {
             h[n] += stretch_for_tension(t[n], p.ea, p.l_route, l0[n], h[n]);

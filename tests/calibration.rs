@@ -19,7 +19,7 @@ fn short(duration: f64) -> ExciteOptions {
 fn whitened_rms(rec: &Recording, rig: &RigParams, sigma: [f64; 3]) -> [f64; 3] {
     let frames = rec.usable_frames();
     let times: Vec<f64> = frames.iter().map(|f| f.t).collect();
-    let q = predict(&rig.model().unwrap(), &rig.offsets, &rec.commands, &times).unwrap();
+    let q = predict(&rig.model().unwrap(), &rec.commands, &times).unwrap();
     let mut s = [0.0; 3];
     for (f, q) in frames.iter().zip(&q) {
         let th = angles_from_quaternion(q);
@@ -99,13 +99,13 @@ fn params_files_round_trip_and_name_the_file() {
         assert_eq!(RigParams::load(&p).unwrap(), truth, "{name}");
     }
     let bad = dir.join("bad.toml");
-    std::fs::write(&bad, "offsets = [0, 0, 0, 0]\n[params]\nea = -1\n").unwrap();
+    std::fs::write(&bad, "ea = -1\n").unwrap();
     let e = RigParams::load(&bad).unwrap_err().to_string();
     assert!(e.contains("bad.toml"), "{e}");
     let mut short_offsets = truth.clone();
-    short_offsets.offsets.pop();
+    short_offsets.params.actuator_offsets.pop();
     let e = short_offsets.model().unwrap_err().to_string();
-    assert!(e.contains("offsets"), "{e}");
+    assert!(e.contains("h0_1") && e.contains("one per tendon"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -3,6 +3,7 @@
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
+use tendon_joint::calibration::RigParams;
 use tendon_joint::scenario::Reference;
 use tendon_joint::{Layout, Model, Params, Vec3};
 
@@ -38,6 +39,11 @@ pub struct Cli {
     /// Layout file (.toml or .json: radius, origins, insertions in m). Default: the built-in prototype.
     #[arg(long, global = true, value_name = "FILE")]
     pub layout: Option<PathBuf>,
+    /// Params file (.toml, or .json by extension: the layout, EA, inertia, damping, gravity,
+    /// friction and actuator offsets, as `calibrate` writes it): the model every command uses.
+    /// Default: the prototype's parameters on --layout.
+    #[arg(long, global = true, value_name = "FILE", conflicts_with = "layout")]
+    pub params: Option<PathBuf>,
     /// Print JSON instead of text.
     #[arg(long, global = true)]
     pub json: bool,
@@ -372,18 +378,25 @@ pub struct SimArgs {
     pub plot: Option<PathBuf>,
 }
 
-pub fn load_layout(path: &Option<PathBuf>) -> Result<Layout, String> {
-    match path {
-        Some(p) => Layout::load(p).map_err(|e| e.to_string()),
-        None => Ok(Layout::prototype()),
+/// The parameters of `--params FILE`, else the prototype's on `--layout FILE` (else on its own
+/// layout); a params file is checked whole (it must make a valid model).
+pub fn load_params(layout: &Option<PathBuf>, params: &Option<PathBuf>) -> Result<Params, String> {
+    if let Some(p) = params {
+        return RigParams::load(p)
+            .map(|r| r.params)
+            .map_err(|e| format!("--params: {e}"));
     }
-}
-
-pub fn model_for(layout: Layout) -> Result<Model, String> {
-    let params = Params {
+    let layout = match layout {
+        Some(p) => Layout::load(p).map_err(|e| e.to_string())?,
+        None => Layout::prototype(),
+    };
+    Ok(Params {
         layout,
         ..Params::prototype()
-    };
+    })
+}
+
+pub fn model_for(params: Params) -> Result<Model, String> {
     Model::new(params).map_err(|e| e.to_string())
 }
 
@@ -419,9 +432,6 @@ pub struct ExciteArgs {
     /// The commands' CSV (t,h1..hN).
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
-    /// The rig's params file (default: the prototype on --layout).
-    #[arg(long, value_name = "FILE")]
-    pub params: Option<PathBuf>,
     /// Length (s).
     #[arg(long, default_value_t = 60.0, value_name = "S")]
     pub duration: f64,
@@ -463,9 +473,14 @@ pub struct CalibrateArgs {
     /// The calibrated params file (.toml, or .json by extension).
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
-    /// The nominal params file the fit starts from (default: the prototype on --layout).
+    /// Also write the params as the TendonJoint FMU's start values: a JSON object {name: value}
+    /// for fmpy's `simulate_fmu(..., start_values=...)`.
     #[arg(long, value_name = "FILE")]
-    pub params: Option<PathBuf>,
+    pub start_values: Option<PathBuf>,
+    /// Also write them as an SSP parameter set (.ssv, SSP 1.0), for OMSimulator, libcosim and
+    /// other SSP tools.
+    #[arg(long, value_name = "FILE")]
+    pub ssv: Option<PathBuf>,
     /// Keep these at their nominal values: points, offsets, EA, B, friction, mc, or one name
     /// (O1.e2, h0_3, mc_x, ...); repeatable.
     #[arg(long, value_name = "WHAT")]
@@ -486,9 +501,14 @@ pub struct TruthArgs {
     /// The params file to write (.toml, or .json by extension).
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
-    /// The nominal params file (default: the prototype on --layout).
+    /// Also write the params as the TendonJoint FMU's start values: a JSON object {name: value}
+    /// for fmpy's `simulate_fmu(..., start_values=...)`.
     #[arg(long, value_name = "FILE")]
-    pub params: Option<PathBuf>,
+    pub start_values: Option<PathBuf>,
+    /// Also write them as an SSP parameter set (.ssv, SSP 1.0), for OMSimulator, libcosim and
+    /// other SSP tools.
+    #[arg(long, value_name = "FILE")]
+    pub ssv: Option<PathBuf>,
     /// Seed of the departures.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,

@@ -20,6 +20,7 @@
 use crate::kind::{ModelKind, N_STATES, N_TENDONS};
 use crate::table::{Role as RoleTrait, Roles, Row, Rows};
 use crate::units::ty;
+use crate::variable::Variable;
 use std::sync::OnceLock;
 
 /// A Cartesian axis, 0 = x, 1 = y, 2 = z.
@@ -64,6 +65,8 @@ pub enum Role {
     Ea,
     /// Parameter `L_route`.
     LRoute,
+    /// Parameter `h0_n`: the actuator zero offset of tendon n.
+    ActuatorOffset(Tendon),
     /// Parameter: entry (i, j) of J_M (i <= j; the matrix is symmetric).
     Inertia(usize, usize),
     /// Parameter `B` component.
@@ -162,6 +165,7 @@ pub mod vr {
     pub const MU_S: u32 = 162;
     pub const MU_K: u32 = 163;
     pub const MAX_STEPS: u32 = 164;
+    pub const H0: u32 = 165; // h0_1..h0_4 = 165..168
     pub const MEAS_THETA: u32 = 50; // 50..52
     pub const MEAS_H: u32 = 53; // 53..56
     pub const MEAS_AGE: u32 = 57;
@@ -427,6 +431,24 @@ fn parameters(rows: &mut Rows<Role>, p: &tendon_joint::Params) {
             .min(0.0)
             .doc("Route length of a tendon from its actuator to its origin O_n"),
     );
+    for k in 0..N_TENDONS {
+        rows.push(
+            Row::parameter(
+                format!("h0_{}", k + 1),
+                vr::H0 + n(k),
+                Role::ActuatorOffset(k),
+                p.actuator_offset(k),
+            )
+            .ty(ty::LENGTH)
+            .doc(format!(
+                "Actuator zero offset h0_{} of tendon {}: the model sees the actuator at h_{} + h0_{} (eq. 2), because an encoder's zero is never exactly at the tendon's rest length; tendon-joint calibrate estimates it",
+                k + 1,
+                k + 1,
+                k + 1,
+                k + 1
+            )),
+        );
+    }
     for (e, (i, j, s)) in J_ENTRIES.into_iter().enumerate() {
         rows.push(
             Row::parameter(format!("J_{s}"), vr::J + n(e), Role::Inertia(i, j), p.inertia[(i, j)])
@@ -541,6 +563,33 @@ fn parameters(rows: &mut Rows<Role>, p: &tendon_joint::Params) {
     );
 }
 
+/// The plant's physical parameters with `p`'s values as their start values, in table order: the
+/// geometry, `EA`, `L_route`, the actuator offsets, `J_M`, `B`, the gravity load, `gyroscopic` and
+/// friction; not the integrator's tolerances and budget, the initial state or the bridge's
+/// settings, which are the experiment's, not the rig's. What a params file sets in the FMU (the
+/// start-values JSON and the SSP parameter set `tendon-joint calibrate` writes). Refused when the
+/// layout does not have the plant's 4 tendons.
+pub fn physical_parameters(p: &tendon_joint::Params) -> Result<Vec<Variable>, String> {
+    if p.layout.len() != N_TENDONS {
+        return Err(format!(
+            "the TendonJoint FMU has {N_TENDONS} tendons; these parameters have {}",
+            p.layout.len()
+        ));
+    }
+    let mut rows = Rows::default();
+    parameters(&mut rows, p);
+    Ok(rows
+        .iter()
+        .filter(|(_, r)| {
+            !matches!(
+                r,
+                Role::Rtol | Role::Atol | Role::MaxSteps | Role::Theta0(_) | Role::Omega0(_)
+            )
+        })
+        .map(|(v, _)| v.clone())
+        .collect())
+}
+
 /// The Zenoh rig bridge's parameters and outputs (contracts.md section 5).
 fn rig_bridge(rows: &mut Rows<Role>) {
     let strings = [
@@ -623,6 +672,7 @@ fn dependencies_in(rows: &Rows<Role>) -> impl Fn(Role) -> (Option<Vec<u32>>, Opt
                 | Role::Insertion(..)
                 | Role::Ea
                 | Role::LRoute
+                | Role::ActuatorOffset(_)
                 | Role::Inertia(..)
                 | Role::Damping(_)
                 | Role::LinkMass
@@ -660,7 +710,7 @@ fn dependencies_in(rows: &Rows<Role>) -> impl Fn(Role) -> (Option<Vec<u32>>, Opt
             Role::ArcLength(k) => (cat(&[&xq]), cat(&[&theta0, &geometry[k]])),
             Role::Tension(k) => (
                 cat(&[&xq, &[h[k]]]),
-                cat(&[&theta0, &geometry[k], &ea_lroute, &[h[k]]]),
+                cat(&[&theta0, &geometry[k], &ea_lroute, &[h[k], vr::H0 + n(k)]]),
             ),
             Role::Omega(a) => (Some(vec![omega[a]]), cat(&[&omega0])),
             Role::StateQ(_) => (None, cat(&[&theta0])),

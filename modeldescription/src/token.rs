@@ -127,8 +127,8 @@ mod tests {
     #[test]
     fn the_tokens_are_those_of_the_released_fmus() {
         let released = [
-            // the plant's changed with its parameter max_steps (vr 164)
-            (ModelKind::Plant, "{7e914cc2-8fa7-49ff-12d3-c4f85dc20e62}"),
+            // the plant's changed with its actuator offsets h0_1..h0_4 (vr 165..168)
+            (ModelKind::Plant, "{6194de71-735a-2713-605b-34ff418f7d5e}"),
             (
                 ModelKind::Controller,
                 "{c296ec92-e8c7-bdd3-b06c-068b5574d1e6}",

@@ -13,6 +13,67 @@ pub use crate::kind::MODEL_DESCRIPTION;
 pub const GENERATION_TOOL: &str =
     concat!("tendon-joint modeldescription ", env!("CARGO_PKG_VERSION"));
 
+/// The SSP namespace of parameter values (`.ssv` files, SSP 1.0).
+pub const SSV_NAMESPACE: &str = "http://ssp-standard.org/SSP1/SystemStructureParameterValues";
+/// The SSP namespace of common elements (units).
+pub const SSC_NAMESPACE: &str = "http://ssp-standard.org/SSP1/SystemStructureCommon";
+
+/// An SSP parameter set (`.ssv`, SSP 1.0, the file OMSimulator, libcosim and fmpy's SSP reader
+/// take) named `name`, holding `vars` with their start values: Reals with their units (defined in
+/// the file's `Units`), Booleans and Strings as such; a variable without a start value is left out.
+pub fn ssv(name: &str, vars: &[Variable]) -> String {
+    let mut x = Xml::new();
+    x.start(
+        "ssv:ParameterSet",
+        &[
+            ("xmlns:ssv", s(SSV_NAMESPACE)),
+            ("xmlns:ssc", s(SSC_NAMESPACE)),
+            ("version", s("1.0")),
+            ("name", s(name)),
+            ("generationTool", s(GENERATION_TOOL)),
+        ],
+    );
+    x.start("ssv:Parameters", &[]);
+    let mut used: Vec<&str> = Vec::new();
+    for v in vars {
+        let (element, mut attrs) = match &v.start {
+            Some(Start::Real(r)) => ("ssv:Real", vec![("value", fmt_f64(*r))]),
+            Some(Start::Boolean(b)) => ("ssv:Boolean", vec![("value", tf(*b))]),
+            Some(Start::String(t)) => ("ssv:String", vec![("value", s(t))]),
+            None => continue,
+        };
+        if let (Some(Start::Real(_)), Some(ft)) = (&v.start, &v.declared_type) {
+            attrs.push(("unit", s(ft.unit)));
+            if !used.contains(&ft.unit) {
+                used.push(ft.unit);
+            }
+        }
+        x.start(
+            "ssv:Parameter",
+            &[
+                ("name", v.name.clone()),
+                ("description", v.description.clone()),
+            ],
+        );
+        x.empty(element, &attrs);
+        x.end("ssv:Parameter");
+    }
+    x.end("ssv:Parameters");
+    let units: Vec<_> = UNITS.iter().filter(|u| used.contains(&u.name)).collect();
+    if !units.is_empty() {
+        x.start("ssv:Units", &[]);
+        for u in units {
+            x.start("ssc:Unit", &[("name", s(u.name))]);
+            let base: Vec<(&str, String)> = u.base.iter().map(|(k, e)| (*k, s(e))).collect();
+            x.empty("ssc:BaseUnit", &base);
+            x.end("ssc:Unit");
+        }
+        x.end("ssv:Units");
+    }
+    x.end("ssv:ParameterSet");
+    x.finish()
+}
+
 /// Format an f64 as xs:double: the shortest representation that reads back to the same value.
 pub fn fmt_f64(x: f64) -> String {
     format!("{x:?}")

@@ -167,7 +167,7 @@ impl Problem<'_> {
         let mut rig = apply(self.nominal, self.unknowns, z)?;
         rig.params.tolerance.rtol = self.rtol;
         let model = rig.model()?;
-        let poses = predict(&model, &rig.offsets, &self.rec.commands, &self.times)?;
+        let poses = predict(&model, &self.rec.commands, &self.times)?;
         Ok(self
             .rec
             .usable_frames()

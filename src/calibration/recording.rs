@@ -266,12 +266,11 @@ impl Recording {
 }
 
 /// The joint's orientation at each of `frame_times` (s, non-decreasing, within the commands'
-/// span) when the rig holds each of `commands` until the next, its actuators displaced by
-/// `offsets` (m): eq. 7 through [`Model::step`], from rest at the static equilibrium of the first
-/// command (the rig at rest when the recording starts).
+/// span) when the rig holds each of `commands` until the next (the model's actuator offsets
+/// apply): eq. 7 through [`Model::step`], from rest at the static equilibrium of the first command
+/// (the rig at rest when the recording starts).
 pub fn predict(
     model: &Model,
-    offsets: &[f64],
     commands: &[CommandSample],
     frame_times: &[f64],
 ) -> Result<Vec<UnitQuaternion<f64>>, CalibrationError> {
@@ -279,12 +278,6 @@ pub fn predict(
     let first = commands
         .first()
         .ok_or_else(|| CalibrationError::option("commands", "the recording has no command"))?;
-    if offsets.len() != n {
-        return Err(CalibrationError::option(
-            "offsets",
-            format!("{} values for {n} tendons", offsets.len()),
-        ));
-    }
     let mut inputs = Inputs::zeros(n);
     let set = |inputs: &mut Inputs, c: &CommandSample| -> Result<(), CalibrationError> {
         if c.h.len() != n {
@@ -293,9 +286,7 @@ pub fn predict(
                 format!("{} positions at t = {} s for {n} tendons", c.h.len(), c.t),
             ));
         }
-        for ((x, h), o) in inputs.h.iter_mut().zip(&c.h).zip(offsets) {
-            *x = h + o;
-        }
+        inputs.h.copy_from_slice(&c.h);
         Ok(())
     };
     set(&mut inputs, first)?;
@@ -357,7 +348,7 @@ pub fn record_virtual(
     let k0 = (first.t * spec.rate).ceil() as i64;
     let k1 = (last.t * spec.rate + 1e-9).floor() as i64;
     let times: Vec<f64> = (k0..=k1).map(|k| k as f64 / spec.rate).collect();
-    let poses = predict(&model, &truth.offsets, commands, &times)?;
+    let poses = predict(&model, commands, &times)?;
     let frames = times
         .iter()
         .zip(&poses)

@@ -1,4 +1,4 @@
-//! [`RigParams`]: a rig's model, the [`Params`] of eq. 7 plus the actuator zero offsets, and its
+//! [`RigParams`]: a rig's model, the [`Params`] of eq. 7 with the actuator zero offsets, and its
 //! params file (TOML or JSON, by extension), which `tendon-joint ... --params FILE` loads.
 
 use super::error::CalibrationError;
@@ -6,17 +6,16 @@ use crate::{Model, Params};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-/// A rig's parameters: the joint's [`Params`] and the zero offset of each actuator.
+/// A rig's parameters: the joint's [`Params`], whose file is the params file (the same fields).
 ///
-/// The rig's encoders read `h_cmd`; the tendon is displaced by `h_cmd + offsets[n]` (m, a pull
-/// positive): the paper's "tendon tensions were not initialized in a manner that made them known
-/// to the controller" (section III.A), as a length.
+/// The rig's encoders read `h_cmd`; the tendon is displaced by `h_cmd + h0_n` (m, a pull
+/// positive), with `h0_n` the [`Params::actuator_offsets`]: the paper's "tendon tensions were not
+/// initialized in a manner that made them known to the controller" (section III.A), as a length.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(transparent)]
 pub struct RigParams {
-    /// Actuator zero offsets h0_n (m), one per tendon (absent in a file = all 0).
-    #[serde(default)]
-    pub offsets: Vec<f64>,
-    /// The joint's parameters (layout, EA, inertia, damping, gravity, friction, tolerance).
+    /// The joint's parameters (layout, EA, inertia, damping, gravity, friction, tolerance,
+    /// actuator offsets).
     pub params: Params,
 }
 
@@ -26,34 +25,20 @@ impl RigParams {
         RigParams::nominal(Params::prototype())
     }
 
-    /// `params` with no offsets.
+    /// `params` as they are (their offsets, if any).
     pub fn nominal(params: Params) -> RigParams {
-        RigParams {
-            offsets: vec![0.0; params.layout.len()],
-            params,
-        }
+        RigParams { params }
     }
 
-    /// Checks the offsets (one per tendon, finite) and builds the model (which checks the rest).
+    /// The actuator offsets `h0_n` (m), one per tendon (zeros when the params give none).
+    pub fn offsets(&self) -> Vec<f64> {
+        (0..self.params.layout.len())
+            .map(|n| self.params.actuator_offset(n))
+            .collect()
+    }
+
+    /// Builds the model, which checks every parameter (the offsets: one per tendon or none, finite).
     pub fn model(&self) -> Result<Model, CalibrationError> {
-        let n = self.params.layout.len();
-        if self.offsets.len() != n {
-            return Err(CalibrationError::option(
-                "offsets",
-                format!("{} values for {n} tendons", self.offsets.len()),
-            ));
-        }
-        if let Some((i, v)) = self
-            .offsets
-            .iter()
-            .enumerate()
-            .find(|(_, v)| !v.is_finite())
-        {
-            return Err(CalibrationError::option(
-                &format!("offsets[{}]", i + 1),
-                format!("{v}: must be finite (m)"),
-            ));
-        }
         Ok(Model::new(self.params.clone())?)
     }
 
@@ -171,10 +156,12 @@ impl RigParams {
         let origins = moved(p.layout.origins());
         let insertions = moved(p.layout.insertions());
         p.layout = crate::Layout::new(r, origins, insertions).map_err(crate::ModelError::from)?;
-        for o in truth.offsets.iter_mut() {
+        let mut offsets = truth.offsets();
+        for o in offsets.iter_mut() {
             *o += departure.offset * (2.0 * rng.uniform() - 1.0);
         }
         let p = &mut truth.params;
+        p.actuator_offsets = offsets;
         p.ea *= departure.ea_factor;
         p.damping *= departure.damping_factor;
         p.friction = departure.friction;

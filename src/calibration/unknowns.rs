@@ -159,7 +159,7 @@ impl Unknown {
                 let (e1, e2) = tangent_basis(&a);
                 (b - a).dot(if axis == 0 { &e1 } else { &e2 })
             }
-            Unknown::Offset { tendon } => rig.offsets[tendon],
+            Unknown::Offset { tendon } => rig.params.actuator_offset(tendon),
             Unknown::Stiffness => p.ea,
             Unknown::Damping => p.damping.x,
             Unknown::StaticFriction => p.friction.mu_static,
@@ -189,18 +189,13 @@ impl Unknown {
             Unknown::StaticFriction => (v - rig.params.friction.mu_kinetic) / FRICTION_SCALE,
             Unknown::KineticFriction => v / FRICTION_SCALE,
             Unknown::Point { .. } => v / POINT_SCALE,
-            Unknown::Offset { .. } => (v - nominal.offsets[offset_index(self)]) / OFFSET_SCALE,
+            Unknown::Offset { tendon } => {
+                (v - nominal.params.actuator_offset(*tendon)) / OFFSET_SCALE
+            }
             Unknown::GravityMoment { axis } => {
                 (v - p.link_mass * p.com[*axis]) / GRAVITY_MOMENT_SCALE
             }
         }
-    }
-}
-
-fn offset_index(u: &Unknown) -> usize {
-    match u {
-        Unknown::Offset { tendon } => *tendon,
-        _ => unreachable!("only offsets have an index"),
     }
 }
 
@@ -241,7 +236,11 @@ pub fn apply(
                 moved = true;
             }
             Unknown::Offset { tendon } => {
-                rig.offsets[tendon] = nominal.offsets[tendon] + z * OFFSET_SCALE
+                if p.actuator_offsets.is_empty() {
+                    p.actuator_offsets = vec![0.0; p.layout.len()];
+                }
+                p.actuator_offsets[tendon] =
+                    nominal.params.actuator_offset(tendon) + z * OFFSET_SCALE
             }
             Unknown::Stiffness => p.ea = nominal.params.ea * (z * LOG_SCALE).exp(),
             Unknown::Damping => p.damping = nominal.params.damping * (z * LOG_SCALE).exp(),

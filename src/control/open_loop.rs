@@ -25,7 +25,7 @@
 //! exceeds `t_max` the bounded problem is infeasible and refused ([`ControlError::Infeasible`]).
 
 use super::error::{check_finite, ControlError};
-use crate::geometry::kinematics::{actuator_positions, moment_arms};
+use crate::geometry::kinematics::moment_arms;
 use crate::geometry::rotation::rotation_from_angles;
 use crate::mechanics::stretch_for_tension;
 use crate::statics::min_pretension;
@@ -124,7 +124,8 @@ impl OpenLoop {
     }
 
     /// The command for reference angles `theta_ref = [theta1, theta2, theta3]` (rad) balancing
-    /// `load` (N.m, F) at the reference pose: `h = h_kin + K^-1 t` (eqs. 1-2, 9-10).
+    /// `load` (N.m, F) at the reference pose: `h = h_kin + K^-1 t` (eqs. 1-2, 9-10), `h_kin` with
+    /// the model's actuator offsets ([`Model::actuator_positions`]).
     pub fn command(
         &self,
         model: &Model,
@@ -134,7 +135,7 @@ impl OpenLoop {
         check_finite("theta_ref", &theta_ref)?;
         let rot = rotation_from_angles(theta_ref);
         let layout = model.layout();
-        let h_kin = actuator_positions(layout, &rot);
+        let h_kin = model.actuator_positions(&rot);
         let tensions = self.tensions(layout, &rot, load)?;
         Ok(Command {
             h: apply_stretch(model, &h_kin, &tensions),

@@ -21,7 +21,7 @@ import zenoh
 from fmpy import simulate_fmu
 
 from conftest import OUTPUTS, Plant, fmu_path, read_inputs
-from zenoh_util import ROOT, Alive, Collector, Rig, free_port, keys, put, session, thread_count, thread_ids
+from zenoh_util import RIG_BIN, ROOT, Alive, Collector, Rig, free_port, keys, put, session, thread_count, thread_ids
 
 K = keys()
 DT = 1e-3
@@ -654,17 +654,16 @@ def test_acl_lets_only_the_driver_put_on_cmd_tendon(version, tmp_path):
 # ---------------------------------------------------------------- the twin service
 
 
-def twin_against_rig(rig_args: list[str], seconds: float = 2.0, version: str = "2.0") -> dict:
-    """`tendon-joint twin` (with the FMI `version` FMU) shadows a virtual rig that a Python driver
-    steers with the paper's sine."""
-    from zenoh_util import RIG_BIN
-
+def twin_against_rig(rig_args: list[str], seconds: float = 2.0, version: str = "2.0",
+                     twin_args: tuple[str, ...] = ()) -> dict:
+    """`tendon-joint twin` (with the FMI `version` FMU, and `twin_args`) shadows a virtual rig that
+    a Python driver steers with the paper's sine."""
     port = free_port()
     u = sine(int(seconds * 1000))
     with Rig("--listen", endpoint(port), "--rate", "1000", "--no-tracker-noise", "--mu-s", "0", "--mu-k", "0",
              *rig_args, duration=30):
         twin = subprocess.Popen([str(RIG_BIN), "twin", "--fmu", str(fmu_path(version)), "--connect", endpoint(port),
-                                 "--duration", str(seconds + 1.5), "--json"],
+                                 "--duration", str(seconds + 1.5), "--json", *twin_args],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         s = session(connect=[endpoint(port)])
         try:
@@ -711,3 +710,20 @@ def test_the_twin_service_runs_the_fmi3_fmu_as_well():
         assert summary["rig_not_alive_steps"] == 0, summary
     rms = lambda s: max(a["rms"] for a in s["residual"])  # noqa: E731
     assert rms(fmi3) < math.radians(0.2), fmi3
+
+
+def test_the_twin_with_the_rigs_params_file_predicts_it(tmp_path):
+    # the virtual rig runs a hidden truth (points off by up to 1 mm, offsets up to 0.5 mm, EA -30 %,
+    # B x2; no friction); `twin --params` sets the same params file in the FMU
+    truth = tmp_path / "truth.toml"
+    r = subprocess.run([str(RIG_BIN), "truth", "--seed", "3", "--friction", "0", "0", "--out", str(truth)],
+                       capture_output=True, text=True, timeout=60, check=False)
+    assert r.returncode == 0, r.stderr
+    nominal = twin_against_rig(["--truth", str(truth)])
+    told = twin_against_rig(["--truth", str(truth)], twin_args=("--params", str(truth)))
+    for summary in (nominal, told):
+        assert summary["error"] is None, summary
+        assert summary["fresh_steps"] > 1500, summary
+    rms = lambda s: max(a["rms"] for a in s["residual"])  # noqa: E731
+    assert rms(told) < math.radians(0.2), told
+    assert rms(nominal) > 5 * rms(told), (rms(nominal), rms(told))

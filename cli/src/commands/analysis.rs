@@ -336,10 +336,10 @@ pub fn layout_optimize(start: &Layout, args: &OptimizeArgs, json_out: bool) -> C
 }
 
 /// `sensitivity`: the open-loop trajectory error of displaced origins and insertions.
-pub fn sensitivity(layout: Layout, args: &SensitivityArgs, json_out: bool) -> CliResult {
+pub fn sensitivity(params: Params, args: &SensitivityArgs, json_out: bool) -> CliResult {
     use tendon_joint::analysis::sensitivity::{analyse, SensitivityOptions};
     let reference = args.sine.reference()?;
-    let model = model_for(layout)?;
+    let model = model_for(params)?;
     let opts = SensitivityOptions {
         error: args.error,
         scenario: Scenario {

@@ -3,28 +3,59 @@
 
 use crate::args::{CalibrateArgs, ExciteArgs, TruthArgs};
 use crate::output::{print_value, CliResult};
+use modeldescription::Start;
 use serde_json::json;
+use std::path::PathBuf;
 use std::time::Instant;
 use tendon_joint::calibration::{
     calibrate as fit, excite as make_excitation, Departure, ExciteOptions, FitOptions, Recording,
     RigParams, Unknown,
 };
-use tendon_joint::{Layout, Params};
+use tendon_joint::Params;
 
-/// The nominal rig: `--params FILE`, else the prototype on the layout of `--layout`.
-fn nominal(layout: Layout, params: &Option<std::path::PathBuf>) -> CliResult<RigParams> {
-    Ok(match params {
-        Some(p) => RigParams::load(p)?,
-        None => RigParams::nominal(Params {
-            layout,
-            ..Params::prototype()
-        }),
-    })
+/// Writes `params` as the TendonJoint FMU's start values: `start_values` a JSON object {name:
+/// value} (fmpy's `start_values`), `ssv` an SSP parameter set; both from the FMU's variable table
+/// ([`modeldescription::plant::physical_parameters`]), so that they name what the FMU has.
+/// Returns the files written.
+fn write_fmu_parameters(
+    params: &Params,
+    name: &str,
+    start_values: &Option<PathBuf>,
+    ssv: &Option<PathBuf>,
+) -> CliResult<Vec<String>> {
+    if start_values.is_none() && ssv.is_none() {
+        return Ok(Vec::new());
+    }
+    let vars = modeldescription::plant::physical_parameters(params)
+        .map_err(|e| format!("--start-values / --ssv: {e}"))?;
+    let write = |path: &PathBuf, text: String| -> CliResult<String> {
+        std::fs::write(path, text).map_err(|e| format!("{}: {e}", path.display()))?;
+        Ok(path.display().to_string())
+    };
+    let mut written = Vec::new();
+    if let Some(path) = start_values {
+        let mut map = serde_json::Map::new();
+        for v in &vars {
+            let value = match &v.start {
+                Some(Start::Real(x)) => json!(x),
+                Some(Start::Boolean(b)) => json!(b),
+                Some(Start::String(s)) => json!(s),
+                None => continue,
+            };
+            map.insert(v.name.clone(), value);
+        }
+        let text = serde_json::to_string_pretty(&serde_json::Value::Object(map))? + "\n";
+        written.push(write(path, text)?);
+    }
+    if let Some(path) = ssv {
+        written.push(write(path, modeldescription::xml::ssv(name, &vars))?);
+    }
+    Ok(written)
 }
 
 /// `excite`: the excitation's commands as CSV (t,h1..hN).
-pub fn excite(layout: Layout, args: &ExciteArgs, json: bool) -> CliResult {
-    let rig = nominal(layout, &args.params)?;
+pub fn excite(params: Params, args: &ExciteArgs, json: bool) -> CliResult {
+    let rig = RigParams::nominal(params);
     let model = rig.model()?;
     let opts = ExciteOptions {
         duration: args.duration,
@@ -72,8 +103,8 @@ pub fn excite(layout: Layout, args: &ExciteArgs, json: bool) -> CliResult {
 }
 
 /// `calibrate`: fits the rig's unknowns to a recording, writes the params file and reports.
-pub fn calibrate(layout: Layout, args: &CalibrateArgs, json: bool) -> CliResult {
-    let rig = nominal(layout, &args.params)?;
+pub fn calibrate(params: Params, args: &CalibrateArgs, json: bool) -> CliResult {
+    let rig = RigParams::nominal(params);
     let mut rec = load_recording(&args.recording, &args.rig_id)?;
     let idle = rec.trim_idle_start();
     let mut opts = FitOptions::for_rig(&rig);
@@ -118,6 +149,12 @@ pub fn calibrate(layout: Layout, args: &CalibrateArgs, json: bool) -> CliResult 
         )
     };
     std::fs::write(&args.out, text).map_err(|e| format!("{}: {e}", args.out.display()))?;
+    let also = write_fmu_parameters(
+        &report.rig.params,
+        &format!("calibrated from {}", args.recording.display()),
+        &args.start_values,
+        &args.ssv,
+    )?;
     // (true value, (estimate - truth) / standard error) of each unknown, with --truth
     let against: Vec<Option<(f64, Option<f64>)>> = opts
         .unknowns
@@ -147,6 +184,7 @@ pub fn calibrate(layout: Layout, args: &CalibrateArgs, json: bool) -> CliResult 
         v["wall_s"] = json!(wall);
         v["idle_commands_dropped"] = json!(idle);
         v["out"] = json!(args.out.display().to_string());
+        v["also_written"] = json!(also);
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         println!(
@@ -184,13 +222,16 @@ pub fn calibrate(layout: Layout, args: &CalibrateArgs, json: bool) -> CliResult 
         }
         println!("gauge: {}", report.gauge);
         println!("wrote {}", args.out.display());
+        for f in &also {
+            println!("wrote {f}");
+        }
     }
     Ok(())
 }
 
 /// `truth`: a virtual rig's hidden truth, written as a params file.
-pub fn truth(layout: Layout, args: &TruthArgs, json: bool) -> CliResult {
-    let rig = nominal(layout, &args.params)?;
+pub fn truth(params: Params, args: &TruthArgs, json: bool) -> CliResult {
+    let rig = RigParams::nominal(params);
     for (name, v) in [
         ("--point", args.point),
         ("--offset", args.offset),
@@ -213,11 +254,18 @@ pub fn truth(layout: Layout, args: &TruthArgs, json: bool) -> CliResult {
     };
     let truth = rig.perturbed(&departure, args.seed)?;
     truth.save(&args.out)?;
+    let also = write_fmu_parameters(
+        &truth.params,
+        &format!("hidden truth, seed {}", args.seed),
+        &args.start_values,
+        &args.ssv,
+    )?;
     print_value(
         &json!({
             "out": args.out.display().to_string(),
             "seed": args.seed,
-            "offsets": truth.offsets,
+            "offsets": truth.offsets(),
+            "also_written": also,
             "EA": truth.params.ea,
         }),
         json,

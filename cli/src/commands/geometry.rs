@@ -129,8 +129,13 @@ pub fn closure(
 }
 
 /// `fk`: static forward kinematics of actuator positions.
-pub fn fk(layout: Layout, h: &[f64], torque: &Option<Vec<f64>>, json: bool) -> CliResult {
-    let model = model_for(layout)?;
+pub fn fk(
+    params: tendon_joint::Params,
+    h: &[f64],
+    torque: &Option<Vec<f64>>,
+    json: bool,
+) -> CliResult {
+    let model = model_for(params)?;
     if h.len() != model.n_tendons() {
         return Err(format!(
             "--h: the layout has {} tendons, got {} values",

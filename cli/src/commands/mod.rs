@@ -5,12 +5,13 @@ mod calibration;
 mod geometry;
 mod simulate;
 
-use crate::args::{load_layout, Cli, Command, LayoutAction};
+use crate::args::{load_params, Cli, Command, LayoutAction};
 use crate::output::CliResult;
 
 /// Runs the subcommand of `cli`.
 pub fn run(cli: Cli) -> CliResult {
-    let layout = load_layout(&cli.layout)?;
+    let params = load_params(&cli.layout, &cli.params)?;
+    let layout = params.layout.clone();
     let json = cli.json;
     match cli.command {
         Command::Layout {
@@ -36,8 +37,8 @@ pub fn run(cli: Cli) -> CliResult {
             t_min,
             torque,
         } => geometry::closure(&layout, &pose, t_min, &torque, json),
-        Command::Fk { h, torque } => geometry::fk(layout, &h, &torque, json),
-        Command::Simulate(args) => simulate::simulate(layout, &args, json),
+        Command::Fk { h, torque } => geometry::fk(params, &h, &torque, json),
+        Command::Simulate(args) => simulate::simulate(params, &args, json),
         Command::Bench {
             repeat,
             rtol,
@@ -46,7 +47,7 @@ pub fn run(cli: Cli) -> CliResult {
             only,
             no_reference,
         } => simulate::bench(
-            layout,
+            params,
             simulate::BenchOptions {
                 repeat,
                 rtol,
@@ -58,14 +59,18 @@ pub fn run(cli: Cli) -> CliResult {
             json,
         ),
         Command::Workspace(args) => analysis::workspace(&layout, &args, json),
-        Command::Sensitivity(args) => analysis::sensitivity(layout, &args, json),
-        Command::Excite(args) => calibration::excite(layout, &args, json),
-        Command::Calibrate(args) => calibration::calibrate(layout, &args, json),
-        Command::Truth(args) => calibration::truth(layout, &args, json),
+        Command::Sensitivity(args) => analysis::sensitivity(params, &args, json),
+        Command::Excite(args) => calibration::excite(params, &args, json),
+        Command::Calibrate(args) => calibration::calibrate(params, &args, json),
+        Command::Truth(args) => calibration::truth(params, &args, json),
         #[cfg(feature = "zenoh")]
-        Command::Rig(args) => Ok(crate::services::rig::main(&args, layout)?),
+        Command::Rig(args) => Ok(crate::services::rig::main(&args, params)?),
         #[cfg(feature = "zenoh")]
-        Command::Twin(args) => Ok(crate::services::twin::main(&args, json)?),
+        Command::Twin(args) => Ok(crate::services::twin::main(
+            &args,
+            (cli.params.is_some() || cli.layout.is_some()).then_some(&params),
+            json,
+        )?),
         #[cfg(feature = "zenoh")]
         Command::BenchZenoh(args) => Ok(crate::services::bench::main(&args)?),
         #[cfg(feature = "zenoh")]

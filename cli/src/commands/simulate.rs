@@ -6,12 +6,12 @@ use crate::output::{print_value, CliResult};
 use serde_json::json;
 use std::time::Instant;
 use tendon_joint::scenario::{self, Reference, Scenario};
-use tendon_joint::{Layout, Method, Model};
+use tendon_joint::{Method, Model, Params};
 use tendon_joint_cli::plot;
 
 /// `simulate`: a scenario run from rest, written as CSV (and a plot).
-pub fn simulate(layout: Layout, args: &SimArgs, json: bool) -> CliResult {
-    let model = model_for(layout)?;
+pub fn simulate(params: Params, args: &SimArgs, json: bool) -> CliResult {
+    let model = model_for(params)?;
     let reference = match args.scenario {
         ScenarioKind::Sine => args.sine.reference()?,
         ScenarioKind::Step => {
@@ -87,14 +87,9 @@ pub struct BenchOptions {
 }
 
 /// `bench`: the paper's sine, smooth and held over 1 ms steps, timed and against a tight reference.
-pub fn bench(layout: Layout, o: BenchOptions, json: bool) -> CliResult {
-    let model = Model::new(
-        model_for(layout)?
-            .params()
-            .clone()
-            .with_tolerance(o.method, o.rtol, o.atol),
-    )
-    .map_err(|e| e.to_string())?;
+pub fn bench(params: Params, o: BenchOptions, json: bool) -> CliResult {
+    let model =
+        Model::new(params.with_tolerance(o.method, o.rtol, o.atol)).map_err(|e| e.to_string())?;
     let reference_model = Model::new(model.params().clone().with_tolerance(
         Method::Dopri5,
         1e-12,

@@ -19,7 +19,7 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{mpsc, Arc, Mutex};
 use std::time::{Duration, Instant};
-use tendon_joint::Layout;
+use tendon_joint::Params;
 use tendon_joint_bridge::link::close;
 use tendon_joint_bridge::protocol::decode;
 use tendon_joint_bridge::zenoh::Wait;
@@ -206,7 +206,7 @@ fn rig_round_trip(args: &BenchArgs, n: usize) -> Result<Value, String> {
     let (tx, rx) = mpsc::channel();
     let rig_stop = stop.clone();
     let rig_thread = std::thread::spawn(move || {
-        rig::run(&rargs, Layout::prototype(), rig_stop, |line| {
+        rig::run(&rargs, Params::prototype(), rig_stop, |line| {
             let _ = tx.send(line.to_string());
         })
     });
@@ -302,6 +302,7 @@ fn twin_round_trip(args: &BenchArgs, n: usize) -> Result<Value, String> {
                 config: String::new(),
                 rig_id: RIG.into(),
                 rig_timeout,
+                parameters: Vec::new(),
             },
         )?;
         if !alive.wait_alive(Duration::from_secs(5)) {

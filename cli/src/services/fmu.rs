@@ -23,6 +23,39 @@ pub struct ShadowSettings {
     pub rig_id: String,
     /// rig_timeout (s).
     pub rig_timeout: f64,
+    /// Parameters set before initialization (name and start value; Reals and Booleans), e.g. a
+    /// params file's ([`modeldescription::plant::physical_parameters`]); empty: the FMU's own.
+    pub parameters: Vec<modeldescription::Variable>,
+}
+
+/// The value references and values of `vars`, looked up by name and type with `lookup`:
+/// (Real refs, Real values, Boolean refs, Boolean values).
+type Settable = (Vec<u32>, Vec<f64>, Vec<u32>, Vec<bool>);
+
+fn settable(
+    vars: &[modeldescription::Variable],
+    lookup: impl Fn(&str, Kind) -> Result<u32, String>,
+) -> Result<Settable, String> {
+    let mut out: Settable = Default::default();
+    for v in vars {
+        match &v.start {
+            Some(modeldescription::Start::Real(x)) => {
+                out.0.push(lookup(&v.name, Kind::Real)?);
+                out.1.push(*x);
+            }
+            Some(modeldescription::Start::Boolean(b)) => {
+                out.2.push(lookup(&v.name, Kind::Boolean)?);
+                out.3.push(*b);
+            }
+            other => {
+                return Err(format!(
+                    "parameter {:?}: the twin sets Reals and Booleans, not {other:?}",
+                    v.name
+                ))
+            }
+        }
+    }
+    Ok(out)
 }
 
 /// What one step reads back.
@@ -185,6 +218,7 @@ impl ShadowFmu {
         }
         let strings_set = "setting zenoh_mode, zenoh_connect, zenoh_config, rig_id";
         let timeout_set = format!("setting rig_timeout = {}", s.rig_timeout);
+        let params_set = "setting the parameters of --params";
         let exit = format!(
             "ExitInitializationMode (the FMU opens its zenoh session to {:?} here, within rig_timeout = {} s)",
             s.connect, s.rig_timeout
@@ -208,6 +242,7 @@ impl ShadowFmu {
                 }
                 Ok(vr)
             })?;
+            let (rvr, rval, bvr, bval) = settable(&s.parameters, |n, k| lookup(md, n, k))?;
             let mut inst = import
                 .instantiate_cs("twin", false, true)
                 .map_err(|e| format!("--fmu {shown}: instantiation failed: {e}"))?;
@@ -217,6 +252,11 @@ impl ShadowFmu {
                 .map_err(|e| fmi_err(&format!("{strings_set} (fmi2SetString)"), e))?;
             inst.set_real(&[refs.rig_timeout], &[s.rig_timeout])
                 .map_err(|e| fmi_err(&timeout_set, e))?;
+            inst.set_real(&rvr, &rval)
+                .map_err(|e| fmi_err(params_set, e))?;
+            let bval: Vec<i32> = bval.iter().map(|&b| b as i32).collect();
+            inst.set_boolean(&bvr, &bval)
+                .map_err(|e| fmi_err(params_set, e))?;
             inst.enter_initialization_mode()
                 .map_err(|e| fmi_err("fmi2EnterInitializationMode", e))?;
             inst.exit_initialization_mode()
@@ -238,6 +278,7 @@ impl ShadowFmu {
                 ));
             }
             let refs = Refs::find(|n, k| lookup3(md, n, k))?;
+            let (rvr, rval, bvr, bval) = settable(&s.parameters, |n, k| lookup3(md, n, k))?;
             let mut inst = import
                 .instantiate_cs("twin", false, true, false, false, &[])
                 .map_err(|e| format!("--fmu {shown}: instantiation failed: {e}"))?;
@@ -245,6 +286,10 @@ impl ShadowFmu {
                 .map_err(|e| fmi_err(&format!("{strings_set} (fmi3SetString)"), e))?;
             inst.set_float64(&[refs.rig_timeout], &[s.rig_timeout])
                 .map_err(|e| fmi_err(&timeout_set, e))?;
+            inst.set_float64(&rvr, &rval)
+                .map_err(|e| fmi_err(params_set, e))?;
+            inst.set_boolean(&bvr, &bval)
+                .map_err(|e| fmi_err(params_set, e))?;
             inst.enter_initialization_mode(None, 0.0, None)
                 .map_err(|e| fmi_err("fmi3EnterInitializationMode", e))?;
             inst.exit_initialization_mode()

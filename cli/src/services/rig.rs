@@ -202,10 +202,9 @@ pub struct Summary {
     pub h: [f64; 4],
 }
 
-/// The rig model: the prototype with friction and the (perturbed) layout.
-/// The rig's model and its actuator offsets: `--truth`'s, else the prototype's on `layout` with
-/// the friction and layout error of the options (and no offsets).
-pub fn rig_model(args: &RigArgs, layout: Layout) -> Result<(Model, Vec<f64>), String> {
+/// The rig's model: `--truth`'s (with its actuator offsets), else `params` (`--params`, or the
+/// prototype on `--layout`) with the friction and layout error of the options.
+pub fn rig_model(args: &RigArgs, params: Params) -> Result<Model, String> {
     if let Some(path) = &args.truth {
         if args.layout_error != 0.0 {
             return Err(
@@ -223,24 +222,24 @@ pub fn rig_model(args: &RigArgs, layout: Layout) -> Result<(Model, Vec<f64>), St
                 model.n_tendons()
             ));
         }
-        return Ok((model, truth.offsets));
+        return Ok(model);
     }
-    if layout.len() != 4 {
+    if params.layout.len() != 4 {
         return Err(format!(
             "the rig protocol carries 4 actuator positions; the layout has {} tendons",
-            layout.len()
+            params.layout.len()
         ));
     }
-    let layout = perturbed(&layout, args.layout_error, args.seed).map_err(|e| e.to_string())?;
+    let layout =
+        perturbed(&params.layout, args.layout_error, args.seed).map_err(|e| e.to_string())?;
     Model::new(Params {
         layout,
         friction: Friction {
             mu_static: args.mu_s,
             mu_kinetic: args.mu_k,
         },
-        ..Params::prototype()
+        ..params
     })
-    .map(|m| (m, vec![0.0; 4]))
     .map_err(|e| format!("rig model: {e} (check --mu-s / --mu-k / --layout-error)"))
 }
 
@@ -270,10 +269,9 @@ struct Rig<'a> {
     keys: Keys,
     model: Model,
     state: State,
-    /// The positions the actuators hold (what the encoders read and measured/tendon publishes).
+    /// The positions the actuators hold (what the encoders read and measured/tendon publishes;
+    /// the model adds its actuator offsets).
     inputs: Inputs,
-    /// The actuators' zero offsets: the tendons are displaced by `inputs.h + offsets`.
-    offsets: Vec<f64>,
     tracker: Option<OpticalTracker>,
     /// truth/joint, with --truth.
     truth_out: Option<Outbox>,
@@ -491,20 +489,10 @@ impl Rig<'_> {
         }
     }
 
-    /// The model's inputs: the held positions plus the actuators' offsets.
-    fn tendon_inputs(&self) -> Inputs {
-        let mut i = self.inputs.clone();
-        for (h, o) in i.h.iter_mut().zip(&self.offsets) {
-            *h += o;
-        }
-        i
-    }
-
     /// Advance the model by `dt` with the held h; a failing step is reported and skipped.
     fn advance(&mut self, dt: f64) {
         let to = self.state.time + dt;
-        let inputs = self.tendon_inputs();
-        if let Err(e) = self.model.step(&mut self.state, dt, &inputs) {
+        if let Err(e) = self.model.step(&mut self.state, dt, &self.inputs) {
             self.summary.model_errors += 1;
             let n = self.summary.model_errors;
             if n <= 10 || n.is_power_of_two() {
@@ -534,7 +522,7 @@ impl Rig<'_> {
                 (theta, quaternion_wxyz(&q))
             }
             None => {
-                let o = self.model.outputs(&self.state, &self.tendon_inputs());
+                let o = self.model.outputs(&self.state, &self.inputs);
                 (o.theta, o.q)
             }
         };
@@ -577,13 +565,13 @@ impl Rig<'_> {
 /// once the session, subscriber, publishers and token are declared.
 pub fn run(
     args: &RigArgs,
-    layout: Layout,
+    params: Params,
     stop: Arc<AtomicBool>,
     ready: impl FnOnce(&str),
 ) -> Result<Summary, String> {
     args.validate()?;
     let keys = Keys::new(&args.rig_id).map_err(|e| format!("--rig-id: {e}"))?;
-    let (model, offsets) = rig_model(args, layout)?;
+    let model = rig_model(args, params)?;
     let tracker = if args.no_tracker_noise {
         None
     } else {
@@ -623,7 +611,6 @@ pub fn run(
             model,
             state,
             inputs: Inputs::zeros(n),
-            offsets,
             tracker,
             truth_out,
             started: Instant::now(),
@@ -735,9 +722,9 @@ pub fn run(
 }
 
 /// `tendon-joint rig`.
-pub fn main(args: &RigArgs, layout: Layout) -> Result<(), String> {
+pub fn main(args: &RigArgs, params: Params) -> Result<(), String> {
     let stop = interrupt_flag();
-    let summary = run(args, layout, stop, |line| {
+    let summary = run(args, params, stop, |line| {
         println!("{line}");
         let _ = std::io::stdout().flush();
     })?;

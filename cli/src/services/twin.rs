@@ -9,6 +9,7 @@ use serde::Serialize;
 use std::path::PathBuf;
 use std::sync::atomic::Ordering;
 use std::time::Instant;
+use tendon_joint::Params;
 
 /// Options of `tendon-joint twin`.
 #[derive(Args, Clone, Debug)]
@@ -102,7 +103,7 @@ impl Acc {
 
 /// Run the twin; errors before the first step are returned, errors during the run end it and
 /// are reported in the summary.
-pub fn run(args: &TwinArgs) -> Result<TwinSummary, String> {
+pub fn run(args: &TwinArgs, params: Option<&Params>) -> Result<TwinSummary, String> {
     if !(args.step.is_finite() && args.step > 0.0) {
         return Err(format!("--step = {}: must be finite and > 0", args.step));
     }
@@ -125,6 +126,11 @@ pub fn run(args: &TwinArgs) -> Result<TwinSummary, String> {
             .unwrap_or_default(),
         rig_id: args.link.rig_id.clone(),
         rig_timeout: args.rig_timeout,
+        parameters: match params {
+            Some(p) => modeldescription::plant::physical_parameters(p)
+                .map_err(|e| format!("--params: {e}"))?,
+            None => Vec::new(),
+        },
     };
     let mut fmu = ShadowFmu::open(&args.fmu, &settings)?;
     eprintln!(
@@ -182,8 +188,10 @@ pub fn run(args: &TwinArgs) -> Result<TwinSummary, String> {
 }
 
 /// `tendon-joint twin`.
-pub fn main(args: &TwinArgs, json: bool) -> Result<(), String> {
-    let s = run(args)?;
+/// `params`: those of `--params` / `--layout`, set in the FMU before it initializes (none: the
+/// FMU's own).
+pub fn main(args: &TwinArgs, params: Option<&Params>, json: bool) -> Result<(), String> {
+    let s = run(args, params)?;
     if json {
         println!(
             "{}",

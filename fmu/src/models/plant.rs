@@ -89,6 +89,7 @@ impl Plant {
         p.layout = layout;
         p.ea = v(Role::Ea);
         p.l_route = v(Role::LRoute);
+        p.actuator_offsets = (0..N_TENDONS).map(|k| v(Role::ActuatorOffset(k))).collect();
         p.inertia = inertia;
         p.damping = axes(Role::Damping);
         p.link_mass = v(Role::LinkMass);
