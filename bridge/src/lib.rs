@@ -16,8 +16,8 @@ pub mod recording;
 #[cfg(feature = "link")]
 pub use link::{open, BridgeError, Counts, Inbox, Liveliness, NodeMode, Options, Outbox};
 pub use protocol::{
-    Fault, JointSample, Keys, Malformed, Residual, RigIdError, TendonSample, Topic, TwinState,
-    DEFAULT_RIG,
+    Fault, JointSample, Keys, Malformed, ParamEstimate, Residual, RigIdError, TendonSample, Topic,
+    TwinParams, TwinState, DEFAULT_RIG,
 };
 #[cfg(feature = "link")]
 pub use zenoh;

@@ -41,7 +41,9 @@ pub fn qos(topic: Topic) -> (CongestionControl, Priority, bool) {
         Topic::MeasuredTendon | Topic::MeasuredJoint | Topic::TruthJoint => {
             (CongestionControl::Drop, Priority::DataHigh, false)
         }
-        Topic::TwinState | Topic::TwinResidual => (CongestionControl::Block, Priority::Data, false),
+        Topic::TwinState | Topic::TwinResidual | Topic::TwinParams => {
+            (CongestionControl::Block, Priority::Data, false)
+        }
         Topic::Fault => (CongestionControl::Block, Priority::InteractiveHigh, false),
     }
 }

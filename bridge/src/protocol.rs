@@ -34,6 +34,8 @@ pub struct Keys {
     pub truth_joint: String,
     pub twin_state: String,
     pub twin_residual: String,
+    /// The parameters a recalibrating twin runs (`twin --recalibrate`).
+    pub twin_params: String,
     pub fault: String,
     pub alive_rig: String,
     pub alive_driver: String,
@@ -81,6 +83,7 @@ impl Keys {
             truth_joint: k("truth/joint"),
             twin_state: k("twin/state"),
             twin_residual: k("twin/residual"),
+            twin_params: k("twin/params"),
             fault: k("fault"),
             alive_rig: k("alive/rig"),
             alive_driver: k("alive/driver"),
@@ -99,6 +102,8 @@ pub enum Topic {
     TruthJoint,
     TwinState,
     TwinResidual,
+    /// `twin/params`: a recalibrating twin's parameters after each refit.
+    TwinParams,
     Fault,
 }
 
@@ -141,6 +146,39 @@ pub struct Residual {
     pub dtheta: [f64; 3],
     /// Rotation angle between the measured and the predicted orientation, rad, in [0, pi].
     pub angle: f64,
+}
+
+/// One unknown of a refit in `twin/params`: its estimate and standard error, both `null` when the
+/// window did not determine it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ParamEstimate {
+    /// Short name (`O1.e1`, `h0_2`, `EA`, ...; docs/calibration.md).
+    pub name: String,
+    /// Unit of `value`, `standard_error` and `previous`.
+    pub unit: String,
+    /// The value the twin ran before this refit.
+    pub previous: f64,
+    pub value: Option<f64>,
+    pub standard_error: Option<f64>,
+}
+
+/// `twin/params`: what a recalibrating twin (`twin --recalibrate`) runs after refit `refit`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TwinParams {
+    pub seq: u64,
+    /// Rig time (s) of the last frame of the refit's window.
+    pub t: f64,
+    /// The refit's number, from 1.
+    pub refit: u64,
+    /// The frames (measured/joint samples) the refit used.
+    pub frames: u64,
+    /// The TendonJoint FMU's parameters the twin now runs, by name (SI units; Booleans 0 / 1).
+    pub values: std::collections::BTreeMap<String, f64>,
+    /// Every unknown of the refit.
+    pub estimates: Vec<ParamEstimate>,
+    /// The window's residual RMS per angle (deg) before and after the refit.
+    pub residual_before_deg: [f64; 3],
+    pub residual_after_deg: [f64; 3],
 }
 
 /// `fault`: something went wrong that subscribers should know about.
@@ -227,6 +265,33 @@ payload!(Residual, |p| {
 });
 
 payload!(Fault, |p| { vec![("t", p.t)] });
+
+payload!(TwinParams, |p| {
+    let mut v = vec![("t", p.t)];
+    v.extend(p.values.values().map(|x| ("values", *x)));
+    for e in &p.estimates {
+        v.push(("estimates.previous", e.previous));
+        v.extend(e.value.map(|x| ("estimates.value", x)));
+        v.extend(e.standard_error.map(|x| ("estimates.standard_error", x)));
+    }
+    v.extend(named(
+        &[
+            "residual_before_deg[0]",
+            "residual_before_deg[1]",
+            "residual_before_deg[2]",
+        ],
+        &p.residual_before_deg,
+    ));
+    v.extend(named(
+        &[
+            "residual_after_deg[0]",
+            "residual_after_deg[1]",
+            "residual_after_deg[2]",
+        ],
+        &p.residual_after_deg,
+    ));
+    v
+});
 
 fn check_finite<T: Payload>(key: &str, p: &T) -> Result<(), Malformed> {
     for (name, x) in p.numbers() {

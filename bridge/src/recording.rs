@@ -4,7 +4,9 @@
 //! the payload's `t` (the publisher's clock), both in ns. Chunks are uncompressed (the crate's
 //! compression features are off: nothing here needs them).
 
-use crate::protocol::{decode, Fault, JointSample, Keys, Residual, TendonSample, Topic, TwinState};
+use crate::protocol::{
+    decode, Fault, JointSample, Keys, Residual, TendonSample, Topic, TwinParams, TwinState,
+};
 use std::collections::BTreeMap;
 use std::io::{Seek, Write};
 
@@ -30,6 +32,7 @@ pub fn recorded_keys(keys: &Keys) -> Vec<(String, Topic)> {
         (keys.truth_joint.clone(), Topic::TruthJoint),
         (keys.twin_state.clone(), Topic::TwinState),
         (keys.twin_residual.clone(), Topic::TwinResidual),
+        (keys.twin_params.clone(), Topic::TwinParams),
         (keys.fault.clone(), Topic::Fault),
     ]
 }
@@ -80,6 +83,15 @@ pub fn json_schema(topic: Topic) -> (&'static str, String) {
             ),
             r#"["seq","t","dtheta","angle"]"#,
         ),
+        Topic::TwinParams => (
+            "tendonjoint.TwinParams",
+            format!(
+                r#""refit":{{"type":"integer","minimum":1}},"frames":{{"type":"integer","minimum":0}},"values":{{"type":"object","additionalProperties":{NUMBER},"description":"the TendonJoint FMU's parameters the twin runs, by name (SI; Booleans 0 / 1)"}},"estimates":{{"type":"array","items":{{"type":"object","properties":{{"name":{{"type":"string"}},"unit":{{"type":"string"}},"previous":{NUMBER},"value":{{"type":["number","null"]}},"standard_error":{{"type":["number","null"]}}}},"required":["name","unit","previous","value","standard_error"]}}}},"residual_before_deg":{},"residual_after_deg":{}"#,
+                array(3, "the window's residual RMS before the refit (deg)"),
+                array(3, "after it (deg)")
+            ),
+            r#"["seq","t","refit","frames","values","estimates","residual_before_deg","residual_after_deg"]"#,
+        ),
         Topic::Fault => (
             "tendonjoint.Fault",
             r#""kind":{"type":"string"},"key":{"type":"string"},"detail":{"type":"string"},"count":{"type":"integer","minimum":0}"#.to_string(),
@@ -105,6 +117,7 @@ pub fn payload_time(topic: Topic, key: &str, bytes: &[u8]) -> Option<f64> {
         }
         Topic::TwinState => decode::<TwinState>(key, bytes).ok().map(|p| p.t),
         Topic::TwinResidual => decode::<Residual>(key, bytes).ok().map(|p| p.t),
+        Topic::TwinParams => decode::<TwinParams>(key, bytes).ok().map(|p| p.t),
         Topic::Fault => decode::<Fault>(key, bytes).ok().map(|p| p.t),
     }
 }

@@ -82,6 +82,26 @@ impl FitOptions {
             ftol: 1e-5,
         }
     }
+
+    /// Keeps the unknowns `names` name at their nominal values: `points`, `offsets`, `friction`,
+    /// `mc`, or one unknown's name (`EA`, `B`, `O1.e2`, `h0_3`, ...). A name that fixes nothing,
+    /// or fixing everything, is refused (option `--fix`).
+    pub fn fix(&mut self, names: &[String]) -> Result<(), CalibrationError> {
+        for name in names {
+            let before = self.unknowns.len();
+            self.unknowns.retain(|u| !u.fixed_by(name));
+            if self.unknowns.len() == before {
+                return Err(CalibrationError::option(
+                    "--fix",
+                    format!("{name}: no such unknown (points, offsets, EA, B, friction, mc, or a name such as O1.e2)"),
+                ));
+            }
+        }
+        if self.unknowns.is_empty() {
+            return Err(CalibrationError::option("--fix", "nothing is left to fit"));
+        }
+        Ok(())
+    }
 }
 
 /// One unknown's estimate.

@@ -31,7 +31,7 @@ pub mod unknowns;
 
 pub use error::CalibrationError;
 pub use excite::{excite, ExciteOptions};
-pub use fit::{calibrate, CalibrationReport, FitOptions};
+pub use fit::{calibrate, CalibrationReport, Estimate, FitOptions};
 pub use recording::{predict, record_virtual, CommandSample, Frame, Recording};
 pub use rig::{Departure, RigParams};
 pub use unknowns::Unknown;

@@ -49,11 +49,36 @@ pub struct Recording {
     pub commands: Vec<CommandSample>,
     /// Tracker frames, strictly increasing in t.
     pub frames: Vec<Frame>,
-    /// Samples skipped because a value was not finite.
+    /// Samples skipped because a value was not finite, or (from a stream) because one did not
+    /// come after the last.
     pub skipped: usize,
 }
 
 impl Recording {
+    /// Appends a command of a stream (measured/tendon); one not after the last (a replay) is
+    /// counted as skipped. Returns whether it was taken.
+    pub fn push_command(&mut self, t: f64, h: &[f64]) -> bool {
+        let after = self.commands.last().is_none_or(|c| c.t < t);
+        if after {
+            self.commands.push(CommandSample { t, h: h.to_vec() });
+        } else {
+            self.skipped += 1;
+        }
+        after
+    }
+
+    /// Appends a tracker frame of a stream (measured/joint); one not after the last (a replay) is
+    /// counted as skipped. Returns whether it was taken.
+    pub fn push_frame(&mut self, t: f64, theta: [f64; 3]) -> bool {
+        let after = self.frames.last().is_none_or(|f| f.t < t);
+        if after {
+            self.frames.push(Frame { t, theta });
+        } else {
+            self.skipped += 1;
+        }
+        after
+    }
+
     /// The number of tendons (of the first command; 0 when there is none).
     pub fn n_tendons(&self) -> usize {
         self.commands.first().map_or(0, |c| c.h.len())

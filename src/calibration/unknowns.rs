@@ -168,6 +168,18 @@ impl Unknown {
         }
     }
 
+    /// Whether `--fix name` keeps this unknown at its nominal value: `points`, `offsets`,
+    /// `friction`, `mc`, or its own name.
+    pub fn fixed_by(&self, name: &str) -> bool {
+        match name {
+            "points" => matches!(self, Unknown::Point { .. }),
+            "offsets" => matches!(self, Unknown::Offset { .. }),
+            "friction" => matches!(self, Unknown::StaticFriction | Unknown::KineticFriction),
+            "mc" => matches!(self, Unknown::GravityMoment { .. }),
+            other => self.name() == other,
+        }
+    }
+
     /// d(value)/dz at `z` (for standard errors in the value's unit).
     pub fn dvalue_dz(&self, z: f64, nominal: &RigParams) -> f64 {
         let p = &nominal.params;

@@ -14,32 +14,18 @@ from pathlib import Path
 import pytest
 from mcap.reader import make_reader
 
-from zenoh_util import RIG_BIN, Rig, Service, client_session, free_port, keys, put
+from zenoh_util import RIG_BIN, Rig, Service, calibration_session, cli, client_session, free_port, keys, put, stop_all
 
 K = keys()
 TRUTH_KEY = "tendonjoint/rig0/truth/joint"
 
 
-def cli(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
-    return subprocess.run([str(RIG_BIN), *args], capture_output=True, text=True, timeout=timeout, check=False)
-
-
 @pytest.fixture(scope="module")
 def recording(tmp_path_factory):
     d = tmp_path_factory.mktemp("record")
-    truth = d / "truth.toml"
-    r = cli("truth", "--seed", "3", "--friction", "0", "0", "--out", str(truth))
-    assert r.returncode == 0, r.stderr
-    cmd = d / "cmd.csv"
-    r = cli("excite", "--duration", "8", "--out", str(cmd))
-    assert r.returncode == 0, r.stderr
+    truth, cmd, ep, client = calibration_session(d, 8)
     with open(cmd) as f:
         rows = [[float(x) for x in row] for row in list(csv.reader(f))[1:]]
-    # the services meet through a router: zenoh routers do not route between peers whose gossip
-    # is off, so every session is a client of the router (as in the soak)
-    ep = f"tcp/127.0.0.1:{free_port()}"
-    client = d / "client.json5"
-    client.write_text('{ mode: "client" }\n')
     out = d / "run.mcap"
     procs: list[Service] = []
     try:
@@ -62,9 +48,7 @@ def recording(tmp_path_factory):
         s.close()
         router.stop()
     finally:
-        for p in procs:
-            if p.proc.returncode is None:
-                p.stop()
+        stop_all(procs)
     assert rig_summary["commands_accepted"] == len(rows), rig_summary
     return d, truth, out, rows, summary
 

@@ -150,6 +150,13 @@ class Service:
         self.stop()
 
 
+def stop_all(services: list[Service]) -> None:
+    """Stops those of `services` still running (what a test's `finally` owes them)."""
+    for p in services:
+        if p.proc.returncode is None:
+            p.stop()
+
+
 class Rig(Service):
     """`tendon-joint rig` as a child process, bounded by --duration."""
 
@@ -178,3 +185,24 @@ def thread_ids() -> set:
     """The ids of this process's threads (threads of earlier tests may end meanwhile: compare
     which threads are new, not how many there are)."""
     return set(os.listdir("/proc/self/task"))
+
+
+def cli(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    """`tendon-joint ARGS`, run to its end, output captured."""
+    return subprocess.run([str(RIG_BIN), *args], capture_output=True, text=True, timeout=timeout, check=False)
+
+
+def calibration_session(d: Path, seconds: float) -> tuple[Path, Path, str, Path]:
+    """What a calibration session over zenoh needs, in `d`: a hidden truth (seed 3, no friction),
+    an excitation of `seconds`, a free loopback endpoint for a router, and a client configuration
+    (zenoh routers do not route between peers whose gossip is off, so every session is a client
+    of the router, as in the soak). Returns (truth, commands, endpoint, client config)."""
+    truth = d / "truth.toml"
+    r = cli("truth", "--seed", "3", "--friction", "0", "0", "--out", str(truth))
+    assert r.returncode == 0, r.stderr
+    cmd = d / "cmd.csv"
+    r = cli("excite", "--duration", str(seconds), "--out", str(cmd))
+    assert r.returncode == 0, r.stderr
+    client = d / "client.json5"
+    client.write_text('{ mode: "client" }\n')
+    return truth, cmd, f"tcp/127.0.0.1:{free_port()}", client

@@ -9,7 +9,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 use tendon_joint::calibration::{
     calibrate as fit, excite as make_excitation, Departure, ExciteOptions, FitOptions, Recording,
-    RigParams, Unknown,
+    RigParams,
 };
 use tendon_joint::Params;
 
@@ -112,19 +112,7 @@ pub fn calibrate(params: Params, args: &CalibrateArgs, json: bool) -> CliResult 
         return Err(format!("--rtol = {}: must be in (0, 0.1]", args.rtol).into());
     }
     opts.rtol = args.rtol;
-    for name in &args.fix {
-        let before = opts.unknowns.len();
-        opts.unknowns.retain(|u| !fixed_by(u, name));
-        if opts.unknowns.len() == before {
-            return Err(format!(
-                "--fix {name}: no such unknown (points, offsets, EA, B, friction, mc, or a name such as O1.e2)"
-            )
-            .into());
-        }
-    }
-    if opts.unknowns.is_empty() {
-        return Err("--fix: nothing is left to fit".into());
-    }
+    opts.fix(&args.fix)?;
     let truth = args.truth.as_deref().map(RigParams::load).transpose()?;
     let start = Instant::now();
     let report = fit(&rec, &rig, &opts)?;
@@ -283,7 +271,6 @@ fn load_recording(path: &std::path::Path, rig: &str) -> CliResult<Recording> {
     if path.extension().is_none_or(|e| e != "mcap") {
         return Ok(Recording::load_csv(path)?);
     }
-    use tendon_joint::calibration::{CommandSample, Frame};
     use tendon_joint_bridge::protocol::decode;
     use tendon_joint_bridge::{JointSample, Keys, TendonSample};
     let name = path.display();
@@ -295,21 +282,17 @@ fn load_recording(path: &std::path::Path, rig: &str) -> CliResult<Recording> {
     for m in &messages {
         if m.topic == keys.measured_tendon {
             match decode::<TendonSample>(&m.topic, &m.data) {
-                Ok(p) if rec.commands.last().is_none_or(|c| c.t < p.t) => {
-                    rec.commands.push(CommandSample {
-                        t: p.t,
-                        h: p.h.to_vec(),
-                    })
+                Ok(p) => {
+                    rec.push_command(p.t, &p.h);
                 }
-                _ => rec.skipped += 1,
+                Err(_) => rec.skipped += 1,
             }
         } else if m.topic == keys.measured_joint {
             match decode::<JointSample>(&m.topic, &m.data) {
-                Ok(p) if rec.frames.last().is_none_or(|f| f.t < p.t) => rec.frames.push(Frame {
-                    t: p.t,
-                    theta: p.theta,
-                }),
-                _ => rec.skipped += 1,
+                Ok(p) => {
+                    rec.push_frame(p.t, p.theta);
+                }
+                Err(_) => rec.skipped += 1,
             }
         }
     }
@@ -322,15 +305,4 @@ fn load_recording(path: &std::path::Path, rig: &str) -> CliResult<Recording> {
         }
     }
     Ok(rec)
-}
-
-/// Whether `--fix name` removes `u` from the fit.
-fn fixed_by(u: &Unknown, name: &str) -> bool {
-    match name {
-        "points" => matches!(u, Unknown::Point { .. }),
-        "offsets" => matches!(u, Unknown::Offset { .. }),
-        "friction" => matches!(u, Unknown::StaticFriction | Unknown::KineticFriction),
-        "mc" => matches!(u, Unknown::GravityMoment { .. }),
-        other => u.name() == other,
-    }
 }

@@ -7,6 +7,7 @@
 pub mod bench;
 pub mod drive;
 pub mod fmu;
+pub mod recalibrate;
 pub mod record;
 pub mod rig;
 pub mod router;

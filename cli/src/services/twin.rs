@@ -4,6 +4,12 @@
 //! a summary of the residuals on exit.
 
 use super::fmu::{Readings, ShadowFmu, ShadowSettings};
+use super::recalibrate::{RecalibrateOptions, Recalibrator};
+use tendon_joint::calibration::RigParams;
+
+/// Frames of a refit's window closer than this to its first command are left out (s): the fit
+/// starts the model at rest there, and the joint's transients settle within a few tens of ms.
+const REFIT_SETTLE: f64 = 0.2;
 use clap::Args;
 use serde::Serialize;
 use std::path::PathBuf;
@@ -35,6 +41,22 @@ pub struct TwinArgs {
     /// measured sample arrived that recently.
     #[arg(long, default_value_t = 0.1, value_name = "S")]
     pub fresh: f64,
+    /// Refit the rig's parameters every S seconds (wall clock) from the last --window of its
+    /// measured stream, starting from --params (or the FMU's defaults, the prototype), shadow
+    /// with the result, and publish it on twin/params (a jump larger than an estimate's standard
+    /// error is also a fault).
+    #[arg(long, value_name = "S")]
+    pub recalibrate: Option<f64>,
+    /// The window of a refit (s of rig time). Default: --recalibrate's S.
+    #[arg(long, value_name = "S")]
+    pub window: Option<f64>,
+    /// A refit thins measured/joint to at most this rate (Hz); the fit's time grows with it.
+    #[arg(long, default_value_t = 20.0, value_name = "HZ")]
+    pub fit_rate: f64,
+    /// Keep these at the values the twin runs in every refit: points, offsets, EA, B, friction,
+    /// mc, or one name (O1.e2, h0_3, ...), as `calibrate --fix`; repeatable.
+    #[arg(long, value_name = "WHAT")]
+    pub fix: Vec<String>,
 }
 
 /// Residual statistics of one axis (rad).
@@ -65,6 +87,11 @@ pub struct TwinSummary {
     pub max_meas_age: f64,
     /// Why the run ended early, if it did.
     pub error: Option<String>,
+    /// With --recalibrate: every finished refit.
+    pub refits: Vec<super::recalibrate::RefitSummary>,
+    /// With --recalibrate: the residual statistics of each stretch between two refits (the
+    /// first: before the first refit; the last: since the last one), over its fresh steps.
+    pub residual_by_refit: Vec<[AxisStats; 3]>,
 }
 
 #[derive(Default)]
@@ -116,7 +143,7 @@ pub fn run(args: &TwinArgs, params: Option<&Params>) -> Result<TwinSummary, Stri
         }
     }
     let stop = super::session::interrupt_flag();
-    let settings = ShadowSettings {
+    let mut settings = ShadowSettings {
         connect: args.link.connect.clone(),
         config: args
             .link
@@ -147,6 +174,24 @@ pub fn run(args: &TwinArgs, params: Option<&Params>) -> Result<TwinSummary, Stri
         ..TwinSummary::default()
     };
     let mut acc = Acc::default();
+    // with --recalibrate: the refits, and the residual since the last one
+    let mut recal = match args.recalibrate {
+        Some(every) => Some(Recalibrator::open(
+            &args.link,
+            RecalibrateOptions {
+                every,
+                window: args.window.unwrap_or(every),
+                fit_rate: args.fit_rate,
+                settle: REFIT_SETTLE,
+                fix: args.fix.clone(),
+            },
+            RigParams::nominal(params.cloned().unwrap_or_else(Params::prototype)),
+            started,
+        )?),
+        None => None,
+    };
+    let mut since_refit = Acc::default();
+    let mut earlier_fmu_time = 0.0;
     loop {
         if stop.load(Ordering::SeqCst) {
             break;
@@ -175,10 +220,44 @@ pub fn run(args: &TwinArgs, params: Option<&Params>) -> Result<TwinSummary, Stri
         s.max_meas_age = s.max_meas_age.max(r.meas_age);
         if r.meas_age < args.fresh {
             acc.add(&r);
+            since_refit.add(&r);
+        }
+        if let Some(refit) = recal.as_mut().and_then(|rc| rc.poll()) {
+            // shadow with the new parameters: a new instance of the FMU (parameters are fixed
+            // once it is initialized); twin/state then restarts its seq
+            s.residual_by_refit
+                .push(std::mem::take(&mut since_refit).stats());
+            s.refits.push(refit.summary);
+            earlier_fmu_time += fmu.time;
+            if let Err(e) = fmu.terminate() {
+                s.error = Some(e);
+                break;
+            }
+            settings.parameters =
+                match modeldescription::plant::physical_parameters(&refit.params.params) {
+                    Ok(p) => p,
+                    Err(e) => {
+                        s.error = Some(format!("the refit's parameters: {e}"));
+                        break;
+                    }
+                };
+            fmu = match ShadowFmu::open(&args.fmu, &settings) {
+                Ok(f) => f,
+                Err(e) => {
+                    s.error = Some(format!(
+                        "reopening the FMU with the refit's parameters: {e}"
+                    ));
+                    break;
+                }
+            };
         }
     }
+    if let Some(rc) = recal {
+        s.residual_by_refit.push(since_refit.stats());
+        rc.close();
+    }
     s.duration = started.elapsed().as_secs_f64();
-    s.fmu_time = fmu.time;
+    s.fmu_time = earlier_fmu_time + fmu.time;
     s.fresh_steps = acc.n;
     s.residual = acc.stats();
     if let Err(e) = fmu.terminate() {
@@ -215,6 +294,31 @@ pub fn main(args: &TwinArgs, params: Option<&Params>, json: bool) -> Result<(), 
             "  rig_alive false after {} steps; max meas_age {:.3} s",
             s.rig_not_alive_steps, s.max_meas_age
         );
+        for (r, after) in s.refits.iter().zip(s.residual_by_refit.iter().skip(1)) {
+            println!(
+                "  refit {} at {:.1} s: {} frames in {:.1} s, {} of {} unknowns determined, window residual {:.3} {:.3} {:.3} -> {:.3} {:.3} {:.3} deg; the twin's residual since: RMS {:.3} {:.3} {:.3} deg{}",
+                r.refit,
+                r.at_s,
+                r.frames,
+                r.fit_wall_s,
+                r.determined,
+                r.unknowns,
+                r.residual_before_deg[0],
+                r.residual_before_deg[1],
+                r.residual_before_deg[2],
+                r.residual_after_deg[0],
+                r.residual_after_deg[1],
+                r.residual_after_deg[2],
+                after[0].rms.to_degrees(),
+                after[1].rms.to_degrees(),
+                after[2].rms.to_degrees(),
+                if r.jumps.is_empty() {
+                    String::new()
+                } else {
+                    format!("; {} jump(s) reported on fault", r.jumps.len())
+                }
+            );
+        }
         if let Some(e) = &s.error {
             println!("  stopped early: {e}");
         }
