@@ -493,6 +493,14 @@ pub struct CalibrateArgs {
     /// and how many standard errors the estimate is from it (studies of the method).
     #[arg(long, value_name = "FILE")]
     pub truth: Option<PathBuf>,
+    /// Plot the recording's angles against the nominal and the calibrated model's (the residual
+    /// before and after; PNG, or SVG by extension).
+    #[arg(long, value_name = "FILE")]
+    pub plot: Option<PathBuf>,
+    /// With --truth: plot each determined estimate's error against the truth with its standard
+    /// error bar (PNG, or SVG by extension).
+    #[arg(long, value_name = "FILE", requires = "truth")]
+    pub plot_estimates: Option<PathBuf>,
 }
 
 /// Options of `truth`.

@@ -334,6 +334,8 @@ pub struct AngleRun<'a> {
     pub t: &'a [f64],
     /// Reference angles (rad), one per time.
     pub reference: &'a [[f64; 3]],
+    /// The reference's legend label ("reference", "measured", ...).
+    pub reference_label: &'a str,
     /// `(legend label, angles (rad))`, each with one entry per time.
     pub series: Vec<(&'a str, &'a [[f64; 3]])>,
     /// The driven angle (0..3): when given, a fourth panel shows each series' error on it,
@@ -449,7 +451,7 @@ where
             chart
                 .draw_series(LineSeries::new(reference, BLACK.stroke_width(2)))
                 .map_err(err)?
-                .label("reference")
+                .label(run.reference_label)
                 .legend(|(x, y)| {
                     PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2))
                 });
@@ -481,6 +483,119 @@ where
                     .map_err(err)?;
             }
         }
+    }
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// One estimate for [`plot_estimates`]: its name, its error against the truth and its standard
+/// error, both in its own unit.
+pub struct EstimateError<'a> {
+    pub name: &'a str,
+    pub unit: &'a str,
+    pub error: f64,
+    pub standard_error: f64,
+}
+
+/// Plots estimates against the truth: one row per estimate, its error (estimate - truth) in
+/// standard errors as a dot, with bars at +/-1 and a band at +/-3 standard errors. PNG, or SVG by
+/// extension.
+pub fn plot_estimates(path: &Path, title: &str, rows: &[EstimateError]) -> Result<(), PlotError> {
+    ensure_font()?;
+    if rows.is_empty() {
+        return Err(PlotError::Data("no determined estimate to plot".into()));
+    }
+    if let Some(r) = rows
+        .iter()
+        .find(|r| !(r.error.is_finite() && r.standard_error.is_finite() && r.standard_error > 0.0))
+    {
+        return Err(PlotError::Data(format!(
+            "estimate {}: error {} and standard error {} must be finite, the latter > 0",
+            r.name, r.error, r.standard_error
+        )));
+    }
+    let size = (900, 140 + 26 * rows.len() as u32);
+    if path.extension().is_some_and(|e| e == "svg") {
+        let root = SVGBackend::new(path, size).into_drawing_area();
+        draw_estimates(root, title, rows)
+    } else {
+        let root = BitMapBackend::new(path, size).into_drawing_area();
+        draw_estimates(root, title, rows)
+    }
+}
+
+fn draw_estimates<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    rows: &[EstimateError],
+) -> Result<(), PlotError>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(err)?;
+    let z: Vec<f64> = rows.iter().map(|r| r.error / r.standard_error).collect();
+    let reach = z.iter().fold(4.0_f64, |m, v| m.max(v.abs() + 1.5));
+    let n = rows.len() as f64;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(260)
+        .build_cartesian_2d(-reach..reach, -0.5..(n - 0.5))
+        .map_err(err)?;
+    let labels: Vec<String> = rows
+        .iter()
+        .map(|r| {
+            format!(
+                "{} ({:+.2e} +/- {:.1e} {})",
+                r.name, r.error, r.standard_error, r.unit
+            )
+        })
+        .collect();
+    chart
+        .configure_mesh()
+        .y_labels(rows.len())
+        .y_label_formatter(&|y| {
+            let k = y.round();
+            if (y - k).abs() < 1e-6 && k >= 0.0 && (k as usize) < labels.len() {
+                labels[k as usize].clone()
+            } else {
+                String::new()
+            }
+        })
+        .x_desc("(estimate - truth) / standard error")
+        .disable_y_mesh()
+        .draw()
+        .map_err(err)?;
+    // the +/-3 standard-error band and the zero line
+    chart
+        .draw_series(std::iter::once(Rectangle::new(
+            [(-3.0, -0.5), (3.0, n - 0.5)],
+            RGBColor(0, 150, 60).mix(0.12).filled(),
+        )))
+        .map_err(err)?;
+    chart
+        .draw_series(LineSeries::new(
+            vec![(0.0, -0.5), (0.0, n - 0.5)],
+            BLACK.stroke_width(1),
+        ))
+        .map_err(err)?;
+    for (k, v) in z.iter().enumerate() {
+        let y = k as f64;
+        let c = if v.abs() <= 3.0 {
+            RGBColor(0, 90, 200)
+        } else {
+            RGBColor(220, 60, 0)
+        };
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(v - 1.0, y), (v + 1.0, y)],
+                c.stroke_width(2),
+            )))
+            .map_err(err)?;
+        chart
+            .draw_series(std::iter::once(Circle::new((*v, y), 4, c.filled())))
+            .map_err(err)?;
     }
     root.present().map_err(err)?;
     Ok(())

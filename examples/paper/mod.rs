@@ -222,6 +222,7 @@ impl Experiment {
                 title,
                 t: &self.t,
                 reference: &r.reference,
+                reference_label: "reference",
                 series: r
                     .series
                     .iter()

@@ -84,9 +84,17 @@ def test_the_mcap_reader_reads_every_channel_and_message(recording):
 
 def test_calibrate_reads_the_mcap_and_fits_the_truth(recording):
     d, truth, out, rows, _ = recording
-    r = cli("--json", "calibrate", str(out), "--out", str(d / "rig.toml"), "--truth", str(truth))
+    plots = [d / "residuals.png", d / "estimates.svg"]
+    r = cli("--json", "calibrate", str(out), "--out", str(d / "rig.toml"), "--truth", str(truth),
+            "--plot", str(plots[0]), "--plot-estimates", str(plots[1]))
     assert r.returncode == 0, r.stderr
     rep = json.loads(r.stdout)
+    # the plots: a PNG of the angles, and an SVG with a row per determined estimate
+    assert rep["also_written"] == [str(p) for p in plots]
+    assert plots[0].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and plots[0].stat().st_size > 20_000
+    svg = plots[1].read_text()
+    determined = [e["name"] for e in rep["estimates"] if e["value"] is not None]
+    assert svg.startswith("<svg") and all(f"\n{n} (" in svg for n in determined), determined
     with open(out, "rb") as f:
         joints = sum(1 for _ in make_reader(f).iter_messages(topics=[K["mjoint"]]))
     # every measured/joint within the span of the measured/tendon samples is a frame

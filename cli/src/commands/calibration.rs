@@ -8,10 +8,56 @@ use serde_json::json;
 use std::path::PathBuf;
 use std::time::Instant;
 use tendon_joint::calibration::{
-    calibrate as fit, excite as make_excitation, Departure, ExciteOptions, FitOptions, Recording,
-    RigParams,
+    calibrate as fit, excite as make_excitation, predict, Departure, ExciteOptions, FitOptions,
+    Recording, RigParams,
 };
 use tendon_joint::Params;
+
+/// Plots the recording's angles (the usable frames) against those the nominal and the calibrated
+/// model predict for its commands ([`predict`]): the residual before and after. Returns the file.
+fn plot_residuals(
+    path: &std::path::Path,
+    rec: &Recording,
+    nominal: &RigParams,
+    report: &tendon_joint::calibration::CalibrationReport,
+) -> CliResult<String> {
+    use tendon_joint::geometry::rotation::angles_from_quaternion;
+    let frames = rec.usable_frames();
+    let t: Vec<f64> = frames.iter().map(|f| f.t).collect();
+    let measured: Vec<[f64; 3]> = frames.iter().map(|f| f.theta).collect();
+    let angles = |rig: &RigParams| -> CliResult<Vec<[f64; 3]>> {
+        Ok(predict(&rig.model()?, &rec.commands, &t)?
+            .iter()
+            .map(angles_from_quaternion)
+            .collect())
+    };
+    let (before, after) = (angles(nominal)?, angles(&report.rig)?);
+    let label = |what: &str, r: [f64; 3]| {
+        format!(
+            "{what}: residual {:.3} / {:.3} / {:.3} deg RMS",
+            r[0], r[1], r[2]
+        )
+    };
+    let (nominal_label, calibrated_label) = (
+        label("nominal", report.residual_before_deg),
+        label("calibrated", report.residual_after_deg),
+    );
+    let title = format!("{} frames: measured and predicted", t.len());
+    tendon_joint_cli::plot::plot_angle_runs(
+        path,
+        "tendon-joint calibrate",
+        &[tendon_joint_cli::plot::AngleRun {
+            title: &title,
+            t: &t,
+            reference: &measured,
+            reference_label: "measured",
+            series: vec![(&nominal_label, &before), (&calibrated_label, &after)],
+            driven: None,
+        }],
+    )
+    .map_err(|e| format!("--plot {}: {e}", path.display()))?;
+    Ok(path.display().to_string())
+}
 
 /// Writes `params` as the TendonJoint FMU's start values: `start_values` a JSON object {name:
 /// value} (fmpy's `start_values`), `ssv` an SSP parameter set; both from the FMU's variable table
@@ -137,7 +183,7 @@ pub fn calibrate(params: Params, args: &CalibrateArgs, json: bool) -> CliResult 
         )
     };
     std::fs::write(&args.out, text).map_err(|e| format!("{}: {e}", args.out.display()))?;
-    let also = write_fmu_parameters(
+    let mut also = write_fmu_parameters(
         &report.rig.params,
         &format!("calibrated from {}", args.recording.display()),
         &args.start_values,
@@ -155,6 +201,37 @@ pub fn calibrate(params: Params, args: &CalibrateArgs, json: bool) -> CliResult 
             })
         })
         .collect();
+    if let Some(path) = &args.plot {
+        also.push(plot_residuals(path, &rec, &rig, &report)?);
+    }
+    if let Some(path) = &args.plot_estimates {
+        let rows: Vec<tendon_joint_cli::plot::EstimateError> = report
+            .estimates
+            .iter()
+            .zip(&against)
+            .filter_map(|(e, a)| {
+                let (t, _) = (*a)?;
+                Some(tendon_joint_cli::plot::EstimateError {
+                    name: &e.name,
+                    unit: e.unit,
+                    error: e.value? - t,
+                    standard_error: e.standard_error?,
+                })
+            })
+            .collect();
+        tendon_joint_cli::plot::plot_estimates(
+            path,
+            &format!(
+                "{}: determined estimates against the truth ({} of {})",
+                args.recording.display(),
+                rows.len(),
+                report.estimates.len()
+            ),
+            &rows,
+        )
+        .map_err(|e| format!("--plot-estimates {}: {e}", path.display()))?;
+        also.push(path.display().to_string());
+    }
     if json {
         let mut v = serde_json::to_value(&report)?;
         if truth.is_some() {
