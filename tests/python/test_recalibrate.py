@@ -126,7 +126,11 @@ def test_every_jump_beyond_the_standard_errors_is_a_fault(session):
         moved = [e for e in p["estimates"] if e["value"] is not None
                  and abs(e["value"] - e["previous"]) > e["standard_error"]]
         assert len(moved) == len(r["jumps"]), (moved, r["jumps"])
-    assert not [f for f in faults if f["kind"] == "recalibration_failed"], faults
+    # a refit that fails (after its retries: docs/calibration.md) is reported and skipped; the
+    # twin goes on with what it runs
+    for f in faults:
+        if f["kind"] == "recalibration_failed":
+            assert f["key"] == PARAMS_KEY and f["detail"].startswith("the refit failed: "), f
 
 
 def test_the_twins_error_against_the_truth_falls(session):

@@ -8,7 +8,7 @@ use std::sync::mpsc::{channel, Receiver, TryRecvError};
 use std::thread::JoinHandle;
 use std::time::Instant;
 use tendon_joint::calibration::{
-    calibrate, CalibrationReport, Estimate, FitOptions, Recording, RigParams,
+    calibrate, CalibrationError, CalibrationReport, Estimate, FitOptions, Recording, RigParams,
 };
 use tendon_joint_bridge::link::close;
 use tendon_joint_bridge::{
@@ -86,6 +86,27 @@ pub fn jumps(estimates: &[Estimate]) -> Vec<String> {
         .collect()
 }
 
+/// Runs `fit` on the window `rec`. The fit starts the model at the static equilibrium of the
+/// window's first command, which mid-motion the solver may not find: then the window starts
+/// [`START_SHIFT`] later (its frames `settle` after that), at most [`START_RETRIES`] times.
+fn fit_window<R>(
+    mut rec: Recording,
+    settle: f64,
+    fit: impl Fn(&Recording) -> Result<R, CalibrationError>,
+) -> Result<R, CalibrationError> {
+    let mut result = fit(&rec);
+    for _ in 0..START_RETRIES {
+        if !matches!(result, Err(CalibrationError::Statics { .. })) {
+            break;
+        }
+        let from = rec.commands.first().map_or(0.0, |c| c.t) + START_SHIFT;
+        rec.commands.retain(|c| c.t >= from);
+        rec.frames.retain(|f| f.t >= from + settle);
+        result = fit(&rec);
+    }
+    result
+}
+
 /// A finished refit: the parameters to shadow with, and its summary.
 pub struct Refit {
     pub params: RigParams,
@@ -93,6 +114,11 @@ pub struct Refit {
 }
 
 type FitResult = Result<(CalibrationReport, f64), String>;
+
+/// When a refit cannot find the static equilibrium its window starts from, it starts the window
+/// this much later (s of rig time), at most [`START_RETRIES`] times.
+const START_SHIFT: f64 = 0.25;
+const START_RETRIES: usize = 4;
 
 /// The stream's window, the refit in flight and the publishers of its results.
 pub struct Recalibrator {
@@ -240,12 +266,13 @@ impl Recalibrator {
         let nominal = self.current.clone();
         let fix = self.opts.fix.clone();
         let (tx, rx) = channel();
+        let settle = self.opts.settle;
         let handle = std::thread::spawn(move || {
             let started = Instant::now();
             let mut opts = FitOptions::for_rig(&nominal);
             let result = opts
                 .fix(&fix)
-                .and_then(|_| calibrate(&rec, &nominal, &opts))
+                .and_then(|_| fit_window(rec, settle, |r| calibrate(r, &nominal, &opts)))
                 .map(|r| (r, started.elapsed().as_secs_f64()))
                 .map_err(|e| e.to_string());
             let _ = tx.send(result);
@@ -401,6 +428,52 @@ mod tests {
             "{j:?}"
         );
         assert!(jumps(&e[2..]).is_empty());
+    }
+
+    #[test]
+    fn a_window_whose_start_has_no_equilibrium_starts_later() {
+        let mut rec = Recording::default();
+        for k in 0..400 {
+            let t = k as f64 * 0.01;
+            rec.push_command(t, &[0.0; 4]);
+            rec.push_frame(t, [0.0; 3]);
+        }
+        let statics = |t: f64| CalibrationError::Statics {
+            time: t,
+            message: "the starting equilibrium: no convergence".into(),
+        };
+        // the equilibrium is found from t = 0.6 s on: the third shift
+        let starts = std::cell::RefCell::new(Vec::new());
+        let r = fit_window(rec.clone(), 0.2, |w| {
+            let (c0, f0) = (w.commands[0].t, w.frames[0].t);
+            starts.borrow_mut().push((c0, f0));
+            if c0 < 0.6 {
+                Err(statics(c0))
+            } else {
+                Ok(c0)
+            }
+        });
+        assert!((r.unwrap() - 0.75).abs() < 1e-9);
+        let s = starts.into_inner();
+        assert_eq!(s.len(), 4, "{s:?}");
+        for (k, (c0, f0)) in s.iter().enumerate().skip(1) {
+            assert!((c0 - START_SHIFT * k as f64).abs() < 1e-9, "{s:?}");
+            assert!(*f0 >= c0 + 0.2 - 1e-9, "{s:?}");
+        }
+        // never found: the last error, after START_RETRIES shifts; other errors: at once
+        let calls = std::cell::Cell::new(0);
+        let e = fit_window(rec.clone(), 0.2, |w| -> Result<(), _> {
+            calls.set(calls.get() + 1);
+            Err(statics(w.commands[0].t))
+        });
+        assert!(matches!(e, Err(CalibrationError::Statics { .. })));
+        assert_eq!(calls.get(), START_RETRIES + 1);
+        calls.set(0);
+        let e = fit_window(rec, 0.2, |_| -> Result<(), _> {
+            calls.set(calls.get() + 1);
+            Err(CalibrationError::option("x", "y"))
+        });
+        assert!(e.is_err() && calls.get() == 1);
     }
 
     #[test]
