@@ -473,14 +473,9 @@ pub struct CalibrateArgs {
     /// The calibrated params file (.toml, or .json by extension).
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
-    /// Also write the params as the TendonJoint FMU's start values: a JSON object {name: value}
-    /// for fmpy's `simulate_fmu(..., start_values=...)`.
-    #[arg(long, value_name = "FILE")]
-    pub start_values: Option<PathBuf>,
-    /// Also write them as an SSP parameter set (.ssv, SSP 1.0), for OMSimulator, libcosim and
-    /// other SSP tools.
-    #[arg(long, value_name = "FILE")]
-    pub ssv: Option<PathBuf>,
+    /// The params as the FMU's start values, too.
+    #[command(flatten)]
+    pub fmu_files: FmuParamFiles,
     /// Keep these at their nominal values: points, offsets, EA, B, friction, mc, or one name
     /// (O1.e2, h0_3, mc_x, ...); repeatable.
     #[arg(long, value_name = "WHAT")]
@@ -503,12 +498,9 @@ pub struct CalibrateArgs {
     pub plot_estimates: Option<PathBuf>,
 }
 
-/// Options of `truth`.
+/// Where `calibrate` and `truth` also write their params for the TendonJoint FMU.
 #[derive(Args, Debug)]
-pub struct TruthArgs {
-    /// The params file to write (.toml, or .json by extension).
-    #[arg(long, value_name = "FILE")]
-    pub out: PathBuf,
+pub struct FmuParamFiles {
     /// Also write the params as the TendonJoint FMU's start values: a JSON object {name: value}
     /// for fmpy's `simulate_fmu(..., start_values=...)`.
     #[arg(long, value_name = "FILE")]
@@ -517,6 +509,17 @@ pub struct TruthArgs {
     /// other SSP tools.
     #[arg(long, value_name = "FILE")]
     pub ssv: Option<PathBuf>,
+}
+
+/// Options of `truth`.
+#[derive(Args, Debug)]
+pub struct TruthArgs {
+    /// The params file to write (.toml, or .json by extension).
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+    /// The params as the FMU's start values, too.
+    #[command(flatten)]
+    pub fmu_files: FmuParamFiles,
     /// Seed of the departures.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,

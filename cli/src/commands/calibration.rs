@@ -1,7 +1,7 @@
 //! The calibration subcommands: `excite` (a command trajectory that makes the rig's unknowns
 //! observable) and `calibrate` (the rig's parameters from a recording).
 
-use crate::args::{CalibrateArgs, ExciteArgs, TruthArgs};
+use crate::args::{CalibrateArgs, ExciteArgs, FmuParamFiles, TruthArgs};
 use crate::output::{print_value, CliResult};
 use modeldescription::Start;
 use serde_json::json;
@@ -66,9 +66,9 @@ fn plot_residuals(
 fn write_fmu_parameters(
     params: &Params,
     name: &str,
-    start_values: &Option<PathBuf>,
-    ssv: &Option<PathBuf>,
+    files: &FmuParamFiles,
 ) -> CliResult<Vec<String>> {
+    let FmuParamFiles { start_values, ssv } = files;
     if start_values.is_none() && ssv.is_none() {
         return Ok(Vec::new());
     }
@@ -186,8 +186,7 @@ pub fn calibrate(params: Params, args: &CalibrateArgs, json: bool) -> CliResult 
     let mut also = write_fmu_parameters(
         &report.rig.params,
         &format!("calibrated from {}", args.recording.display()),
-        &args.start_values,
-        &args.ssv,
+        &args.fmu_files,
     )?;
     // (true value, (estimate - truth) / standard error) of each unknown, with --truth
     let against: Vec<Option<(f64, Option<f64>)>> = opts
@@ -322,8 +321,7 @@ pub fn truth(params: Params, args: &TruthArgs, json: bool) -> CliResult {
     let also = write_fmu_parameters(
         &truth.params,
         &format!("hidden truth, seed {}", args.seed),
-        &args.start_values,
-        &args.ssv,
+        &args.fmu_files,
     )?;
     print_value(
         &json!({

@@ -107,9 +107,9 @@ fn fit_window<R>(
     result
 }
 
-/// A finished refit: the parameters to shadow with, and its summary.
+/// A finished refit: the FMU's parameters to shadow with (their start values), and its summary.
 pub struct Refit {
-    pub params: RigParams,
+    pub parameters: Vec<modeldescription::Variable>,
     pub summary: RefitSummary,
 }
 
@@ -313,9 +313,19 @@ impl Recalibrator {
             );
             self.fault("recalibration_jump", detail, t_end);
         }
-        let params = report.rig.clone();
-        self.publish(&report, frames, t_end);
-        self.current = params.clone();
+        let parameters = match modeldescription::plant::physical_parameters(&report.rig.params) {
+            Ok(p) => p,
+            Err(e) => {
+                self.fault(
+                    "recalibration_failed",
+                    format!("the refit's parameters: {e}"),
+                    t_end,
+                );
+                return None;
+            }
+        };
+        self.publish(&report, &parameters, frames, t_end);
+        self.current = report.rig.clone();
         let summary = RefitSummary {
             refit: self.refits,
             at_s: self.started.elapsed().as_secs_f64(),
@@ -331,23 +341,29 @@ impl Recalibrator {
             residual_after_deg: report.residual_after_deg,
             jumps,
         };
-        Some(Refit { params, summary })
+        Some(Refit {
+            parameters,
+            summary,
+        })
     }
 
-    fn publish(&mut self, report: &CalibrationReport, frames: usize, t: f64) {
-        let values = modeldescription::plant::physical_parameters(&report.rig.params)
-            .map(|vars| {
-                vars.into_iter()
-                    .filter_map(|v| match v.start {
-                        Some(modeldescription::Start::Real(x)) => Some((v.name, x)),
-                        Some(modeldescription::Start::Boolean(b)) => {
-                            Some((v.name, f64::from(u8::from(b))))
-                        }
-                        _ => None,
-                    })
-                    .collect()
+    fn publish(
+        &mut self,
+        report: &CalibrationReport,
+        parameters: &[modeldescription::Variable],
+        frames: usize,
+        t: f64,
+    ) {
+        let values = parameters
+            .iter()
+            .filter_map(|v| match v.start {
+                Some(modeldescription::Start::Real(x)) => Some((v.name.clone(), x)),
+                Some(modeldescription::Start::Boolean(b)) => {
+                    Some((v.name.clone(), f64::from(u8::from(b))))
+                }
+                _ => None,
             })
-            .unwrap_or_default();
+            .collect();
         let estimates = report
             .estimates
             .iter()

@@ -233,14 +233,7 @@ pub fn run(args: &TwinArgs, params: Option<&Params>) -> Result<TwinSummary, Stri
                 s.error = Some(e);
                 break;
             }
-            settings.parameters =
-                match modeldescription::plant::physical_parameters(&refit.params.params) {
-                    Ok(p) => p,
-                    Err(e) => {
-                        s.error = Some(format!("the refit's parameters: {e}"));
-                        break;
-                    }
-                };
+            settings.parameters = refit.parameters;
             fmu = match ShadowFmu::open(&args.fmu, &settings) {
                 Ok(f) => f,
                 Err(e) => {
