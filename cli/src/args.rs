@@ -99,6 +99,12 @@ pub enum Command {
     /// The rig's parameters (tendon points, actuator offsets, EA, B, friction, m c) from a
     /// recording (MCAP or CSV), with standard errors and what the recording cannot determine.
     Calibrate(CalibrateArgs),
+    /// The joint for another tool: `export mjcf`, a MuJoCo model (ball joint, tendons wrapped on
+    /// the sphere, actuators that set h_n) to include in a MuJoCo robot.
+    Export {
+        #[command(subcommand)]
+        what: ExportAction,
+    },
     /// A hidden truth for a virtual rig (`rig --truth`): the nominal params departed from as the
     /// calibration issue's acceptance case says, seeded.
     Truth(TruthArgs),
@@ -149,6 +155,31 @@ pub enum Command {
     /// checking every command against the rig's limits.
     #[cfg(feature = "zenoh")]
     Drive(crate::services::drive::DriveArgs),
+}
+
+/// What `export` writes.
+#[derive(Subcommand)]
+pub enum ExportAction {
+    /// The joint as an MJCF model (MuJoCo): the ball joint, the sphere, N spatial tendons wrapped
+    /// on it from the origin sites to the insertion sites, actuators h1..hN whose control is the
+    /// actuator position h_n (m), the link's inertia, the damping and gravity, from the model
+    /// (--params or --layout). What MuJoCo cannot say as the model does (its constant tendon
+    /// stiffness, above all) is printed and written in the file's header comment.
+    Mjcf(MjcfArgs),
+}
+
+/// `export mjcf`.
+#[derive(Args)]
+pub struct MjcfArgs {
+    /// The MJCF file to write.
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+    /// MuJoCo's time step (s), with its RK4 integrator.
+    #[arg(long, default_value_t = modeldescription::mjcf::DEFAULT_TIMESTEP, value_name = "S")]
+    pub timestep: f64,
+    /// The model's name in the file.
+    #[arg(long, default_value = "tendon_joint")]
+    pub name: String,
 }
 
 #[derive(Subcommand)]

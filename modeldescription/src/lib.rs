@@ -8,10 +8,13 @@
 //! start values, ranges and roles in it, the XML generators ([`xml::fmi2`], [`xml::fmi3`]) write it
 //! out, and the packager (`cargo xtask dist`) writes the documentation from it. The guid /
 //! instantiationToken is a hash of the table's content ([`token`]).
+//!
+//! [`mjcf`] describes the same joint to MuJoCo: an MJCF model to include in a MuJoCo robot.
 
 pub mod controller;
 mod controls;
 mod kind;
+pub mod mjcf;
 pub mod plant;
 pub mod servo;
 mod table;

@@ -4,7 +4,7 @@ use crate::{
     table, table_of, Causality, ModelKind, Start, Table, VarType, Variable, DEFAULT_START_TIME,
     DEFAULT_STEP_SIZE, DEFAULT_STOP_TIME, FLOAT_TYPES, LOG_CATEGORIES, N_EVENT_INDICATORS, UNITS,
 };
-use quick_xml::events::{BytesDecl, BytesEnd, BytesStart, Event};
+use quick_xml::events::{BytesDecl, BytesEnd, BytesStart, BytesText, Event};
 use quick_xml::Writer;
 
 pub use crate::kind::MODEL_DESCRIPTION;
@@ -79,37 +79,46 @@ pub fn fmt_f64(x: f64) -> String {
     format!("{x:?}")
 }
 
-struct Xml {
+/// An indented XML document written element by element (quick-xml); shared by every writer of
+/// the crate.
+pub(crate) struct Xml {
     w: Writer<Vec<u8>>,
 }
 
 impl Xml {
-    fn new() -> Xml {
+    pub(crate) fn new() -> Xml {
         let mut w = Writer::new_with_indent(Vec::new(), b' ', 2);
         w.write_event(Event::Decl(BytesDecl::new("1.0", Some("UTF-8"), None)))
             .expect("writing to a Vec cannot fail");
         Xml { w }
     }
-    fn start(&mut self, name: &str, attrs: &[(&str, String)]) {
+    pub(crate) fn start(&mut self, name: &str, attrs: &[(&str, String)]) {
         let mut e = BytesStart::new(name);
         for (k, v) in attrs {
             e.push_attribute((*k, v.as_str()));
         }
         self.w.write_event(Event::Start(e)).expect("Vec write");
     }
-    fn empty(&mut self, name: &str, attrs: &[(&str, String)]) {
+    pub(crate) fn empty(&mut self, name: &str, attrs: &[(&str, String)]) {
         let mut e = BytesStart::new(name);
         for (k, v) in attrs {
             e.push_attribute((*k, v.as_str()));
         }
         self.w.write_event(Event::Empty(e)).expect("Vec write");
     }
-    fn end(&mut self, name: &str) {
+    /// A comment `<!-- text -->`; `text` must not hold `--`.
+    pub(crate) fn comment(&mut self, text: &str) {
+        debug_assert!(!text.contains("--"), "an XML comment cannot hold --");
+        self.w
+            .write_event(Event::Comment(BytesText::from_escaped(text)))
+            .expect("Vec write");
+    }
+    pub(crate) fn end(&mut self, name: &str) {
         self.w
             .write_event(Event::End(BytesEnd::new(name)))
             .expect("Vec write");
     }
-    fn finish(self) -> String {
+    pub(crate) fn finish(self) -> String {
         let mut s = String::from_utf8(self.w.into_inner()).expect("the writer only writes UTF-8");
         s.push('\n');
         s

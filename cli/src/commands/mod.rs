@@ -2,10 +2,11 @@
 
 mod analysis;
 mod calibration;
+mod export;
 mod geometry;
 mod simulate;
 
-use crate::args::{load_params, Cli, Command, LayoutAction};
+use crate::args::{load_params, Cli, Command, ExportAction, LayoutAction};
 use crate::output::CliResult;
 
 /// Runs the subcommand of `cli`.
@@ -63,6 +64,9 @@ pub fn run(cli: Cli) -> CliResult {
         Command::Excite(args) => calibration::excite(params, &args, json),
         Command::Calibrate(args) => calibration::calibrate(params, &args, json),
         Command::Truth(args) => calibration::truth(params, &args, json),
+        Command::Export {
+            what: ExportAction::Mjcf(args),
+        } => export::mjcf(params, &args, json),
         #[cfg(feature = "zenoh")]
         Command::Rig(args) => Ok(crate::services::rig::main(&args, params)?),
         #[cfg(feature = "zenoh")]
