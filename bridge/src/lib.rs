@@ -12,6 +12,7 @@ pub mod link;
 pub mod protocol;
 #[cfg(feature = "mcap")]
 pub mod recording;
+pub mod ros2;
 
 #[cfg(feature = "link")]
 pub use link::{open, BridgeError, Counts, Inbox, Liveliness, NodeMode, Options, Outbox};

@@ -1,11 +1,18 @@
 //! Recordings of a rig's keys in MCAP (feature `mcap`), the log format that Foxglove, Rerun and
 //! rosbag2 read: one channel per key (its topic is the key expression), JSON message encoding with
 //! a JSON Schema per channel, log time = when the recorder received the sample, publish time =
-//! the payload's `t` (the publisher's clock), both in ns. Chunks are uncompressed (the crate's
+//! the payload's `t` (the publisher's clock), both in ns. Beside them, the rig's and the twin's
+//! samples are written again as ROS 2 messages (`sensor_msgs/msg/JointState`, `ros2msg` schema,
+//! `cdr` encoding) on the ROS 2 topics of [`crate::ros2`] (`/rig0/joint_states`, ...), so that
+//! rosbag2 and Foxglove read them as any ROS 2 bag. Chunks are uncompressed (the crate's
 //! compression features are off: nothing here needs them).
 
 use crate::protocol::{
     decode, Fault, JointSample, Keys, Residual, TendonSample, Topic, TwinParams, TwinState,
+};
+use crate::ros2::{
+    encode_cdr, Differentiator, JointState, Ros2Names, Ros2Topic, JOINT_STATE,
+    JOINT_STATE_DEFINITION,
 };
 use std::collections::BTreeMap;
 use std::io::{Seek, Write};
@@ -122,6 +129,34 @@ pub fn payload_time(topic: Topic, key: &str, bytes: &[u8]) -> Option<f64> {
     }
 }
 
+/// The ROS 2 message of a valid native payload of `topic` on `key` (None if it has no ROS 2
+/// topic or does not decode); the angle topics' velocities come from `diff`.
+pub fn ros2_message(
+    names: &Ros2Names,
+    topic: Topic,
+    key: &str,
+    bytes: &[u8],
+    diff: &mut Differentiator,
+) -> Option<JointState> {
+    match topic {
+        Topic::MeasuredJoint => decode::<JointSample>(key, bytes).ok().map(|p| {
+            let v = diff.next(p.t, p.theta);
+            names.joint_states(&p, v)
+        }),
+        Topic::MeasuredTendon | Topic::CmdTendon => decode::<TendonSample>(key, bytes)
+            .ok()
+            .map(|p| names.tendon_states(&p)),
+        Topic::TwinState => decode::<TwinState>(key, bytes).ok().map(|p| {
+            let v = diff.next(p.t, p.theta);
+            names.twin_joint_states(&p, v)
+        }),
+        Topic::TwinResidual => decode::<Residual>(key, bytes)
+            .ok()
+            .map(|p| names.twin_residual(&p)),
+        Topic::TruthJoint | Topic::TwinParams | Topic::Fault => None,
+    }
+}
+
 /// Counts of a recording.
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
 pub struct RecordCounts {
@@ -132,17 +167,33 @@ pub struct RecordCounts {
     pub malformed: BTreeMap<String, u64>,
 }
 
+/// The ROS 2 topic a native key's samples are also written on, if any.
+pub fn ros2_topic(topic: Topic) -> Option<Ros2Topic> {
+    match topic {
+        Topic::MeasuredJoint => Some(Ros2Topic::JointStates),
+        Topic::MeasuredTendon => Some(Ros2Topic::TendonStates),
+        Topic::CmdTendon => Some(Ros2Topic::TendonCommands),
+        Topic::TwinState => Some(Ros2Topic::TwinJointStates),
+        Topic::TwinResidual => Some(Ros2Topic::TwinResidual),
+        Topic::TruthJoint | Topic::TwinParams | Topic::Fault => None,
+    }
+}
+
 /// Writes the samples of a rig's keys into an MCAP file.
 pub struct McapRecorder<W: Write + Seek> {
     writer: mcap::Writer<W>,
     channels: Vec<(String, Topic, u16)>,
+    /// The ROS 2 channels: topic, name, channel id, the velocities' differentiator.
+    ros2: Vec<(Ros2Topic, String, u16, Differentiator)>,
+    names: Ros2Names,
     sequence: u32,
     counts: RecordCounts,
 }
 
 impl<W: Write + Seek> McapRecorder<W> {
-    /// A recorder of `keys` writing to `w`: a schema and a channel per key of [`recorded_keys`].
-    pub fn new(w: W, keys: &Keys) -> Result<Self, RecordingError> {
+    /// A recorder of `keys` writing to `w`: a schema and a channel per key of [`recorded_keys`],
+    /// and the ROS 2 channels named by `names`.
+    pub fn new(w: W, keys: &Keys, names: &Ros2Names) -> Result<Self, RecordingError> {
         let mut writer = mcap::WriteOptions::new()
             .compression(None)
             .profile("")
@@ -168,9 +219,22 @@ impl<W: Write + Seek> McapRecorder<W> {
                 .map_err(mcap_err)?;
             channels.push((key, topic, channel));
         }
+        let schema = writer
+            .add_schema(JOINT_STATE, "ros2msg", JOINT_STATE_DEFINITION.as_bytes())
+            .map_err(mcap_err)?;
+        let mut ros2 = Vec::new();
+        for t in Ros2Topic::ALL {
+            let name = names.topic(t);
+            let channel = writer
+                .add_channel(schema, &name, "cdr", &BTreeMap::new())
+                .map_err(mcap_err)?;
+            ros2.push((t, name, channel, Differentiator::default()));
+        }
         Ok(McapRecorder {
             writer,
             channels,
+            ros2,
+            names: names.clone(),
             sequence: 0,
             counts: RecordCounts::default(),
         })
@@ -203,6 +267,27 @@ impl<W: Write + Seek> McapRecorder<W> {
             .map_err(mcap_err)?;
         self.sequence = self.sequence.wrapping_add(1);
         *self.counts.written.entry(k.clone()).or_default() += 1;
+        let topic = *topic;
+        if let Some(rt) = ros2_topic(topic) {
+            let key = k.clone();
+            let slot = self
+                .ros2
+                .iter_mut()
+                .find(|r| r.0 == rt)
+                .expect("a channel per ROS 2 topic");
+            let msg = ros2_message(&self.names, topic, &key, bytes, &mut slot.3)
+                .expect("the payload decoded above");
+            let header = mcap::records::MessageHeader {
+                channel_id: slot.2,
+                sequence: self.sequence,
+                ..header
+            };
+            self.writer
+                .write_to_known_channel(&header, &encode_cdr(&msg))
+                .map_err(mcap_err)?;
+            self.sequence = self.sequence.wrapping_add(1);
+            *self.counts.written.entry(slot.1.clone()).or_default() += 1;
+        }
         Ok(true)
     }
 

@@ -69,6 +69,9 @@ def test_the_mcap_reader_reads_every_channel_and_message(recording):
             assert js["type"] == "object" and "t" in js["properties"] and "seq" in js["required"]
         counts: dict[str, int] = {}
         for schema, channel, message in reader.iter_messages():
+            if channel.message_encoding == "cdr":  # the ROS 2 channels: the next test
+                counts[channel.topic] = counts.get(channel.topic, 0) + 1
+                continue
             p = json.loads(message.data)
             for field in json.loads(schema.data)["required"]:
                 assert field in p, (channel.topic, field)
@@ -80,6 +83,67 @@ def test_the_mcap_reader_reads_every_channel_and_message(recording):
     assert counts[K["cmd"]] == len(rows)  # cmd/tendon is reliable (Block)
     for key in (K["mtendon"], K["mjoint"], TRUTH_KEY):
         assert 0 < counts[key] <= len(rows), key  # one per command in lockstep, Drop under load
+
+
+ROS2_TOPICS = {  # ROS 2 topic: (the native key it mirrors, its names)
+    "/rig0/joint_states": (K["mjoint"], ["theta1", "theta2", "theta3"]),
+    "/rig0/tendon_states": (K["mtendon"], ["h1", "h2", "h3", "h4"]),
+    "/rig0/tendon_commands": (K["cmd"], ["h1", "h2", "h3", "h4"]),
+    "/rig0/twin/joint_states": (K["state"], ["theta1", "theta2", "theta3"]),
+    "/rig0/twin/residual": (K["residual"], ["theta1", "theta2", "theta3"]),
+}
+
+
+def test_the_ros2_channels_decode_with_mcap_ros2_and_rosbags_and_mirror_the_json_ones(recording):
+    from mcap_ros2.decoder import DecoderFactory
+    from rosbags.typesys import Stores, get_typestore
+
+    _, _, out, _, _ = recording
+    store = get_typestore(Stores.ROS2_JAZZY)
+    factory = DecoderFactory()
+    with open(out, "rb") as f:
+        reader = make_reader(f)
+        s = reader.get_summary()
+        ros = {c.topic: c for c in s.channels.values() if c.message_encoding == "cdr"}
+        assert set(ros) == set(ROS2_TOPICS)
+        for c in ros.values():
+            schema = s.schemas[c.schema_id]
+            assert (schema.name, schema.encoding) == ("sensor_msgs/msg/JointState", "ros2msg")
+        native: dict[tuple[str, int], dict] = {}
+        cdr: list[tuple[str, int, bytes, object]] = []
+        for schema, channel, message in reader.iter_messages():
+            if channel.message_encoding == "json":
+                native[(channel.topic, message.publish_time)] = json.loads(message.data)
+            else:
+                decoded = factory.decoder_for("cdr", schema)(message.data)
+                cdr.append((channel.topic, message.publish_time, message.data, decoded))
+    seen: dict[str, int] = {}
+    last: dict[str, tuple[float, list[float]]] = {}
+    for topic, publish_time, data, m in cdr:
+        key, names = ROS2_TOPICS[topic]
+        p = native[(key, publish_time)]  # every ROS 2 message mirrors a JSON one at the same time
+        # the independent reader, rosbags, decodes the same bytes to the same message
+        r = store.deserialize_cdr(data, "sensor_msgs/msg/JointState")
+        assert list(r.name) == list(m.name) == names
+        assert list(r.position) == list(m.position)
+        assert m.header.frame_id == "socket"
+        assert m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec == publish_time
+        want = p["h"] if "h" in p else p["theta"] if "theta" in p else p["dtheta"]
+        assert list(m.position) == want
+        assert list(m.effort) == []
+        if topic.endswith("joint_states"):
+            # velocities: the backward difference of the positions (docs/protocol.md)
+            if topic in last:
+                t0, x0 = last[topic]
+                dt = p["t"] - t0
+                assert list(m.velocity) == pytest.approx([(x - y) / dt for x, y in zip(want, x0)], rel=1e-9)
+            else:
+                assert list(m.velocity) == []
+            last[topic] = (p["t"], want)
+        seen[topic] = seen.get(topic, 0) + 1
+    for topic in ("/rig0/joint_states", "/rig0/tendon_states", "/rig0/tendon_commands"):
+        key = ROS2_TOPICS[topic][0]
+        assert seen[topic] == sum(1 for k, _ in native if k == key) > 0, topic
 
 
 def test_calibrate_reads_the_mcap_and_fits_the_truth(recording):

@@ -1,6 +1,7 @@
 //! `tendon-joint record`: subscribes to a rig's keys (commands, measurements, the virtual rig's
 //! truth, the twin's prediction and residual, faults) and writes them into an MCAP file, one
-//! channel per key ([`tendon_joint_bridge::recording`]). Samples are queued by the subscribers'
+//! channel per key ([`tendon_joint_bridge::recording`]), and the rig's and twin's samples again as
+//! ROS 2 JointState channels (CDR) for rosbag2 and Foxglove. Samples are queued by the subscribers'
 //! callbacks (at most [`QUEUE`]; a sample that finds the queue full is counted as dropped) and
 //! written by this thread, so a slow disk never blocks Zenoh.
 
@@ -32,6 +33,9 @@ pub struct RecordArgs {
     /// Record this long (wall-clock s). Default: until Ctrl-C.
     #[arg(long, value_name = "S")]
     pub duration: Option<f64>,
+    /// The ROS 2 channels' names.
+    #[command(flatten)]
+    pub ros2: super::session::Ros2Args,
 }
 
 /// What `record` prints on exit (JSON).
@@ -62,9 +66,10 @@ pub fn main(args: &RecordArgs) -> Result<(), String> {
         }
     }
     let keys = args.link.keys()?;
+    let ros2 = args.ros2.names(&keys.rig)?;
     let file =
         std::fs::File::create(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
-    let mut recorder = McapRecorder::new(std::io::BufWriter::new(file), &keys)
+    let mut recorder = McapRecorder::new(std::io::BufWriter::new(file), &keys, &ros2)
         .map_err(|e| format!("{}: {e}", args.out.display()))?;
     let stop = interrupt_flag();
     let session = args.link.open()?;

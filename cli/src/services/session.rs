@@ -36,6 +36,52 @@ impl ClientArgs {
     }
 }
 
+/// The names of the ROS 2 topics (docs/protocol.md, "ROS 2"): those `--protocol ros2` speaks
+/// and those of the ROS 2 channels `record` writes.
+#[derive(Args, Clone, Debug)]
+pub struct Ros2Args {
+    /// ROS_DOMAIN_ID of the ROS 2 topics (0-232).
+    #[arg(long, default_value_t = 0, value_name = "ID")]
+    pub ros_domain: u32,
+    /// Namespace of the ROS 2 topics (`/` or `/a/b`). Default: /<rig id>.
+    #[arg(long, value_name = "NS")]
+    pub ros_namespace: Option<String>,
+    /// Names of the three angles in joint_states, twin/joint_states and twin/residual.
+    #[arg(long, num_args = 3, default_values = ["theta1", "theta2", "theta3"], value_names = ["T1", "T2", "T3"])]
+    pub ros_joint_names: Vec<String>,
+    /// Names of the four actuators in tendon_states and tendon_commands.
+    #[arg(long, num_args = 4, default_values = ["h1", "h2", "h3", "h4"], value_names = ["H1", "H2", "H3", "H4"])]
+    pub ros_tendon_names: Vec<String>,
+    /// header.frame_id of every ROS 2 message.
+    #[arg(long, default_value = "socket", value_name = "FRAME")]
+    pub ros_frame: String,
+}
+
+impl Ros2Args {
+    /// The names for rig `rig`, validated (an error names the option).
+    pub fn names(&self, rig: &str) -> Result<tendon_joint_bridge::ros2::Ros2Names, String> {
+        let mut n = tendon_joint_bridge::ros2::Ros2Names::for_rig(rig);
+        n.domain = self.ros_domain;
+        if let Some(ns) = &self.ros_namespace {
+            n.namespace = ns.clone();
+        }
+        n.joints = self
+            .ros_joint_names
+            .clone()
+            .try_into()
+            .map_err(|v: Vec<String>| format!("--ros-joint-names: 3 names, not {}", v.len()))?;
+        n.tendons = self
+            .ros_tendon_names
+            .clone()
+            .try_into()
+            .map_err(|v: Vec<String>| format!("--ros-tendon-names: 4 names, not {}", v.len()))?;
+        n.frame_id = self.ros_frame.clone();
+        n.validate()
+            .map_err(|e| format!("--{}", e.replace('_', "-")))?;
+        Ok(n)
+    }
+}
+
 /// The stop flag of the long-running services, raised by Ctrl-C (SIGINT).
 pub fn interrupt_flag() -> Arc<AtomicBool> {
     static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();
