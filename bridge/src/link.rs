@@ -5,7 +5,11 @@
 //! sample with its arrival time, an optional bounded queue, and counts of received, malformed,
 //! lost (gaps in `seq`), restarted (`seq` going back, then on by one) and out-of-order samples.
 
-use crate::protocol::{decode, encode, Payload, Topic};
+use crate::protocol::{decode, encode, Malformed, Payload, Topic};
+use crate::ros2::{
+    encode_cdr, gid, Attachment, Differentiator, EntityKind, JointState, Ros2Names, Ros2Payload,
+    Ros2Topic, GID_SIZE,
+};
 use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -189,14 +193,120 @@ pub fn close(session: &Session) -> Result<(), BridgeError> {
         .map_err(|e| err(format!("closing the zenoh session failed: {e}")))
 }
 
-/// A publisher of one topic that numbers its samples (`seq` from 0, +1 per sample).
+/// A ROS 2 node on a session (rmw_zenoh's graph): its liveliness token, and the ids of the
+/// publishers and subscriptions declared through it. Keep it alive as long as they are.
+pub struct Ros2Node {
+    session: Session,
+    names: Ros2Names,
+    name: String,
+    zid: String,
+    id: u64,
+    next_id: u64,
+    _token: zenoh::liveliness::LivelinessToken,
+}
+
+impl Ros2Node {
+    /// Node `name` in the namespace of `names`, announced by its `NN` token.
+    pub fn new(session: &Session, names: &Ros2Names, name: &str) -> Result<Ros2Node, BridgeError> {
+        names.validate().map_err(err)?;
+        if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
+            return Err(err(format!(
+                "ros node name {name:?}: letters, digits and _ only"
+            )));
+        }
+        let zid = session.zid().to_string();
+        let token = declare_token(session, &names.node_token(&zid, 0, name))?;
+        Ok(Ros2Node {
+            session: session.clone(),
+            names: names.clone(),
+            name: name.to_string(),
+            zid,
+            id: 0,
+            next_id: 1,
+            _token: token,
+        })
+    }
+
+    /// The names the node speaks with.
+    pub fn names(&self) -> &Ros2Names {
+        &self.names
+    }
+
+    /// Declares the liveliness token of a new entity of `kind` on `topic`; its text.
+    fn entity(
+        &mut self,
+        kind: EntityKind,
+        topic: Ros2Topic,
+    ) -> Result<(String, zenoh::liveliness::LivelinessToken), BridgeError> {
+        let eid = self.next_id;
+        self.next_id += 1;
+        let key = self
+            .names
+            .entity_token(&self.zid, self.id, eid, kind, &self.name, topic);
+        let token = declare_token(&self.session, &key)?;
+        Ok((key, token))
+    }
+}
+
+/// How an [`Outbox`] writes its samples.
+enum Wire {
+    /// The rig protocol's JSON.
+    Json,
+    /// A ROS 2 topic: the payload's JointState in CDR, with rmw_zenoh's attachment.
+    Ros2(Box<Ros2Wire>),
+}
+
+/// What a ROS 2 [`Outbox`] needs besides its publisher.
+struct Ros2Wire {
+    names: Ros2Names,
+    gid: [u8; GID_SIZE],
+    diff: Differentiator,
+    _token: zenoh::liveliness::LivelinessToken,
+}
+
+/// A publisher of one topic that numbers its samples (`seq` from 0, +1 per sample): the rig
+/// protocol's JSON key, or its ROS 2 topic ([`Outbox::ros2`]).
 pub struct Outbox {
     publisher: zenoh::pubsub::Publisher<'static>,
     key: String,
     next_seq: u64,
+    wire: Wire,
+}
+
+fn unix_ns() -> i64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as i64)
 }
 
 impl Outbox {
+    /// A publisher of ROS 2 topic `topic` of `node`: its key expression, its `MP` token, the
+    /// QoS of its native topic. A sample's attachment carries seq + 1 (rmw_zenoh counts from 1).
+    pub fn ros2(node: &mut Ros2Node, topic: Ros2Topic) -> Result<Outbox, BridgeError> {
+        let key = node.names.key(topic);
+        let (cc, prio, express) = qos(topic.native());
+        let publisher = node
+            .session
+            .declare_publisher(key.clone())
+            .congestion_control(cc)
+            .priority(prio)
+            .express(express)
+            .wait()
+            .map_err(|e| err(format!("declaring a publisher on {key}: {e}")))?;
+        let (token_key, token) = node.entity(EntityKind::Publisher, topic)?;
+        Ok(Outbox {
+            publisher,
+            key,
+            next_seq: 0,
+            wire: Wire::Ros2(Box::new(Ros2Wire {
+                names: node.names.clone(),
+                gid: gid(&token_key),
+                diff: Differentiator::default(),
+                _token: token,
+            })),
+        })
+    }
+
     /// Declare a publisher on `key` with the QoS of `topic`.
     pub fn new(session: &Session, key: &str, topic: Topic) -> Result<Outbox, BridgeError> {
         let (cc, prio, express) = qos(topic);
@@ -212,6 +322,7 @@ impl Outbox {
             publisher,
             key: key.to_string(),
             next_seq: 0,
+            wire: Wire::Json,
         })
     }
 
@@ -226,13 +337,35 @@ impl Outbox {
     }
 
     /// Publish the sample `make(seq)`; seq advances only when the sample was handed to zenoh.
-    pub fn publish<T: Payload>(&mut self, make: impl FnOnce(u64) -> T) -> Result<u64, BridgeError> {
+    /// On a ROS 2 topic, the sample goes out as its JointState (a payload without one is an
+    /// error); a non-finite number is refused either way, naming it.
+    pub fn publish<T: Ros2Payload>(
+        &mut self,
+        make: impl FnOnce(u64) -> T,
+    ) -> Result<u64, BridgeError> {
         let seq = self.next_seq;
         let p = make(seq);
         let bytes = encode(&self.key, &p).map_err(|e| err(e.to_string()))?;
-        self.publisher
-            .put(bytes)
-            .wait()
+        let put = match &mut self.wire {
+            Wire::Json => self.publisher.put(bytes),
+            Wire::Ros2(w) => {
+                let Ros2Wire {
+                    names, gid, diff, ..
+                } = &mut **w;
+                let msg = p.joint_state(names, diff).ok_or_else(|| {
+                    err(format!("{}: this payload has no ROS 2 message", self.key))
+                })?;
+                let attachment = Attachment {
+                    sequence_number: seq as i64 + 1,
+                    source_timestamp: unix_ns(),
+                    gid: *gid,
+                };
+                self.publisher
+                    .put(encode_cdr(&msg))
+                    .attachment(attachment.encode())
+            }
+        };
+        put.wait()
             .map_err(|e| err(format!("publishing on {}: {e}", self.key)))?;
         self.next_seq += 1;
         Ok(seq)
@@ -346,8 +479,14 @@ impl<T: Payload + Clone + Send + 'static> Inbox<T> {
     /// both are taken; otherwise it was replayed or out of order, and is counted and dropped (a
     /// restarted publisher's first sample thus arrives with its second).
     pub fn deliver(&self, key: &str, bytes: &[u8]) {
+        self.deliver_decoded(decode::<T>(key, bytes));
+    }
+
+    /// Take one sample already decoded (or refused, which is counted as malformed), as
+    /// [`Inbox::deliver`] does.
+    pub fn deliver_decoded(&self, decoded: Result<T, Malformed>) {
         let mut s = lock(&self.shared.state);
-        let p = match decode::<T>(key, bytes) {
+        let p = match decoded {
             Err(e) => {
                 s.counts.malformed += 1;
                 s.counts.last_error = Some(e.to_string());
@@ -412,6 +551,42 @@ impl<T: Payload + Clone + Send + 'static> Inbox<T> {
             })
             .wait()
             .map_err(|e| err(format!("declaring a subscriber on {key}: {e}")))
+    }
+
+    /// Subscribe this inbox to ROS 2 topic `topic` of `node` (and declare its `MS` token): each
+    /// sample's attachment and CDR JointState are checked, then `convert` makes the payload from
+    /// the message and its attachment; a sample refused anywhere is counted as malformed.
+    pub fn subscribe_ros2(
+        &self,
+        node: &mut Ros2Node,
+        topic: Ros2Topic,
+        convert: impl Fn(&str, &JointState, &Attachment) -> Result<T, Malformed> + Send + Sync + 'static,
+    ) -> Result<
+        (
+            zenoh::pubsub::Subscriber<()>,
+            zenoh::liveliness::LivelinessToken,
+        ),
+        BridgeError,
+    > {
+        let inbox = self.clone();
+        let key = node.names.key(topic);
+        let k = key.clone();
+        let subscriber = node
+            .session
+            .declare_subscriber(key.clone())
+            .callback(move |sample| {
+                let bytes = sample.payload().to_bytes();
+                let attachment = sample.attachment().map(|a| a.to_bytes());
+                let decoded = Attachment::decode(&k, attachment.as_deref()).and_then(|a| {
+                    let m = crate::ros2::decode_cdr(&k, &bytes)?;
+                    convert(&k, &m, &a)
+                });
+                inbox.deliver_decoded(decoded);
+            })
+            .wait()
+            .map_err(|e| err(format!("declaring a subscriber on {key}: {e}")))?;
+        let (_, token) = node.entity(EntityKind::Subscription, topic)?;
+        Ok((subscriber, token))
     }
 
     /// The latest sample and when it arrived.

@@ -11,7 +11,7 @@ use crate::protocol::{
     decode, Fault, JointSample, Keys, Residual, TendonSample, Topic, TwinParams, TwinState,
 };
 use crate::ros2::{
-    encode_cdr, Differentiator, JointState, Ros2Names, Ros2Topic, JOINT_STATE,
+    encode_cdr, Differentiator, JointState, Ros2Names, Ros2Payload, Ros2Topic, JOINT_STATE,
     JOINT_STATE_DEFINITION,
 };
 use std::collections::BTreeMap;
@@ -138,21 +138,21 @@ pub fn ros2_message(
     bytes: &[u8],
     diff: &mut Differentiator,
 ) -> Option<JointState> {
+    fn of<T: Ros2Payload>(
+        key: &str,
+        bytes: &[u8],
+        names: &Ros2Names,
+        diff: &mut Differentiator,
+    ) -> Option<JointState> {
+        decode::<T>(key, bytes)
+            .ok()
+            .and_then(|p| p.joint_state(names, diff))
+    }
     match topic {
-        Topic::MeasuredJoint => decode::<JointSample>(key, bytes).ok().map(|p| {
-            let v = diff.next(p.t, p.theta);
-            names.joint_states(&p, v)
-        }),
-        Topic::MeasuredTendon | Topic::CmdTendon => decode::<TendonSample>(key, bytes)
-            .ok()
-            .map(|p| names.tendon_states(&p)),
-        Topic::TwinState => decode::<TwinState>(key, bytes).ok().map(|p| {
-            let v = diff.next(p.t, p.theta);
-            names.twin_joint_states(&p, v)
-        }),
-        Topic::TwinResidual => decode::<Residual>(key, bytes)
-            .ok()
-            .map(|p| names.twin_residual(&p)),
+        Topic::MeasuredJoint => of::<JointSample>(key, bytes, names, diff),
+        Topic::MeasuredTendon | Topic::CmdTendon => of::<TendonSample>(key, bytes, names, diff),
+        Topic::TwinState => of::<TwinState>(key, bytes, names, diff),
+        Topic::TwinResidual => of::<Residual>(key, bytes, names, diff),
         Topic::TruthJoint | Topic::TwinParams | Topic::Fault => None,
     }
 }

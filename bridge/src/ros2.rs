@@ -17,7 +17,10 @@
 //! namespace. Velocities of the angle topics are the backward difference of their positions
 //! ([`Differentiator`]): a tracker measures positions only, and the same rule holds for the twin.
 
-use crate::protocol::{JointSample, Malformed, Residual, TendonSample, TwinState, N_TENDONS};
+use crate::protocol::{
+    Fault, JointSample, Malformed, Payload, Residual, TendonSample, Topic, TwinParams, TwinState,
+    N_TENDONS,
+};
 use byteorder::LittleEndian;
 use serde::{Deserialize, Serialize};
 
@@ -357,6 +360,132 @@ impl Ros2Names {
     }
 }
 
+/// A payload of the rig protocol as the JointState of its ROS 2 topic (None for those that have
+/// none: faults and twin/params); the angle topics take their velocities from `diff`.
+pub trait Ros2Payload: Payload {
+    fn joint_state(&self, names: &Ros2Names, diff: &mut Differentiator) -> Option<JointState>;
+}
+
+impl Ros2Payload for JointSample {
+    fn joint_state(&self, names: &Ros2Names, diff: &mut Differentiator) -> Option<JointState> {
+        let v = diff.next(self.t, self.theta);
+        Some(names.joint_states(self, v))
+    }
+}
+
+impl Ros2Payload for TendonSample {
+    fn joint_state(&self, names: &Ros2Names, _: &mut Differentiator) -> Option<JointState> {
+        Some(names.tendon_states(self))
+    }
+}
+
+impl Ros2Payload for TwinState {
+    fn joint_state(&self, names: &Ros2Names, diff: &mut Differentiator) -> Option<JointState> {
+        let v = diff.next(self.t, self.theta);
+        Some(names.twin_joint_states(self, v))
+    }
+}
+
+impl Ros2Payload for Residual {
+    fn joint_state(&self, names: &Ros2Names, _: &mut Differentiator) -> Option<JointState> {
+        Some(names.twin_residual(self))
+    }
+}
+
+impl Ros2Payload for Fault {
+    fn joint_state(&self, _: &Ros2Names, _: &mut Differentiator) -> Option<JointState> {
+        None
+    }
+}
+
+impl Ros2Payload for TwinParams {
+    fn joint_state(&self, _: &Ros2Names, _: &mut Differentiator) -> Option<JointState> {
+        None
+    }
+}
+
+impl Ros2Topic {
+    /// The native topic whose QoS (congestion control, priority, express) it is published with.
+    pub fn native(self) -> Topic {
+        match self {
+            Ros2Topic::JointStates => Topic::MeasuredJoint,
+            Ros2Topic::TendonStates => Topic::MeasuredTendon,
+            Ros2Topic::TendonCommands => Topic::CmdTendon,
+            Ros2Topic::TwinJointStates => Topic::TwinState,
+            Ros2Topic::TwinResidual => Topic::TwinResidual,
+        }
+    }
+}
+
+/// The kinds of rmw_zenoh's liveliness tokens this crate declares.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EntityKind {
+    /// `NN`: a node.
+    Node,
+    /// `MP`: a publisher.
+    Publisher,
+    /// `MS`: a subscription.
+    Subscription,
+}
+
+impl EntityKind {
+    fn code(self) -> &'static str {
+        match self {
+            EntityKind::Node => "NN",
+            EntityKind::Publisher => "MP",
+            EntityKind::Subscription => "MS",
+        }
+    }
+}
+
+/// rmw_zenoh's QoS field of a token for reliable, volatile, keep-last 10 (a field is empty where
+/// it is rmw_zenoh's default; deadline, lifespan and liveliness are the defaults).
+pub const QOS_RELIABLE_VOLATILE_KEEP_LAST_10: &str = "::,10:,:,:,,";
+
+/// A name as a token's chunk: every `/` becomes `%` (rmw_zenoh's `mangle_name`).
+pub fn mangle(name: &str) -> String {
+    name.replace('/', "%")
+}
+
+impl Ros2Names {
+    /// The liveliness token of node `node` (session `zid`, node id `nid`):
+    /// `@ros2_lv/<domain>/<zid>/<nid>/<nid>/NN/%/<namespace>/<node>` (the enclave `/`).
+    pub fn node_token(&self, zid: &str, nid: u64, node: &str) -> String {
+        format!(
+            "@ros2_lv/{}/{zid}/{nid}/{nid}/{}/%/{}/{node}",
+            self.domain,
+            EntityKind::Node.code(),
+            mangle(&self.namespace)
+        )
+    }
+
+    /// The liveliness token of entity `eid` (a publisher or subscription of `topic`) of node
+    /// `nid`: the node's fields, then the topic, type, type hash and QoS.
+    pub fn entity_token(
+        &self,
+        zid: &str,
+        nid: u64,
+        eid: u64,
+        kind: EntityKind,
+        node: &str,
+        topic: Ros2Topic,
+    ) -> String {
+        format!(
+            "@ros2_lv/{}/{zid}/{nid}/{eid}/{}/%/{}/{node}/{}/{JOINT_STATE_DDS}/{JOINT_STATE_HASH}/{QOS_RELIABLE_VOLATILE_KEEP_LAST_10}",
+            self.domain,
+            kind.code(),
+            mangle(&self.namespace),
+            mangle(&self.topic(topic)),
+        )
+    }
+}
+
+/// The GID of the entity whose liveliness token is `token`: XXH3-128 of the token's text, low
+/// 64 bits first, little endian (rmw_zenoh's `hash` of an entity).
+pub fn gid(token: &str) -> [u8; GID_SIZE] {
+    xxhash_rust::xxh3::xxh3_128(token.as_bytes()).to_le_bytes()
+}
+
 /// Velocities as the backward difference of successive positions of one publisher (rad/s):
 /// `None` for the first sample and when time does not advance.
 #[derive(Debug, Clone, Default)]
@@ -547,6 +676,33 @@ mod tests {
             .reason
             .contains("no attachment"));
         assert!(Attachment::decode("k", Some(&b[..32])).is_err());
+    }
+
+    #[test]
+    fn tokens_are_rmw_zenohs() {
+        let n = names();
+        assert_eq!(
+            n.node_token("a1b2", 0, "tendon_rig"),
+            "@ros2_lv/0/a1b2/0/0/NN/%/%rig0/tendon_rig"
+        );
+        let t = n.entity_token(
+            "a1b2",
+            0,
+            1,
+            EntityKind::Publisher,
+            "tendon_rig",
+            Ros2Topic::JointStates,
+        );
+        assert_eq!(
+            t,
+            format!("@ros2_lv/0/a1b2/0/1/MP/%/%rig0/tendon_rig/%rig0%joint_states/sensor_msgs::msg::dds_::JointState_/{JOINT_STATE_HASH}/::,10:,:,:,,")
+        );
+        // XXH3-128 of the empty string (the reference value of the xxHash test vectors)
+        assert_eq!(
+            u128::from_le_bytes(gid("")),
+            0x99aa06d3014798d86001c324468d497f
+        );
+        assert_ne!(gid(&t), gid(&t.replace("MP", "MS")));
     }
 
     #[test]

@@ -59,8 +59,11 @@ class Collector:
         self.lock = threading.Lock()
         self.sub = s.declare_subscriber(key, self._on)
 
+    def decode(self, sample):
+        return json.loads(bytes(sample.payload.to_bytes()).decode())
+
     def _on(self, sample):
-        d = json.loads(bytes(sample.payload.to_bytes()).decode())
+        d = self.decode(sample)
         with self.lock:
             self.items.append(d)
             self.arrivals.append(time.monotonic())

@@ -11,6 +11,7 @@
 //! command's t, and both measurements are published at once with that t (benchmarks, tests).
 
 use super::session::{interrupt_flag, session_options};
+use super::session::{Protocol, Ros2Args};
 use clap::Args;
 use serde::Serialize;
 use std::io::Write;
@@ -24,7 +25,9 @@ use tendon_joint::control::tracker::{OpticalTracker, TrackerSpec, Xoshiro256pp};
 use tendon_joint::geometry::layout::Point;
 use tendon_joint::geometry::rotation::quaternion_wxyz;
 use tendon_joint::{Friction, Inputs, Layout, Model, Params, State, Vec3};
-use tendon_joint_bridge::link::{close, declare_token};
+use tendon_joint_bridge::link::{close, declare_token, Ros2Node};
+use tendon_joint_bridge::protocol::Malformed;
+use tendon_joint_bridge::ros2::{Attachment, JointState, Ros2Names, Ros2Topic};
 use tendon_joint_bridge::{
     open, Fault, Inbox, JointSample, Keys, Outbox, TendonSample, Topic, DEFAULT_RIG,
 };
@@ -104,6 +107,14 @@ pub struct RigArgs {
     /// Print a JSON summary on exit (commands received, rejected, malformed, faults, ...).
     #[arg(long)]
     pub json_summary: bool,
+    /// The protocol of commands and measurements: the native JSON keys, or ROS 2 (node
+    /// tendon_rig: joint_states and tendon_states out, tendon_commands in; faults, truth/joint and
+    /// the liveliness token stay native).
+    #[arg(long, value_enum, default_value_t = Protocol::Native)]
+    pub protocol: Protocol,
+    /// The ROS 2 topics' names (with --protocol ros2).
+    #[command(flatten)]
+    pub ros2: Ros2Args,
 }
 
 impl RigArgs {
@@ -128,6 +139,8 @@ impl RigArgs {
             truth: None,
             lockstep: false,
             json_summary: false,
+            protocol: Protocol::Native,
+            ros2: Ros2Args::default(),
         }
     }
 
@@ -561,6 +574,25 @@ impl Rig<'_> {
     }
 }
 
+/// The rig's ROS 2 node name (`--protocol ros2`).
+pub const ROS2_NODE: &str = "tendon_rig";
+
+/// A tendon_commands message as the command it carries: its positions by name, its stamp as t,
+/// its attachment's sequence number as seq.
+fn ros2_command(
+    names: &Ros2Names,
+    key: &str,
+    m: &JointState,
+    a: &Attachment,
+) -> Result<TendonSample, Malformed> {
+    let (t, h) = names.tendon_command(key, m)?;
+    let seq = u64::try_from(a.sequence_number).map_err(|_| Malformed {
+        key: key.to_string(),
+        reason: format!("attachment sequence number {} < 0", a.sequence_number),
+    })?;
+    Ok(TendonSample { seq, t, h })
+}
+
 /// Run the rig until `stop` is raised or `args.duration` has passed; `ready` gets the ready line
 /// once the session, subscriber, publishers and token are declared.
 pub fn run(
@@ -585,14 +617,44 @@ pub fn run(
     let opts = session_options(&args.connect, &listen, &args.config, Duration::from_secs(5));
     let session = open(&opts).map_err(|e| e.to_string())?;
     let result = (|| -> Result<Summary, String> {
+        let mut node = match args.protocol {
+            Protocol::Native => None,
+            Protocol::Ros2 => Some(
+                Ros2Node::new(&session, &args.ros2.names(&keys.rig)?, ROS2_NODE)
+                    .map_err(|e| e.to_string())?,
+            ),
+        };
         let cmd = Inbox::<TendonSample>::new(true);
-        let subscriber = cmd
-            .subscribe(&session, &keys.cmd_tendon)
-            .map_err(|e| e.to_string())?;
-        let tendon_out = Outbox::new(&session, &keys.measured_tendon, Topic::MeasuredTendon)
-            .map_err(|e| e.to_string())?;
-        let joint_out = Outbox::new(&session, &keys.measured_joint, Topic::MeasuredJoint)
-            .map_err(|e| e.to_string())?;
+        let (subscriber, _cmd_token) = match &mut node {
+            None => (
+                cmd.subscribe(&session, &keys.cmd_tendon)
+                    .map_err(|e| e.to_string())?,
+                None,
+            ),
+            Some(node) => {
+                let names = node.names().clone();
+                let (sub, token) = cmd
+                    .subscribe_ros2(node, Ros2Topic::TendonCommands, move |key, m, a| {
+                        ros2_command(&names, key, m, a)
+                    })
+                    .map_err(|e| e.to_string())?;
+                (sub, Some(token))
+            }
+        };
+        let (tendon_out, joint_out) = match &mut node {
+            None => (
+                Outbox::new(&session, &keys.measured_tendon, Topic::MeasuredTendon),
+                Outbox::new(&session, &keys.measured_joint, Topic::MeasuredJoint),
+            ),
+            Some(node) => (
+                Outbox::ros2(node, Ros2Topic::TendonStates),
+                Outbox::ros2(node, Ros2Topic::JointStates),
+            ),
+        };
+        let (tendon_out, joint_out) = (
+            tendon_out.map_err(|e| e.to_string())?,
+            joint_out.map_err(|e| e.to_string())?,
+        );
         let fault_out =
             Outbox::new(&session, &keys.fault, Topic::Fault).map_err(|e| e.to_string())?;
         let truth_out = match &args.truth {
@@ -636,10 +698,18 @@ pub fn run(
             (None, true) => format!("no endpoint (connected to {:?})", opts.connect),
         };
         ready(&format!(
-            "rig {} listening on {}{}",
+            "rig {} listening on {}{}{}",
             keys.rig,
             where_,
-            if args.lockstep { " (lockstep)" } else { "" }
+            if args.lockstep { " (lockstep)" } else { "" },
+            match &node {
+                Some(n) => format!(
+                    " (ROS 2, domain {}, {})",
+                    n.names().domain,
+                    n.names().namespace
+                ),
+                None => String::new(),
+            }
         ));
         let deadline = args.duration.map(Duration::from_secs_f64);
         let period = 1.0 / args.rate;

@@ -36,6 +36,16 @@ impl ClientArgs {
     }
 }
 
+/// Which protocol a service speaks on its data topics.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Protocol {
+    /// The rig protocol's JSON keys, tendonjoint/<rig>/... (contracts.md section 5).
+    #[default]
+    Native,
+    /// ROS 2 over Zenoh (rmw_zenoh's wire format, sensor_msgs/msg/JointState in CDR).
+    Ros2,
+}
+
 /// The names of the ROS 2 topics (docs/protocol.md, "ROS 2"): those `--protocol ros2` speaks
 /// and those of the ROS 2 channels `record` writes.
 #[derive(Args, Clone, Debug)]
@@ -55,6 +65,19 @@ pub struct Ros2Args {
     /// header.frame_id of every ROS 2 message.
     #[arg(long, default_value = "socket", value_name = "FRAME")]
     pub ros_frame: String,
+}
+
+impl Default for Ros2Args {
+    fn default() -> Self {
+        let n = tendon_joint_bridge::ros2::Ros2Names::for_rig(DEFAULT_RIG);
+        Ros2Args {
+            ros_domain: n.domain,
+            ros_namespace: None,
+            ros_joint_names: n.joints.to_vec(),
+            ros_tendon_names: n.tendons.to_vec(),
+            ros_frame: n.frame_id,
+        }
+    }
 }
 
 impl Ros2Args {

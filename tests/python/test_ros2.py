@@ -1,0 +1,191 @@
+"""ROS 2 over Zenoh (`rig --protocol ros2`), checked without a ROS installation: this file is a
+ROS 2 node written against rmw_zenoh's documented wire format (Jazzy: data key expressions
+`<domain>/<topic>/<type>/<RIHS01 hash>`, CDR payloads with their encapsulation header, a
+33-byte attachment on every sample, liveliness tokens under `@ros2_lv`), with `rosbags` as the
+independent CDR reader and writer and the source of the type hash. It commands the rig on
+tendon_commands, reads joint_states and tendon_states, lists the graph as `ros2 topic list`
+would, and sends bad samples that must be counted, reported on `fault` and ignored."""
+
+from __future__ import annotations
+
+import json
+import struct
+import time
+
+import pytest
+import zenoh
+from rosbags.typesys import Stores, get_typestore
+
+from zenoh_util import Collector, Rig, free_port, keys, session
+
+STORE = get_typestore(Stores.ROS2_JAZZY)
+JOINT_STATE = "sensor_msgs/msg/JointState"
+HASH = STORE.hash_rihs01(JOINT_STATE)
+DDS = "sensor_msgs::msg::dds_::JointState_"
+K = keys()
+
+
+def key(topic: str, domain: int = 0) -> str:
+    """rmw_zenoh's data key of a fully qualified topic name."""
+    return f"{domain}/{topic.strip('/')}/{DDS}/{HASH}"
+
+
+def joint_state(names: list[str], position: list[float], t: float) -> bytes:
+    Msg = STORE.types[JOINT_STATE]
+    Header = STORE.types["std_msgs/msg/Header"]
+    Time = STORE.types["builtin_interfaces/msg/Time"]
+    import numpy as np
+
+    m = Msg(header=Header(stamp=Time(sec=int(t), nanosec=round((t % 1) * 1e9)), frame_id="driver"),
+            name=names, position=np.array(position, dtype=np.float64),
+            velocity=np.array([], dtype=np.float64), effort=np.array([], dtype=np.float64))
+    return bytes(STORE.serialize_cdr(m, JOINT_STATE))
+
+
+def attachment(seq: int, gid: bytes = bytes(range(16))) -> bytes:
+    return struct.pack("<qq", seq, time.time_ns()) + b"\x10" + gid
+
+
+class Ros2Collector(Collector):
+    """Samples of one ROS 2 key, raw: (CDR payload, attachment or None)."""
+
+    def decode(self, sample):
+        att = sample.attachment
+        return bytes(sample.payload.to_bytes()), bytes(att.to_bytes()) if att is not None else None
+
+
+@pytest.fixture
+def ros_rig():
+    port = free_port()
+    rig = Rig("--listen", f"tcp/127.0.0.1:{port}", "--protocol", "ros2", "--lockstep", "--json-summary",
+              "--no-tracker-noise", "--watchdog", "30", duration=40)
+    try:
+        assert "ROS 2, domain 0, /rig0" in rig.ready_line, rig.ready_line
+        s = session(connect=[f"tcp/127.0.0.1:{port}"])
+        yield rig, s
+        s.close()
+    finally:
+        rig.stop()
+
+
+def test_the_type_hash_is_rosbags(ros_rig):
+    # the key the rig uses carries the hash rosbags computes for Jazzy's JointState
+    _, s = ros_rig
+    replies = list(s.liveliness().get("@ros2_lv/**", timeout=5.0))
+    assert replies
+    assert all(HASH in str(r.ok.key_expr) for r in replies if "/MP/" in str(r.ok.key_expr))
+    assert HASH == "RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e"
+
+
+def test_the_graph_lists_the_node_its_publishers_and_its_subscription(ros_rig):
+    _, s = ros_rig
+    deadline = time.monotonic() + 5
+    tokens: list[str] = []
+    while time.monotonic() < deadline and len(tokens) < 4:
+        tokens = [str(r.ok.key_expr) for r in s.liveliness().get("@ros2_lv/0/**", timeout=2.0)]
+    parts = [t.split("/") for t in tokens]
+    nodes = [p for p in parts if p[5] == "NN"]
+    assert len(nodes) == 1, tokens
+    node = nodes[0]
+    # @ros2_lv / domain / zid / nid / id / NN / enclave / namespace / name
+    assert len(node) == 9 and node[:2] == ["@ros2_lv", "0"] and node[3] == node[4]
+    assert node[6:] == ["%", "%rig0", "tendon_rig"]
+    entities = {(p[5], p[9]): p for p in parts if p[5] in ("MP", "MS")}
+    assert set(entities) == {("MP", "%rig0%joint_states"), ("MP", "%rig0%tendon_states"),
+                             ("MS", "%rig0%tendon_commands")}, tokens
+    ids = set()
+    for p in entities.values():
+        assert len(p) == 13
+        assert p[2:4] == node[2:4]  # the node's session and id
+        assert p[6:9] == node[6:9]
+        assert p[10:12] == [DDS, HASH]
+        assert p[12] == "::,10:,:,:,,"  # reliable, volatile, keep last 10
+        ids.add(p[4])
+    assert len(ids) == 3 and node[4] not in ids
+
+
+def test_commands_on_tendon_commands_come_back_on_tendon_states_and_joint_states(ros_rig):
+    rig, s = ros_rig
+    tendon = Ros2Collector(s, key("/rig0/tendon_states"))
+    joint = Ros2Collector(s, key("/rig0/joint_states"))
+    time.sleep(0.3)
+    pub = s.declare_publisher(key("/rig0/tendon_commands"))
+    n = 50
+    for i in range(n):
+        t = 1.0 + 0.001 * i
+        h = [2e-5 * i, 0.0, -2e-5 * i, 5e-5]  # 0.02 m/s, within the rate limit
+        # names in another order than the rig's: it takes positions by name
+        pub.put(joint_state(["h4", "h3", "h2", "h1"], h[::-1], t), attachment=attachment(i + 1))
+        time.sleep(0.002)
+    assert tendon.wait_count(n) and joint.wait_count(n)
+    summary = rig.last_json()
+    assert summary["commands_accepted"] == n and summary["malformed"] == 0, summary
+    for items in (tendon.items, joint.items):
+        gids = set()
+        for i, (data, att) in enumerate(items):
+            assert att is not None and len(att) == 33 and att[16] == 0x10
+            seq, ts = struct.unpack("<qq", att[:16])
+            assert seq == i + 1  # rmw_zenoh counts from 1, one per sample
+            assert abs(ts - time.time_ns()) < 60e9
+            gids.add(att[17:])
+            assert data[:4] == b"\x00\x01\x00\x00"
+        assert len(gids) == 1
+    assert tendon.items[0][1][17:] != joint.items[0][1][17:]  # one GID per publisher
+    for i, (data, _) in enumerate(tendon.items):
+        m = STORE.deserialize_cdr(data, JOINT_STATE)
+        assert list(m.name) == ["h1", "h2", "h3", "h4"] and m.header.frame_id == "socket"
+        assert list(m.position) == [2e-5 * i, 0.0, -2e-5 * i, 5e-5]
+        assert (m.header.stamp.sec, m.header.stamp.nanosec) == (1, round(1e6 * i))
+    prev = None
+    for data, _ in joint.items:
+        m = STORE.deserialize_cdr(data, JOINT_STATE)
+        assert list(m.name) == ["theta1", "theta2", "theta3"] and len(m.position) == 3
+        t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+        if prev is None:
+            assert len(m.velocity) == 0
+        else:
+            # the backward difference of the positions
+            want = [(a - b) / (t - prev[0]) for a, b in zip(m.position, prev[1])]
+            assert list(m.velocity) == pytest.approx(want, rel=1e-6, abs=1e-9)
+        prev = (t, list(m.position))
+
+
+def test_bad_samples_on_ros_keys_are_counted_reported_and_ignored(ros_rig):
+    rig, s = ros_rig
+    faults = Collector(s, K["fault"])
+    tendon = Ros2Collector(s, key("/rig0/tendon_states"))
+    time.sleep(0.3)
+    pub = s.declare_publisher(key("/rig0/tendon_commands"))
+    good = lambda i: joint_state(["h1", "h2", "h3", "h4"], [1e-4 * i, 0, 0, 0], 1.0 + 0.01 * i)  # noqa: E731
+    seq = 1
+    pub.put(good(0), attachment=attachment(seq))
+    bad = [
+        (json.dumps({"seq": 2, "t": 1.0, "h": [0, 0, 0, 0]}).encode(), attachment(2)),  # JSON on a ROS key
+        (good(1), None),  # no attachment
+        (good(1), b"\x01\x02\x03"),  # a malformed attachment
+        (b"\x00\x01\x00\x00\xff\xff\xff\x7f", attachment(2)),  # malformed CDR
+        (joint_state(["h1", "h2", "h3", "h9"], [0, 0, 0, 0], 1.01), attachment(2)),  # an unknown name
+        (joint_state(["h1", "h2", "h3"], [0, 0, 0], 1.01), attachment(2)),  # a tendon missing
+    ]
+    for data, att in bad:
+        if att is None:
+            pub.put(data)
+        else:
+            pub.put(data, attachment=att)
+        time.sleep(0.01)
+    for i in range(1, 4):
+        seq += 1
+        pub.put(good(i), attachment=attachment(seq))
+        time.sleep(0.01)
+    assert tendon.wait_count(4)
+    time.sleep(0.3)
+    summary = rig.last_json()
+    assert summary["malformed"] == len(bad), summary
+    assert summary["commands_accepted"] == 4 and summary["lost"] == 0, summary
+    # the valid stream is whole: every good command came back
+    positions = [list(STORE.deserialize_cdr(d, JOINT_STATE).position)[0] for d, _ in tendon.items]
+    assert positions == pytest.approx([0.0, 1e-4, 2e-4, 3e-4])
+    kinds = [f["kind"] for f in faults.snapshot()]
+    assert "malformed" in kinds, kinds
+    details = " ".join(f["detail"] for f in faults.snapshot() if f["kind"] == "malformed")
+    assert "/rig0/tendon_commands" in details or "tendon_commands" in details, details
