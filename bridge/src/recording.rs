@@ -291,6 +291,40 @@ impl<W: Write + Seek> McapRecorder<W> {
         Ok(true)
     }
 
+    /// Records one ROS 2 message of `topic` as it came off the wire (CDR), received at
+    /// `log_time` (ns), on its ROS 2 channel alone: for the topics whose native payload a
+    /// JointState cannot give back (twin/joint_states, twin/residual). A message that is not a
+    /// valid JointState is counted in [`RecordCounts::malformed`] under the topic's name.
+    pub fn record_ros2(
+        &mut self,
+        topic: Ros2Topic,
+        cdr: &[u8],
+        log_time: u64,
+    ) -> Result<bool, RecordingError> {
+        let slot = self
+            .ros2
+            .iter()
+            .find(|r| r.0 == topic)
+            .expect("a channel per ROS 2 topic");
+        let Ok(m) = crate::ros2::decode_cdr(&slot.1, cdr) else {
+            *self.counts.malformed.entry(slot.1.clone()).or_default() += 1;
+            return Ok(false);
+        };
+        let stamp = m.header.stamp;
+        let header = mcap::records::MessageHeader {
+            channel_id: slot.2,
+            sequence: self.sequence,
+            log_time,
+            publish_time: stamp.sec.max(0) as u64 * 1_000_000_000 + stamp.nanosec as u64,
+        };
+        self.writer
+            .write_to_known_channel(&header, cdr)
+            .map_err(mcap_err)?;
+        self.sequence = self.sequence.wrapping_add(1);
+        *self.counts.written.entry(slot.1.clone()).or_default() += 1;
+        Ok(true)
+    }
+
     /// The counts so far.
     pub fn counts(&self) -> &RecordCounts {
         &self.counts

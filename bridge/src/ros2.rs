@@ -324,40 +324,86 @@ impl Ros2Names {
         self.message(s.t, &self.joints, &s.dtheta)
     }
 
+    /// The tendon sample (cmd/tendon or measured/tendon) of a `tendon_commands` or
+    /// `tendon_states` message received on `key` with attachment `a`: seq from the attachment's
+    /// sequence number, t from the stamp, positions by name ([`Ros2Names::tendon_command`]).
+    pub fn tendon_sample(
+        &self,
+        key: &str,
+        m: &JointState,
+        a: &Attachment,
+    ) -> Result<TendonSample, Ros2Error> {
+        let (t, h) = self.tendon_command(key, m)?;
+        Ok(TendonSample {
+            seq: a.seq(key)?,
+            t,
+            h,
+        })
+    }
+
+    /// The measured/joint sample of a `joint_states` message received on `key` with attachment
+    /// `a`: the angles by name (every one named, each once), seq and t as
+    /// [`Ros2Names::tendon_sample`], and q from the angles by `quaternion` (the model library's
+    /// convention, which this crate does not hold).
+    pub fn joint_sample(
+        &self,
+        key: &str,
+        m: &JointState,
+        a: &Attachment,
+        quaternion: impl Fn([f64; 3]) -> [f64; 4],
+    ) -> Result<JointSample, Ros2Error> {
+        let theta = by_name(key, m, &self.joints, "angle")?;
+        Ok(JointSample {
+            seq: a.seq(key)?,
+            t: m.header.stamp.seconds(),
+            q: quaternion(theta),
+            theta,
+        })
+    }
+
     /// The actuator positions of a `tendon_commands` message received on `key`, by name (any
     /// order; every tendon named once, with a position), and its stamp (s).
     pub fn tendon_command(&self, key: &str, m: &JointState) -> Result<(f64, [f64; 4]), Ros2Error> {
-        if m.position.len() != m.name.len() {
-            return Err(bad(
-                key,
-                format!(
-                    "{} positions for {} names: a command needs one position per tendon",
-                    m.position.len(),
-                    m.name.len()
-                ),
-            ));
-        }
-        let mut h = [f64::NAN; N_TENDONS];
-        for (name, x) in m.name.iter().zip(&m.position) {
-            let Some(i) = self.tendons.iter().position(|n| n == name) else {
-                return Err(bad(
-                    key,
-                    format!("name {name:?} is not a tendon ({:?})", self.tendons),
-                ));
-            };
-            if !h[i].is_nan() {
-                return Err(bad(key, format!("tendon {name:?} is named twice")));
-            }
-            h[i] = *x;
-        }
-        if let Some(i) = h.iter().position(|x| x.is_nan()) {
-            return Err(bad(
-                key,
-                format!("tendon {:?} has no position", self.tendons[i]),
-            ));
-        }
+        let h = by_name(key, m, &self.tendons, "tendon")?;
         Ok((m.header.stamp.seconds(), h))
     }
+}
+
+/// The positions of `m` in the order of `names`: one position per name, every one of `names`
+/// present once and no other (`what` names them in the errors).
+fn by_name<const N: usize>(
+    key: &str,
+    m: &JointState,
+    names: &[String; N],
+    what: &str,
+) -> Result<[f64; N], Ros2Error> {
+    if m.position.len() != m.name.len() {
+        return Err(bad(
+            key,
+            format!(
+                "{} positions for {} names: one position per {what} is needed",
+                m.position.len(),
+                m.name.len()
+            ),
+        ));
+    }
+    let mut x = [f64::NAN; N];
+    for (name, v) in m.name.iter().zip(&m.position) {
+        let Some(i) = names.iter().position(|n| n == name) else {
+            return Err(bad(
+                key,
+                format!("name {name:?} is not a {what} ({names:?})"),
+            ));
+        };
+        if !x[i].is_nan() {
+            return Err(bad(key, format!("{what} {name:?} is named twice")));
+        }
+        x[i] = *v;
+    }
+    if let Some(i) = x.iter().position(|v| v.is_nan()) {
+        return Err(bad(key, format!("{what} {:?} has no position", names[i])));
+    }
+    Ok(x)
 }
 
 /// A payload of the rig protocol as the JointState of its ROS 2 topic (None for those that have
@@ -528,6 +574,16 @@ impl Attachment {
         out.extend_from_slice(&self.gid);
         out
     }
+    /// The sequence number as a protocol seq (received on `key`; a negative one is refused).
+    pub fn seq(&self, key: &str) -> Result<u64, Ros2Error> {
+        u64::try_from(self.sequence_number).map_err(|_| {
+            bad(
+                key,
+                format!("attachment sequence number {} < 0", self.sequence_number),
+            )
+        })
+    }
+
     /// The attachment of a sample received on `key`; a missing or malformed one is an error.
     pub fn decode(key: &str, bytes: Option<&[u8]>) -> Result<Attachment, Ros2Error> {
         let b = bytes.ok_or_else(|| bad(key, "no attachment: rmw_zenoh samples carry one"))?;

@@ -155,6 +155,11 @@ pub enum Command {
     /// checking every command against the rig's limits.
     #[cfg(feature = "zenoh")]
     Drive(crate::services::drive::DriveArgs),
+    /// Republish a recording's rig streams (measured/tendon, measured/joint, truth/joint) on
+    /// Zenoh in their own timing or faster (--speed), natively or as ROS 2 (--protocol ros2), so
+    /// that a twin or a recorder runs on recorded data.
+    #[cfg(feature = "zenoh")]
+    Replay(crate::services::replay::ReplayArgs),
 }
 
 /// What `export` writes.

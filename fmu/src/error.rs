@@ -300,6 +300,11 @@ pub enum BridgeError {
     Mode(String),
     #[error("rig_timeout = {0} is refused: it must be finite and > 0")]
     Timeout(f64),
+    #[error("zenoh_protocol = {0:?} is refused: it must be native or ros2")]
+    Protocol(String),
+    /// The ROS 2 names are refused (ros_namespace, or ROS_DOMAIN_ID of the environment).
+    #[error("{0}")]
+    Ros2Names(String),
     #[error(
         "zenoh_connect is empty and no zenoh_config is given: the bridge has nowhere to connect"
     )]

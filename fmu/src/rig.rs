@@ -40,6 +40,26 @@ impl ZenohMode {
     }
 }
 
+/// The protocol on the wire, from the `zenoh_protocol` parameter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WireProtocol {
+    /// The rig protocol's JSON keys.
+    Native,
+    /// ROS 2 over Zenoh (rmw_zenoh's wire format).
+    Ros2,
+}
+
+impl WireProtocol {
+    /// Parse `zenoh_protocol`; anything but native or ros2 is refused, naming the parameter.
+    pub fn parse(s: &str) -> Result<WireProtocol, BridgeError> {
+        match s {
+            "native" => Ok(WireProtocol::Native),
+            "ros2" => Ok(WireProtocol::Ros2),
+            other => Err(BridgeError::Protocol(other.to_string())),
+        }
+    }
+}
+
 /// The bridge parameters.
 #[derive(Debug, Clone)]
 pub struct Settings {
@@ -50,6 +70,9 @@ pub struct Settings {
     pub realtime: bool,
     /// rig_timeout, s.
     pub timeout: f64,
+    pub protocol: WireProtocol,
+    /// ros_namespace (empty: /<rig_id>).
+    pub ros_namespace: String,
 }
 
 /// The rig's latest measurements, as the FMU outputs them.
@@ -102,8 +125,9 @@ mod live {
     use std::collections::VecDeque;
     use std::time::{Duration, Instant};
     use tendon_joint::Outputs;
-    use tendon_joint_bridge::link::{close, declare_token, parse_endpoints};
+    use tendon_joint_bridge::link::{close, declare_token, parse_endpoints, Ros2Node};
     use tendon_joint_bridge::protocol::rotation_angle;
+    use tendon_joint_bridge::ros2::{Ros2Names, Ros2Topic};
     use tendon_joint_bridge::zenoh::{self, Wait};
     use tendon_joint_bridge::{
         open, Inbox, JointSample, Keys, Liveliness, Options, Outbox, Residual, Session,
@@ -145,6 +169,9 @@ mod live {
         tendon: Inbox<TendonSample>,
         joint: Inbox<JointSample>,
         subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
+        /// zenoh_protocol = ros2: the node, and its subscriptions' tokens.
+        ros2_tokens: Vec<zenoh::liveliness::LivelinessToken>,
+        ros2_node: Option<Ros2Node>,
         alive: Option<Liveliness>,
         token: Option<zenoh::liveliness::LivelinessToken>,
         session: Option<Session>,
@@ -168,6 +195,33 @@ mod live {
         history: VecDeque<(f64, [f64; 3], [f64; 4])>,
         waiting: bool,
         notes: Vec<String>,
+    }
+
+    /// The ROS 2 names of the bridge: ros_namespace (empty: /<rig_id>), the domain of the
+    /// environment's ROS_DOMAIN_ID (0 when unset), as a ROS 2 program takes it.
+    fn ros2_names(s: &Settings) -> Result<Ros2Names, BridgeError> {
+        let mut names = Ros2Names::for_rig(&s.rig_id);
+        if !s.ros_namespace.is_empty() {
+            names.namespace = s.ros_namespace.clone();
+        }
+        if let Ok(d) = std::env::var("ROS_DOMAIN_ID") {
+            names.domain = d.trim().parse().map_err(|_| {
+                BridgeError::Ros2Names(format!(
+                    "ROS_DOMAIN_ID = {d:?} in the environment is not a domain id (0-232)"
+                ))
+            })?;
+        }
+        names
+            .validate()
+            .map_err(|e| BridgeError::Ros2Names(e.replace("ros_domain", "ROS_DOMAIN_ID")))?;
+        Ok(names)
+    }
+
+    /// q (w, x, y, z) of the contract's angles, for the joint_states the bridge decodes.
+    fn quaternion_of(theta: [f64; 3]) -> [f64; 4] {
+        tendon_joint::geometry::rotation::quaternion_wxyz(
+            &tendon_joint::geometry::rotation::quaternion_from_angles(theta),
+        )
     }
 
     fn bridge_err(e: tendon_joint_bridge::BridgeError) -> FmuError {
@@ -206,6 +260,8 @@ mod live {
                 tendon: tendon.clone(),
                 joint: joint.clone(),
                 subscribers: Vec::new(),
+                ros2_tokens: Vec::new(),
+                ros2_node: None,
                 alive: None,
                 token: None,
                 session: None,
@@ -223,9 +279,12 @@ mod live {
                 notes: Vec::new(),
             };
             let declared = (|| -> Result<(), BridgeError> {
+                link.alive = Some(Liveliness::watch(&session, &keys.alive_rig)?);
+                if s.protocol == WireProtocol::Ros2 {
+                    return link.declare_ros2(s, &session, &mut subscribers, &keys);
+                }
                 subscribers.push(tendon.subscribe(&session, &keys.measured_tendon)?);
                 subscribers.push(joint.subscribe(&session, &keys.measured_joint)?);
-                link.alive = Some(Liveliness::watch(&session, &keys.alive_rig)?);
                 match s.mode {
                     ZenohMode::Drive => {
                         link.cmd = Some(Outbox::new(&session, &keys.cmd_tendon, Topic::CmdTendon)?);
@@ -256,6 +315,54 @@ mod live {
                 s.mode, keys.rig, opts.connect
             ));
             Ok(link)
+        }
+
+        /// zenoh_protocol = ros2: a node (tendon_twin in shadow mode, tendon_driver in drive
+        /// mode) that subscribes tendon_states and joint_states and publishes twin/joint_states
+        /// and twin/residual, or tendon_commands. The liveliness tokens alive/* stay native.
+        fn declare_ros2(
+            &mut self,
+            s: &Settings,
+            session: &Session,
+            subscribers: &mut Vec<zenoh::pubsub::Subscriber<()>>,
+            keys: &Keys,
+        ) -> Result<(), BridgeError> {
+            let names = ros2_names(s)?;
+            let name = match s.mode {
+                ZenohMode::Drive => "tendon_driver",
+                _ => "tendon_twin",
+            };
+            let mut node = Ros2Node::new(session, &names, name)?;
+            let n = names.clone();
+            let (sub, token) = self.tendon.subscribe_ros2(
+                &mut node,
+                Ros2Topic::TendonStates,
+                move |k, m, a| n.tendon_sample(k, m, a),
+            )?;
+            subscribers.push(sub);
+            self.ros2_tokens.push(token);
+            let n = names.clone();
+            let (sub, token) =
+                self.joint
+                    .subscribe_ros2(&mut node, Ros2Topic::JointStates, move |k, m, a| {
+                        n.joint_sample(k, m, a, quaternion_of)
+                    })?;
+            subscribers.push(sub);
+            self.ros2_tokens.push(token);
+            match s.mode {
+                ZenohMode::Drive => {
+                    self.cmd = Some(Outbox::ros2(&mut node, Ros2Topic::TendonCommands)?);
+                    self.token = Some(declare_token(session, &keys.alive_driver)?);
+                }
+                ZenohMode::Shadow => {
+                    self.twin = Some(Outbox::ros2(&mut node, Ros2Topic::TwinJointStates)?);
+                    self.residual = Some(Outbox::ros2(&mut node, Ros2Topic::TwinResidual)?);
+                    self.token = Some(declare_token(session, &keys.alive_twin)?);
+                }
+                ZenohMode::Off => unreachable!("no link is opened in mode off"),
+            }
+            self.ros2_node = Some(node);
+            Ok(())
         }
 
         /// Messages for the log since the last call.
@@ -584,6 +691,10 @@ mod live {
             for s in self.subscribers.drain(..) {
                 let _ = s.undeclare().wait();
             }
+            for t in self.ros2_tokens.drain(..) {
+                let _ = t.undeclare().wait();
+            }
+            self.ros2_node = None;
             self.alive = None;
             if let Some(t) = self.token.take() {
                 let _ = t.undeclare().wait();

@@ -103,6 +103,10 @@ pub enum Role {
     ZenohConfig,
     /// String parameter `rig_id`.
     RigId,
+    /// String parameter `zenoh_protocol`: native or ros2.
+    ZenohProtocol,
+    /// String parameter `ros_namespace`: the ROS 2 topics' namespace (empty: /<rig_id>).
+    RosNamespace,
     /// Boolean parameter `realtime`: pace doStep to the wall clock.
     Realtime,
     /// Parameter `rig_timeout`, s.
@@ -176,6 +180,8 @@ pub mod vr {
     pub const RIG_ID: u32 = 173;
     pub const REALTIME: u32 = 174;
     pub const RIG_TIMEOUT: u32 = 175;
+    pub const ZENOH_PROTOCOL: u32 = 176;
+    pub const ROS_NAMESPACE: u32 = 177;
 }
 
 /// Default of `zenoh_connect`: where `tendon-joint rig` listens by default.
@@ -597,6 +603,8 @@ fn rig_bridge(rows: &mut Rows<Role>) {
         ("zenoh_connect", vr::ZENOH_CONNECT, Role::ZenohConnect, DEFAULT_ZENOH_CONNECT, "Rig bridge: zenoh endpoints to connect to, comma-separated (e.g. tcp/127.0.0.1:7447, tls/rig.local:7447); empty: those of zenoh_config"),
         ("zenoh_config", vr::ZENOH_CONFIG, Role::ZenohConfig, "", "Rig bridge: path of a standard zenoh JSON5 configuration file (TLS, user/password, ACL); empty: none. Scouting stays off whatever it says"),
         ("rig_id", vr::RIG_ID, Role::RigId, "rig0", "Rig bridge: the rig id <rig> of the keys tendonjoint/<rig>/..."),
+        ("zenoh_protocol", vr::ZENOH_PROTOCOL, Role::ZenohProtocol, "native", "Rig bridge: native (the rig protocol's JSON keys tendonjoint/<rig>/...) or ros2 (ROS 2 over Zenoh in rmw_zenoh's wire format, sensor_msgs/msg/JointState: shadow follows tendon_states and joint_states and publishes twin/joint_states and twin/residual, drive publishes tendon_commands; the domain is ROS_DOMAIN_ID of the environment, 0 when unset; docs/protocol.md)"),
+        ("ros_namespace", vr::ROS_NAMESPACE, Role::RosNamespace, "", "Rig bridge, zenoh_protocol = ros2: the ROS 2 topics' namespace (/ or /a/b); empty: /<rig_id>"),
     ];
     for (name, vr, role, start, doc) in strings {
         rows.push(Row::text(name, vr, role, start).doc(doc));

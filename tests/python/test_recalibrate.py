@@ -89,14 +89,18 @@ def session(tmp_path_factory):
             k = sum(1 for a in params_at if a <= arrival)
             stretches[k].append(max(abs(a - b) for a, b in zip(theta, true)))
     error = [math.sqrt(sum(e * e for e in st) / len(st)) if st else math.nan for st in stretches]
-    return json.loads(out), seen, faults, error
+    summary = json.loads(out)
+    # the twin's log (what each refit did, or why it was skipped) goes with its summary, for the
+    # assertions' messages
+    summary["stderr_tail"] = err[-3000:]
+    return summary, seen, faults, error
 
 
 def test_the_twin_refits_and_publishes_each_refit(session):
     summary, seen, _, _ = session
     assert summary["error"] is None, summary
     refits = summary["refits"]
-    assert len(refits) >= REFITS, refits
+    assert len(refits) >= REFITS, (refits, summary["stderr_tail"])
     assert len(summary["residual_by_refit"]) == len(refits) + 1
     # one twin/params sample per refit, numbered, with every unknown and the FMU's parameters
     assert [p["refit"] for p in seen] == [r["refit"] for r in refits]

@@ -189,3 +189,115 @@ def test_bad_samples_on_ros_keys_are_counted_reported_and_ignored(ros_rig):
     assert "malformed" in kinds, kinds
     details = " ".join(f["detail"] for f in faults.snapshot() if f["kind"] == "malformed")
     assert "/rig0/tendon_commands" in details or "tendon_commands" in details, details
+
+
+def test_the_twin_shadows_a_ros2_rig_and_publishes_on_ros2(tmp_path):
+    """rig and twin both --protocol ros2, through a router (each a client, as rmw_zenoh's nodes
+    are): this node drives the paper's sine on tendon_commands; the twin (the FMI 2.0 FMU with
+    zenoh_protocol = ros2) follows tendon_states and joint_states, and what it publishes on
+    twin/joint_states and twin/residual decodes, carries its attachment, and matches the rig."""
+    from conftest import fmu_path, read_inputs
+    from zenoh_util import RIG_BIN, Service, client_session, stop_all
+    import subprocess
+
+    u = read_inputs()[:2000]  # the paper's sine, 2 s at 1 ms
+    ep = f"tcp/127.0.0.1:{free_port()}"
+    client = tmp_path / "client.json5"
+    client.write_text('{ mode: "client" }\n')
+    procs = []
+    try:
+        procs.append(router := Service("router", "--listen", ep, "--duration", "60", "--json"))
+        procs.append(rig := Rig("--connect", ep, "--config", str(client), "--protocol", "ros2", "--rate", "1000",
+                                "--no-tracker-noise", "--mu-s", "0", "--mu-k", "0", "--json-summary", duration=40))
+        twin = subprocess.Popen([str(RIG_BIN), "twin", "--fmu", str(fmu_path("2.0")), "--connect", ep, "--config",
+                                 str(client), "--protocol", "ros2", "--duration", "4.5", "--json"],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        s = client_session(ep)
+        state = Ros2Collector(s, key("/rig0/twin/joint_states"))
+        residual = Ros2Collector(s, key("/rig0/twin/residual"))
+        time.sleep(1.5)
+        assert twin.poll() is None, twin.stderr.read()
+        tokens = [str(r.ok.key_expr) for r in s.liveliness().get("@ros2_lv/0/**", timeout=2.0)]
+        twin_tokens = [t.split("/") for t in tokens if "/tendon_twin" in t]
+        assert sorted((p[5], p[9]) for p in twin_tokens if len(p) == 13) == [
+            ("MP", "%rig0%twin%joint_states"), ("MP", "%rig0%twin%residual"),
+            ("MS", "%rig0%joint_states"), ("MS", "%rig0%tendon_states")], tokens
+        pub = s.declare_publisher(key("/rig0/tendon_commands"), congestion_control=zenoh.CongestionControl.BLOCK)
+        t0 = time.monotonic()
+        for k in range(len(u)):
+            h = [float(u[f"h{j}"][k]) for j in range(1, 5)]
+            pub.put(joint_state(["h1", "h2", "h3", "h4"], h, 1e-3 * k), attachment=attachment(k + 1))
+            delay = t0 + (k + 1) * 1e-3 - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+        out, err = twin.communicate(timeout=30)
+        assert twin.returncode == 0, err[-2000:]
+        summary = json.loads(out)
+        rig_summary = rig.last_json()
+        s.close()
+    finally:
+        stop_all(procs)
+    assert rig_summary["commands_accepted"] == len(u) and rig_summary["malformed"] == 0, rig_summary
+    assert summary["error"] is None and summary["fresh_steps"] > 1500, summary
+    # the same model on both sides, no tracker noise: the residual is timing only (as natively)
+    assert max(a["rms"] for a in summary["residual"]) < 0.2 * 3.141592653589793 / 180, summary
+    assert state.wait_count(1500, timeout=1) and residual.wait_count(1500, timeout=1)
+    for items in (state.items, residual.items):
+        seqs = [struct.unpack("<q", att[:8])[0] for _, att in items]
+        # every sample since this node subscribed, in order, numbered from 1 by the twin
+        assert seqs[0] >= 1 and seqs == list(range(seqs[0], seqs[0] + len(seqs)))
+    moved = max(abs(STORE.deserialize_cdr(d, JOINT_STATE).position[0]) for d, _ in state.items)
+    assert moved > 0.2  # the sine's 20 deg on theta1 reached the twin
+    for d, _ in residual.items[-500:]:
+        m = STORE.deserialize_cdr(d, JOINT_STATE)
+        assert list(m.name) == ["theta1", "theta2", "theta3"] and max(abs(x) for x in m.position) < 0.02
+
+
+def test_record_from_a_ros2_rig_writes_native_and_ros2_channels(tmp_path):
+    """`record --protocol ros2` on a ROS 2 rig: tendon_states, tendon_commands and joint_states
+    come back as measured/tendon, cmd/tendon and measured/joint JSON (q from the angles), beside
+    their ROS 2 channels, so that `calibrate` reads the file as a native one."""
+    import numpy as np
+    import tendon_joint as tj
+    from mcap.reader import make_reader
+    from zenoh_util import Service, client_session, stop_all
+
+    ep = f"tcp/127.0.0.1:{free_port()}"
+    client = tmp_path / "client.json5"
+    client.write_text('{ mode: "client" }\n')
+    out = tmp_path / "ros.mcap"
+    n = 200
+    procs = []
+    try:
+        procs.append(Service("router", "--listen", ep, "--duration", "60", "--json"))
+        procs.append(Rig("--connect", ep, "--config", str(client), "--protocol", "ros2", "--lockstep",
+                         "--no-tracker-noise", "--watchdog", "30", duration=40))
+        procs.append(rec := Service("record", "--connect", ep, "--config", str(client), "--out", str(out),
+                                    "--protocol", "ros2", "--duration", "30"))
+        s = client_session(ep)
+        time.sleep(0.8)
+        pub = s.declare_publisher(key("/rig0/tendon_commands"), congestion_control=zenoh.CongestionControl.BLOCK)
+        for i in range(n):
+            pub.put(joint_state(["h1", "h2", "h3", "h4"], [1e-5 * i, 0, -1e-5 * i, 0], 1.0 + 1e-3 * i),
+                    attachment=attachment(i + 1))
+            time.sleep(0.002)
+        time.sleep(0.8)
+        summary = rec.last_json()
+        s.close()
+    finally:
+        stop_all(procs)
+    assert summary["dropped"] == 0 and summary["ros2_refused"] == 0, summary
+    with open(out, "rb") as f:
+        msgs = [(c.topic, m, c.message_encoding) for _, c, m in make_reader(f).iter_messages()]
+    count = lambda topic: sum(1 for t, _, _ in msgs if t == topic)  # noqa: E731
+    for native, ros in ((K["cmd"], "/rig0/tendon_commands"), (K["mtendon"], "/rig0/tendon_states"),
+                        (K["mjoint"], "/rig0/joint_states")):
+        assert count(native) == count(ros) == n, (native, count(native), count(ros))
+    cmds = [json.loads(m.data) for t, m, _ in msgs if t == K["cmd"]]
+    assert [c["seq"] for c in cmds] == list(range(1, n + 1))  # the attachments' sequence numbers
+    assert [c["h"][0] for c in cmds] == pytest.approx([1e-5 * i for i in range(n)])
+    for t, m, _ in msgs:
+        if t == K["mjoint"]:
+            p = json.loads(m.data)
+            want = tj.quaternion_from_angles(np.array(p["theta"]))
+            assert np.allclose(p["q"], want, atol=1e-12) or np.allclose(p["q"], -want, atol=1e-12)

@@ -83,5 +83,7 @@ pub fn run(cli: Cli) -> CliResult {
         Command::Record(args) => Ok(crate::services::record::main(&args)?),
         #[cfg(feature = "zenoh")]
         Command::Drive(args) => Ok(crate::services::drive::main(&args)?),
+        #[cfg(feature = "zenoh")]
+        Command::Replay(args) => Ok(crate::services::replay::main(&args)?),
     }
 }

@@ -302,6 +302,8 @@ fn twin_round_trip(args: &BenchArgs, n: usize) -> Result<Value, String> {
                 config: String::new(),
                 rig_id: RIG.into(),
                 rig_timeout,
+                protocol: "native".into(),
+                ros_namespace: String::new(),
                 parameters: Vec::new(),
             },
         )?;

@@ -23,6 +23,10 @@ pub struct ShadowSettings {
     pub rig_id: String,
     /// rig_timeout (s).
     pub rig_timeout: f64,
+    /// zenoh_protocol: native or ros2.
+    pub protocol: String,
+    /// ros_namespace ("" = /<rig_id>).
+    pub ros_namespace: String,
     /// Parameters set before initialization (name and start value; Reals and Booleans), e.g. a
     /// params file's ([`modeldescription::plant::physical_parameters`]); empty: the FMU's own.
     pub parameters: Vec<modeldescription::Variable>,
@@ -163,8 +167,8 @@ struct Refs {
     meas_age: u32,
     rig_timeout: u32,
     rig_alive: u32,
-    /// zenoh_mode, zenoh_connect, zenoh_config, rig_id
-    strings: [u32; 4],
+    /// zenoh_mode, zenoh_connect, zenoh_config, rig_id, zenoh_protocol, ros_namespace
+    strings: [u32; 6],
 }
 
 impl Refs {
@@ -186,6 +190,8 @@ impl Refs {
                 string("zenoh_connect")?,
                 string("zenoh_config")?,
                 string("rig_id")?,
+                string("zenoh_protocol")?,
+                string("ros_namespace")?,
             ],
         })
     }
@@ -208,6 +214,8 @@ impl ShadowFmu {
             ("zenoh_connect", s.connect.clone()),
             ("zenoh_config", s.config.clone()),
             ("rig_id", s.rig_id.clone()),
+            ("zenoh_protocol", s.protocol.clone()),
+            ("ros_namespace", s.ros_namespace.clone()),
         ];
         let mut svals = Vec::new();
         for (name, value) in &values {
@@ -216,7 +224,8 @@ impl ShadowFmu {
                     .map_err(|_| format!("{name} = {value:?} contains a NUL byte"))?,
             );
         }
-        let strings_set = "setting zenoh_mode, zenoh_connect, zenoh_config, rig_id";
+        let strings_set =
+            "setting zenoh_mode, zenoh_connect, zenoh_config, rig_id, zenoh_protocol, ros_namespace";
         let timeout_set = format!("setting rig_timeout = {}", s.rig_timeout);
         let params_set = "setting the parameters of --params";
         let exit = format!(

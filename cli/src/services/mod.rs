@@ -2,13 +2,15 @@
 //! feature: `tendon-joint rig` (a virtual rig), `tendon-joint twin` (an FMU in shadow
 //! mode as a service), `tendon-joint router` (a zenoh router on explicit endpoints),
 //! `tendon-joint bench-zenoh` (loopback latency), `tendon-joint record` (the rig's keys into
-//! MCAP) and `tendon-joint drive` (a command file played on the rig).
+//! MCAP), `tendon-joint drive` (a command file played on the rig) and `tendon-joint replay` (a
+//! recording played back on Zenoh).
 
 pub mod bench;
 pub mod drive;
 pub mod fmu;
 pub mod recalibrate;
 pub mod record;
+pub mod replay;
 pub mod rig;
 pub mod router;
 pub mod session;

@@ -26,8 +26,7 @@ use tendon_joint::geometry::layout::Point;
 use tendon_joint::geometry::rotation::quaternion_wxyz;
 use tendon_joint::{Friction, Inputs, Layout, Model, Params, State, Vec3};
 use tendon_joint_bridge::link::{close, declare_token, Ros2Node};
-use tendon_joint_bridge::protocol::Malformed;
-use tendon_joint_bridge::ros2::{Attachment, JointState, Ros2Names, Ros2Topic};
+use tendon_joint_bridge::ros2::Ros2Topic;
 use tendon_joint_bridge::{
     open, Fault, Inbox, JointSample, Keys, Outbox, TendonSample, Topic, DEFAULT_RIG,
 };
@@ -577,22 +576,6 @@ impl Rig<'_> {
 /// The rig's ROS 2 node name (`--protocol ros2`).
 pub const ROS2_NODE: &str = "tendon_rig";
 
-/// A tendon_commands message as the command it carries: its positions by name, its stamp as t,
-/// its attachment's sequence number as seq.
-fn ros2_command(
-    names: &Ros2Names,
-    key: &str,
-    m: &JointState,
-    a: &Attachment,
-) -> Result<TendonSample, Malformed> {
-    let (t, h) = names.tendon_command(key, m)?;
-    let seq = u64::try_from(a.sequence_number).map_err(|_| Malformed {
-        key: key.to_string(),
-        reason: format!("attachment sequence number {} < 0", a.sequence_number),
-    })?;
-    Ok(TendonSample { seq, t, h })
-}
-
 /// Run the rig until `stop` is raised or `args.duration` has passed; `ready` gets the ready line
 /// once the session, subscriber, publishers and token are declared.
 pub fn run(
@@ -635,7 +618,7 @@ pub fn run(
                 let names = node.names().clone();
                 let (sub, token) = cmd
                     .subscribe_ros2(node, Ros2Topic::TendonCommands, move |key, m, a| {
-                        ros2_command(&names, key, m, a)
+                        names.tendon_sample(key, m, a)
                     })
                     .map_err(|e| e.to_string())?;
                 (sub, Some(token))

@@ -53,6 +53,14 @@ pub struct TwinArgs {
     /// A refit thins measured/joint to at most this rate (Hz); the fit's time grows with it.
     #[arg(long, default_value_t = 20.0, value_name = "HZ")]
     pub fit_rate: f64,
+    /// The protocol the FMU follows the rig with and publishes on: native keys, or ROS 2
+    /// (tendon_states and joint_states in, twin/joint_states and twin/residual out; the domain
+    /// is ROS_DOMAIN_ID of the environment, 0 when unset).
+    #[arg(long, value_enum, default_value_t = super::session::Protocol::Native)]
+    pub protocol: super::session::Protocol,
+    /// The ROS 2 topics' namespace (with --protocol ros2). Default: /<rig id>.
+    #[arg(long, value_name = "NS")]
+    pub ros_namespace: Option<String>,
     /// Keep these at the values the twin runs in every refit: points, offsets, EA, B, friction,
     /// mc, or one name (O1.e2, h0_3, ...), as `calibrate --fix`; repeatable.
     #[arg(long, value_name = "WHAT")]
@@ -153,6 +161,11 @@ pub fn run(args: &TwinArgs, params: Option<&Params>) -> Result<TwinSummary, Stri
             .unwrap_or_default(),
         rig_id: args.link.rig_id.clone(),
         rig_timeout: args.rig_timeout,
+        protocol: match args.protocol {
+            super::session::Protocol::Native => "native".into(),
+            super::session::Protocol::Ros2 => "ros2".into(),
+        },
+        ros_namespace: args.ros_namespace.clone().unwrap_or_default(),
         parameters: match params {
             Some(p) => modeldescription::plant::physical_parameters(p)
                 .map_err(|e| format!("--params: {e}"))?,

@@ -4,7 +4,7 @@
 use crate::error::{FmuError, FmuResult, Refusal, StateError};
 use crate::log::category;
 use crate::model::{Context, FmuModel};
-use crate::rig::{self, Measured, ZenohMode};
+use crate::rig::{self, Measured, WireProtocol, ZenohMode};
 use crate::state_format::Fields;
 use crate::status::{Interface, Mode, Status};
 use crate::values::Lookup;
@@ -191,6 +191,8 @@ impl Plant {
             rig_id: cx.values.string_of(Role::RigId).to_string(),
             realtime: cx.values.of(Role::Realtime) != 0.0,
             timeout: cx.values.of(Role::RigTimeout),
+            protocol: WireProtocol::parse(cx.values.string_of(Role::ZenohProtocol))?,
+            ros_namespace: cx.values.string_of(Role::RosNamespace).to_string(),
         })
     }
 
@@ -334,8 +336,14 @@ impl FmuModel for Plant {
     }
 
     fn check_string(&self, role: Role, value: &str) -> FmuResult {
-        if role == Role::ZenohMode {
-            ZenohMode::parse(value)?;
+        match role {
+            Role::ZenohMode => {
+                ZenohMode::parse(value)?;
+            }
+            Role::ZenohProtocol => {
+                WireProtocol::parse(value)?;
+            }
+            _ => {}
         }
         Ok(())
     }
