@@ -127,8 +127,9 @@ mod tests {
     #[test]
     fn the_tokens_are_those_of_the_released_fmus() {
         let released = [
-            // the plant's changed with its actuator offsets h0_1..h0_4 (vr 165..168)
-            (ModelKind::Plant, "{6194de71-735a-2713-605b-34ff418f7d5e}"),
+            // the plant's changed with its actuator offsets h0_1..h0_4 (vr 165..168), then with
+            // zenoh_protocol and ros_namespace (vr 176, 177)
+            (ModelKind::Plant, "{99077658-14df-2c7a-d55b-616fb8831219}"),
             (
                 ModelKind::Controller,
                 "{c296ec92-e8c7-bdd3-b06c-068b5574d1e6}",

@@ -8,6 +8,8 @@
 pub mod bench;
 pub mod drive;
 pub mod fmu;
+#[cfg(feature = "foxglove")]
+pub mod live;
 pub mod recalibrate;
 pub mod record;
 pub mod replay;

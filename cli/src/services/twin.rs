@@ -61,6 +61,16 @@ pub struct TwinArgs {
     /// The ROS 2 topics' namespace (with --protocol ros2). Default: /<rig id>.
     #[arg(long, value_name = "NS")]
     pub ros_namespace: Option<String>,
+    /// Serve a live view of the rig and the twin on the Foxglove WebSocket protocol at HOST:PORT
+    /// (port 0: a free one, printed): the measured and predicted angles as ROS 2 JointState and
+    /// the link's orientation of each as a transform (feature `foxglove`).
+    #[cfg(feature = "foxglove")]
+    #[arg(long, value_name = "HOST:PORT")]
+    pub foxglove: Option<String>,
+    /// The live view's rate (Hz of FMU time).
+    #[cfg(feature = "foxglove")]
+    #[arg(long, default_value_t = 50.0, value_name = "HZ")]
+    pub foxglove_rate: f64,
     /// Keep these at the values the twin runs in every refit: points, offsets, EA, B, friction,
     /// mc, or one name (O1.e2, h0_3, ...), as `calibrate --fix`; repeatable.
     #[arg(long, value_name = "WHAT")]
@@ -205,6 +215,30 @@ pub fn run(args: &TwinArgs, params: Option<&Params>) -> Result<TwinSummary, Stri
     };
     let mut since_refit = Acc::default();
     let mut earlier_fmu_time = 0.0;
+    #[cfg(feature = "foxglove")]
+    let live = match &args.foxglove {
+        Some(addr) => {
+            if !(args.foxglove_rate.is_finite() && args.foxglove_rate > 0.0) {
+                return Err(format!(
+                    "--foxglove-rate = {}: must be finite and > 0",
+                    args.foxglove_rate
+                ));
+            }
+            let mut names = tendon_joint_bridge::ros2::Ros2Names::for_rig(&args.link.rig_id);
+            if let Some(ns) = &args.ros_namespace {
+                names.namespace = ns.clone();
+            }
+            let view = super::live::LiveView::start(addr, names)?;
+            eprintln!("twin: Foxglove live view on ws://{}", {
+                let host = addr.rsplit_once(':').map_or("", |h| h.0);
+                format!("{host}:{}", view.port)
+            });
+            Some(view)
+        }
+        None => None,
+    };
+    #[cfg(feature = "foxglove")]
+    let mut next_view = 0.0;
     loop {
         if stop.load(Ordering::SeqCst) {
             break;
@@ -235,6 +269,14 @@ pub fn run(args: &TwinArgs, params: Option<&Params>) -> Result<TwinSummary, Stri
             acc.add(&r);
             since_refit.add(&r);
         }
+        #[cfg(feature = "foxglove")]
+        if let Some(view) = &live {
+            let t = earlier_fmu_time + fmu.time;
+            if t >= next_view - 1e-9 {
+                view.log(t, r.meas_theta, r.theta);
+                next_view = t + 1.0 / args.foxglove_rate;
+            }
+        }
         if let Some(refit) = recal.as_mut().and_then(|rc| rc.poll()) {
             // shadow with the new parameters: a new instance of the FMU (parameters are fixed
             // once it is initialized); twin/state then restarts its seq
@@ -261,6 +303,10 @@ pub fn run(args: &TwinArgs, params: Option<&Params>) -> Result<TwinSummary, Stri
     if let Some(rc) = recal {
         s.residual_by_refit.push(since_refit.stats());
         rc.close();
+    }
+    #[cfg(feature = "foxglove")]
+    if let Some(view) = live {
+        view.stop();
     }
     s.duration = started.elapsed().as_secs_f64();
     s.fmu_time = earlier_fmu_time + fmu.time;
