@@ -570,11 +570,29 @@ impl<T: Payload + Clone + Send + 'static> Inbox<T> {
     > {
         let inbox = self.clone();
         let key = node.names.key(topic);
+        // the topic with any type and hash: a sample of another type or type hash (which
+        // rmw_zenoh would never deliver) is counted and reported instead of going unseen
+        let any_type = format!(
+            "{}/{}/*/*",
+            node.names.domain,
+            &node.names.topic(topic)[1..]
+        );
         let k = key.clone();
         let subscriber = node
             .session
-            .declare_subscriber(key.clone())
+            .declare_subscriber(any_type)
             .callback(move |sample| {
+                let on = sample.key_expr().as_str();
+                if on != k {
+                    inbox.deliver_decoded(Err(Malformed {
+                        key: on.to_string(),
+                        reason: format!(
+                            "another type or type hash than {}",
+                            k.split('/').rev().take(2).collect::<Vec<_>>().join(" of ")
+                        ),
+                    }));
+                    return;
+                }
                 let bytes = sample.payload().to_bytes();
                 let attachment = sample.attachment().map(|a| a.to_bytes());
                 let decoded = Attachment::decode(&k, attachment.as_deref()).and_then(|a| {

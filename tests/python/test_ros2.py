@@ -173,6 +173,11 @@ def test_bad_samples_on_ros_keys_are_counted_reported_and_ignored(ros_rig):
         else:
             pub.put(data, attachment=att)
         time.sleep(0.01)
+    # a valid command, but of another type hash (an older JointState, say): rmw_zenoh would never
+    # deliver it; the rig counts it
+    wrong = key("/rig0/tendon_commands").replace(HASH, "RIHS01_" + "0" * 64)
+    s.put(wrong, good(1), attachment=attachment(2))
+    time.sleep(0.01)
     for i in range(1, 4):
         seq += 1
         pub.put(good(i), attachment=attachment(seq))
@@ -180,7 +185,7 @@ def test_bad_samples_on_ros_keys_are_counted_reported_and_ignored(ros_rig):
     assert tendon.wait_count(4)
     time.sleep(0.3)
     summary = rig.last_json()
-    assert summary["malformed"] == len(bad), summary
+    assert summary["malformed"] == len(bad) + 1, summary  # the bad ones, and the wrong hash
     assert summary["commands_accepted"] == 4 and summary["lost"] == 0, summary
     # the valid stream is whole: every good command came back
     positions = [list(STORE.deserialize_cdr(d, JOINT_STATE).position)[0] for d, _ in tendon.items]
@@ -188,7 +193,7 @@ def test_bad_samples_on_ros_keys_are_counted_reported_and_ignored(ros_rig):
     kinds = [f["kind"] for f in faults.snapshot()]
     assert "malformed" in kinds, kinds
     details = " ".join(f["detail"] for f in faults.snapshot() if f["kind"] == "malformed")
-    assert "/rig0/tendon_commands" in details or "tendon_commands" in details, details
+    assert "tendon_commands" in details, details
 
 
 def test_the_twin_shadows_a_ros2_rig_and_publishes_on_ros2(tmp_path):
@@ -301,3 +306,34 @@ def test_record_from_a_ros2_rig_writes_native_and_ros2_channels(tmp_path):
             p = json.loads(m.data)
             want = tj.quaternion_from_angles(np.array(p["theta"]))
             assert np.allclose(p["q"], want, atol=1e-12) or np.allclose(p["q"], -want, atol=1e-12)
+
+
+def test_the_fmu_drives_a_ros2_rig_in_both_fmi_versions():
+    """The FMU in drive mode with zenoh_protocol = ros2 (under fmpy): its h inputs go out on
+    tendon_commands, the ROS 2 rig follows them, and its tendon_states and joint_states come back
+    as meas_h and meas_theta."""
+    import numpy as np
+    from fmpy import simulate_fmu
+    from conftest import fmu_path, read_inputs
+
+    n = 600
+    u = read_inputs()[: n + 1]
+    for version in ("2.0", "3.0"):
+        port = free_port()
+        rig = Rig("--listen", f"tcp/127.0.0.1:{port}", "--protocol", "ros2", "--rate", "500", "--json-summary",
+                  duration=30)
+        try:
+            res = simulate_fmu(str(fmu_path(version)), fmi_type="CoSimulation", stop_time=n * 1e-3, step_size=1e-3,
+                               output_interval=1e-3, input=u,
+                               start_values={"zenoh_mode": "drive", "zenoh_connect": f"tcp/127.0.0.1:{port}",
+                                             "zenoh_protocol": "ros2", "rig_timeout": 2.0, "realtime": True},
+                               output=["theta1", "meas_theta1", "meas_h1", "meas_age", "rig_alive"])
+            summary = rig.last_json()
+        finally:
+            rig.stop()
+        assert summary["commands_accepted"] >= n - 1 and summary["malformed"] == 0, (version, summary)
+        last = res[-1]
+        assert bool(last["rig_alive"]) and last["meas_age"] < 0.1, (version, last)
+        sent = np.interp(np.arange(n) * 1e-3, u["time"], u["h1"])
+        assert np.min(np.abs(sent[-200:] - last["meas_h1"])) < 1e-15, version
+        assert max(abs(r["meas_theta1"]) for r in res) > 0.03, version  # the rig moved with them
