@@ -21,7 +21,7 @@ from rosbags.typesys import Stores, get_typestore
 from websockets.sync.client import connect
 
 from conftest import fmu_path, read_inputs
-from zenoh_util import RIG_BIN, Rig, free_port, keys, put, session
+from zenoh_util import RIG_BIN, Rig, free_port, keys, pace, put, session
 
 K = keys()
 STORE = get_typestore(Stores.ROS2_JAZZY)
@@ -84,12 +84,8 @@ def test_the_live_view_serves_the_rig_and_its_twin():
             reader = threading.Thread(target=receive)
             reader.start()
             pub = s.declare_publisher(K["cmd"], congestion_control=zenoh.CongestionControl.BLOCK)
-            t0 = time.monotonic()
-            for k in range(len(u)):
-                put(pub, {"seq": k, "t": k * 1e-3, "h": [float(u[f"h{j}"][k]) for j in range(1, 5)]})
-                delay = t0 + (k + 1) * 1e-3 - time.monotonic()
-                if delay > 0:
-                    time.sleep(delay)
+            pace(len(u), 1e-3,
+                 lambda k: put(pub, {"seq": k, "t": k * 1e-3, "h": [float(u[f"h{j}"][k]) for j in range(1, 5)]}))
             out, err = twin.communicate(timeout=30)
             stop.set()
             reader.join()

@@ -16,7 +16,7 @@ from mcap.reader import make_reader
 from rosbags.typesys import Stores, get_typestore
 
 from conftest import fmu_path, read_inputs
-from zenoh_util import RIG_BIN, Collector, Rig, Service, client_session, free_port, keys, put, stop_all
+from zenoh_util import RIG_BIN, Collector, Rig, Service, client_session, free_port, keys, pace, put, stop_all
 
 K = keys()
 SECONDS = 2.0
@@ -47,12 +47,8 @@ def live(tmp_path_factory):
         s = client_session(ep)
         time.sleep(1.0)
         pub = s.declare_publisher(K["cmd"], congestion_control=zenoh.CongestionControl.BLOCK)
-        t0 = time.monotonic()
-        for k in range(len(u)):
-            put(pub, {"seq": k, "t": k * 1e-3, "h": [float(u[f"h{j}"][k]) for j in range(1, 5)]})
-            delay = t0 + (k + 1) * 1e-3 - time.monotonic()
-            if delay > 0:
-                time.sleep(delay)
+        pace(len(u), 1e-3,
+             lambda k: put(pub, {"seq": k, "t": k * 1e-3, "h": [float(u[f"h{j}"][k]) for j in range(1, 5)]}))
         tw_out, tw_err = tw.communicate(timeout=30)
         assert tw.returncode == 0, tw_err[-2000:]
         time.sleep(0.3)

@@ -202,7 +202,7 @@ def test_the_twin_shadows_a_ros2_rig_and_publishes_on_ros2(tmp_path):
     zenoh_protocol = ros2) follows tendon_states and joint_states, and what it publishes on
     twin/joint_states and twin/residual decodes, carries its attachment, and matches the rig."""
     from conftest import fmu_path, read_inputs
-    from zenoh_util import RIG_BIN, Service, client_session, stop_all
+    from zenoh_util import RIG_BIN, Service, client_session, pace, stop_all
     import subprocess
 
     u = read_inputs()[:2000]  # the paper's sine, 2 s at 1 ms
@@ -228,13 +228,9 @@ def test_the_twin_shadows_a_ros2_rig_and_publishes_on_ros2(tmp_path):
             ("MP", "%rig0%twin%joint_states"), ("MP", "%rig0%twin%residual"),
             ("MS", "%rig0%joint_states"), ("MS", "%rig0%tendon_states")], tokens
         pub = s.declare_publisher(key("/rig0/tendon_commands"), congestion_control=zenoh.CongestionControl.BLOCK)
-        t0 = time.monotonic()
-        for k in range(len(u)):
-            h = [float(u[f"h{j}"][k]) for j in range(1, 5)]
-            pub.put(joint_state(["h1", "h2", "h3", "h4"], h, 1e-3 * k), attachment=attachment(k + 1))
-            delay = t0 + (k + 1) * 1e-3 - time.monotonic()
-            if delay > 0:
-                time.sleep(delay)
+        pace(len(u), 1e-3, lambda k: pub.put(
+            joint_state(["h1", "h2", "h3", "h4"], [float(u[f"h{j}"][k]) for j in range(1, 5)], 1e-3 * k),
+            attachment=attachment(k + 1)))
         out, err = twin.communicate(timeout=30)
         assert twin.returncode == 0, err[-2000:]
         summary = json.loads(out)

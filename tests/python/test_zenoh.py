@@ -21,7 +21,7 @@ import zenoh
 from fmpy import simulate_fmu
 
 from conftest import OUTPUTS, Plant, fmu_path, read_inputs
-from zenoh_util import RIG_BIN, ROOT, Alive, Collector, Rig, free_port, keys, put, session, thread_count, thread_ids
+from zenoh_util import RIG_BIN, ROOT, Alive, Collector, Rig, free_port, keys, pace, put, session, thread_count, thread_ids
 
 K = keys()
 DT = 1e-3
@@ -672,12 +672,8 @@ def twin_against_rig(rig_args: list[str], seconds: float = 2.0, version: str = "
             time.sleep(1.0)
             assert twin.poll() is None, twin.stderr.read()
             pub = s.declare_publisher(K["cmd"], congestion_control=zenoh.CongestionControl.BLOCK)
-            t0 = time.monotonic()
-            for k in range(len(u)):
-                put(pub, {"seq": k, "t": k * DT, "h": [float(u[f"h{j}"][k]) for j in range(1, 5)]})
-                delay = t0 + (k + 1) * DT - time.monotonic()
-                if delay > 0:
-                    time.sleep(delay)
+            pace(len(u), DT,
+                 lambda k: put(pub, {"seq": k, "t": k * DT, "h": [float(u[f"h{j}"][k]) for j in range(1, 5)]}))
             out, err = twin.communicate(timeout=30)
         finally:
             s.close()

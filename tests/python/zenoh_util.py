@@ -103,6 +103,17 @@ class Alive:
         return False
 
 
+def pace(n: int, dt: float, send) -> None:
+    """`send(k)` for k = 0 .. n-1, the k-th at k dt after the first on the wall clock (a driver
+    in real time; a late one goes at once)."""
+    t0 = time.monotonic()
+    for k in range(n):
+        send(k)
+        delay = t0 + (k + 1) * dt - time.monotonic()
+        if delay > 0:
+            time.sleep(delay)
+
+
 def put(pub_or_session, key_or_payload, payload=None):
     """Put a JSON payload through a publisher or a session."""
     if payload is None:
