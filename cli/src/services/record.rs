@@ -180,13 +180,13 @@ pub fn main(args: &RecordArgs) -> Result<(), String> {
         let index: Vec<String> = names.clone();
         let errors = ros2_errors.clone();
         let key = ros2.key(topic);
+        let k = key.clone();
         let sub = session
             .declare_subscriber(key.clone())
             .callback(move |sample| {
                 let bytes = sample.payload().to_bytes().into_owned();
                 let t = now_ns();
                 let att = sample.attachment().map(|a| a.to_bytes().into_owned());
-                let k = names2.key(topic);
                 let decoded = Attachment::decode(&k, att.as_deref())
                     .and_then(|a| decode_cdr(&k, &bytes).map(|m| (m, a)));
                 let Ok((m, a)) = decoded else {
