@@ -4,6 +4,7 @@
 //!
 //! `cargo run --release --example integrator_study`
 use nalgebra::UnitQuaternion;
+use tendon_joint::model::{DEFAULT_ATOL, DEFAULT_RTOL};
 use tendon_joint::scenario::*;
 use tendon_joint::Method;
 use tendon_joint::*;
@@ -110,11 +111,13 @@ fn main() {
         "reference (DOPRI5 rtol 1e-12): smooth {:.2} s, held {:.2} s",
         rs.wall, rh.wall
     );
-    println!("| case | method | rtol | wall (s) | realtime x | max error (rad) | accepted | rejected | evaluations |");
+    println!("| case | method | rtol / atol | wall (s) | realtime x | max error (rad) | accepted | rejected | evaluations |");
     println!("|---|---|---|---|---|---|---|---|---|");
+    // atol = rtol / 100, and the default tolerance (rtol 1e-5, atol 1e-6)
     let tols = [
         (1e-7, 1e-9),
         (1e-5, 1e-7),
+        (DEFAULT_RTOL, DEFAULT_ATOL),
         (1e-4, 1e-6),
         (1e-3, 1e-5),
         (3e-3, 3e-5),
@@ -140,7 +143,7 @@ fn main() {
                 let m = model_with(HardCase::params(), method, rtol, atol);
                 let r = best(|| hard_run(&m));
                 println!(
-                    "| hard, held 1 ms | {method:?} | {rtol:e} | {:.4} | {:.0} | {:.2e} | | | |",
+                    "| hard, held 1 ms | {method:?} | {rtol:e} / {atol:e} | {:.4} | {:.0} | {:.2e} | | | |",
                     r.wall,
                     2.0 / r.wall,
                     err(&r.q, &rhard.q),
@@ -158,7 +161,7 @@ fn main() {
                     best(|| held(&m, &sc, &cmds))
                 };
                 println!(
-                    "| {case} | {method:?} | {rtol:e} | {:.4} | {:.0} | {:.2e} | {} | {} | {} |",
+                    "| {case} | {method:?} | {rtol:e} / {atol:e} | {:.4} | {:.0} | {:.2e} | {} | {} | {} |",
                     r.wall,
                     sc.duration / r.wall,
                     err(&r.q, &reference.q),

@@ -254,15 +254,16 @@ fn one_long_step_equals_many_short_ones_with_friction() {
 /// `q` bits after 0.5 s of the paper's sine (5 N pretension, 1 ms held steps, and under the smooth
 /// command with 10 ms calls), recorded with the frictionless code, held and smooth. Recorded
 /// again when the arc angles moved to [`tendon_joint::geometry::kinematics::arc_angle`] (its
-/// own rounding, within 4 ulp of atan2's), and with the exponential method added.
+/// own rounding, within 4 ulp of atan2's), with the exponential method added, and when its steps
+/// moved to a grid (below).
 const BASELINE: [(Method, [u64; 4], [u64; 4]); 4] = [
     (
         Method::Auto,
         [
-            4607045503268627686,
-            13748127487070971010,
-            4595426077591388125,
-            4531681807190963614,
+            4607045503268681425,
+            13748127269144772586,
+            4595426077590169271,
+            4531681863349791446,
         ],
         [
             4607045502328688940,
@@ -299,6 +300,42 @@ const BASELINE: [(Method, [u64; 4], [u64; 4]); 4] = [
             13748189171021680883,
             4595426098888592773,
             4531723286523062378,
+        ],
+    ),
+    (
+        Method::Exponential,
+        [
+            4607045503268681425,
+            13748127269144772586,
+            4595426077590169271,
+            4531681863349791446,
+        ],
+        [
+            4607045502329410868,
+            13748189221093494517,
+            4595426098891401727,
+            4531723360512921738,
+        ],
+    ),
+];
+
+/// The Auto and exponential runs before the exponential method's steps moved to a grid of
+/// whole fractions of each call (and Auto to it for held inputs at rtol >= 1e-5, from DOPRI5):
+/// held, smooth.
+const BEFORE_GRID: [(Method, [u64; 4], [u64; 4]); 2] = [
+    (
+        Method::Auto,
+        [
+            4607045503268627686,
+            13748127487070971010,
+            4595426077591388125,
+            4531681807190963614,
+        ],
+        [
+            4607045502328688940,
+            13748189073408765321,
+            4595426098907774533,
+            4531723234651059480,
         ],
     ),
     (
@@ -387,6 +424,15 @@ fn frictionless_default_is_bit_identical_to_before() {
         let (a, b) = run(method);
         assert_eq!(bits(&a), held, "{method:?} held");
         assert_eq!(bits(&b), smooth, "{method:?} smooth");
+    }
+    // the step grid moved these by less than the tolerance (measured: 2.7e-10 rad held, Auto
+    // and exponential; 3.8e-8 rad smooth, exponential; the smooth Auto run, DOPRI5, is unchanged)
+    for (method, held, smooth) in BEFORE_GRID {
+        let (a, b) = run(method);
+        for (q, before) in [(a, held), (b, smooth)] {
+            let moved = q.angle_to(&from_bits(before));
+            assert!(moved < 1e-7, "{method:?}: {moved:e} rad");
+        }
     }
     // the arc-angle polynomial moved these runs by round-off only (measured: 5e-16 to 4e-13 rad)
     for (method, held, smooth) in BEFORE_ARC_ANGLE {

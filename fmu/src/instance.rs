@@ -673,13 +673,14 @@ mod tests {
     fn a_step_beyond_the_work_budget_is_refused_naming_max_steps_and_loses_nothing() {
         let mut i = cs();
         i.enter_initialization_mode().unwrap();
-        i.set_real(&[vr::MAX_STEPS], &[20.0]).unwrap();
+        i.set_real(&[vr::MAX_STEPS], &[40.0]).unwrap();
         i.exit_initialization_mode().unwrap();
         i.set_real(&[vr::H], &[1e-3]).unwrap();
         let before = i.snapshot_bytes().unwrap();
-        // 0.1 s of a 1 mm pull takes about 150 internal steps
+        // 0.1 s of a 1 mm pull takes about 360 internal steps in one call, and at most 26 in
+        // each of 1 ms (the default tolerance; measured)
         let e = i.do_step(0.0, 0.1).unwrap_err().to_string();
-        assert!(e.contains("max_steps = 20"), "{e}");
+        assert!(e.contains("max_steps = 40"), "{e}");
         assert_eq!(i.snapshot_bytes().unwrap(), before);
         assert_eq!(i.time(), 0.0);
         // the same 0.1 s in steps within the budget
@@ -848,11 +849,17 @@ mod tests {
         let mut other = cs();
         other.restore_bytes(&saved).unwrap();
         assert_eq!(run(&mut other), a);
-        // the saved linearisation is there: flag 1 and a step size of 1 ms
+        // the saved linearisation is there: flag 1 and the step size it was last used with, a
+        // whole fraction of the 1 ms call (the exponential method's steps are on such a grid)
         let snap =
             state_format::decode(&saved, i.table().token(), <Plant as FmuModel>::LAYOUTS).unwrap();
         let at = 9 + 7 + 1;
-        assert_eq!(&snap.model[at..at + 2], &[1.0, 1e-3]);
+        assert_eq!(snap.model[at], 1.0);
+        let parts = 1e-3 / snap.model[at + 1];
+        assert!(
+            (parts - parts.round()).abs() < 1e-9 && parts >= 1.0,
+            "{parts}"
+        );
     }
 
     fn unhex(s: &str) -> Vec<u8> {

@@ -498,8 +498,9 @@ fn worst(cosim: &[Vec<f64>], lib: &[([f64; 3], Vec<f64>)]) -> (f64, f64) {
 /// Agreement required of a correctly wired co-simulation. Each FMU runs the library's own code
 /// (the plant `Model::step`, the controllers `tendon_joint::control`) on the same f64 inputs, at
 /// the same instants, in the same order, and get/set pass f64 values unchanged: the loops are
-/// expected to agree to round-off (measured: exactly 0 in both FMI versions, except 1.2e-15 rad
-/// and 6.5e-18 m with 20 ms tracker latency, where the loop limit-cycles). The bounds leave
+/// expected to agree to round-off (measured: exactly 0 in both FMI versions, the 20 ms tracker
+/// latency, where the loop limit-cycles, included, since the tracker takes the plant's unit
+/// quaternion as it is instead of normalising it again). The bounds leave
 /// room for a different but equivalent floating-point evaluation order (e.g. a compiler
 /// reassociating sums) accumulated over 400 steps, the bounds of the direct-FFI test this replaces
 /// (1e-12 rad on theta there, with 1e-15 m on h): orders of magnitude below any wiring or

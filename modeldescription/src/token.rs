@@ -129,7 +129,7 @@ mod tests {
         let released = [
             // the plant's changed with its actuator offsets h0_1..h0_4 (vr 165..168), then with
             // zenoh_protocol and ros_namespace (vr 176, 177)
-            (ModelKind::Plant, "{99077658-14df-2c7a-d55b-616fb8831219}"),
+            (ModelKind::Plant, "{979e36df-a34b-1d2f-4beb-d8becef04b38}"),
             (
                 ModelKind::Controller,
                 "{c296ec92-e8c7-bdd3-b06c-068b5574d1e6}",

@@ -37,22 +37,40 @@ pub struct State {
 
 /// The linearisation the exponential integrator reuses from step to step and call to call: the
 /// Jacobian `L = df/dy` of eq. 7 at some earlier state, and the matrix functions of `h L` for the
-/// step size `h` it last took. The method is exact for `dy/dt = L y + N(y)` and of order 4 with
-/// any `L` (a stale `L` costs accuracy, which the error control sees, never consistency), so `L`
-/// is formed again only when a step is refused. The matrix functions are a pure
-/// function of `L` and `h`: saving a state saves `L` and `h` ([`Linearisation::jacobian`],
-/// [`Linearisation::step`]), and a state restored from them ([`Linearisation::from_jacobian`])
-/// continues bit for bit.
+/// last few step sizes `h` it took with it. The method is exact for `dy/dt = L y + N(y)` and of
+/// order 4 with any `L` (a stale `L` costs accuracy, which the error control sees, never
+/// consistency), so `L` is formed again only when a step is refused. The matrix functions are a
+/// pure function of `L` and `h` (each set formed from `h L` alone, never derived from another
+/// step's), and the step sizes the integrator picks depend only on `L`'s last step size, never
+/// on which sets are kept: saving a state saves `L` and that step size
+/// ([`Linearisation::jacobian`], [`Linearisation::step`]), and a state restored from them
+/// ([`Linearisation::from_jacobian`]) continues bit for bit.
 #[derive(Clone, Copy)]
 pub struct Linearisation {
     /// `L`, row i = component i of f.
     pub(crate) jac: [[f64; 7]; 7],
     /// The step size (s) it was last used with, and so prefers (0 = none yet).
     pub(crate) h: f64,
-    /// The matrix functions below are those of `h L`.
-    pub(crate) ready: bool,
-    /// `L` stored by columns (derived, with the matrix functions).
+    /// `L` stored by columns (derived, with the first set of matrix functions).
     pub(crate) jac_columns: [[f64; 7]; 7],
+    /// The matrix functions formed so far, for up to [`PHI_SETS`] step sizes (`h = 0`: unused);
+    /// a new one replaces the one formed longest ago.
+    pub(crate) sets: [PhiSet; PHI_SETS],
+    /// The set of the current step, an index into `sets` (`None`: none formed yet).
+    pub(crate) current: Option<usize>,
+    /// The slot the next set formed goes into (the one formed longest ago).
+    pub(crate) next: usize,
+}
+
+/// How many step sizes' matrix functions a [`Linearisation`] keeps: a held step cut into 1, 2,
+/// 3 or 4 equal parts finds each part's set formed once for its `L`.
+pub(crate) const PHI_SETS: usize = 4;
+
+/// The matrix functions of `h L` for one step size.
+#[derive(Clone, Copy)]
+pub(crate) struct PhiSet {
+    /// The step size (s); 0 = unused.
+    pub(crate) h: f64,
     /// The step's matrices (stored by columns): `(h/2) phi_1(hL/2)`, `h phi_2(hL/2)`, `h phi_1(hL)`,
     /// `2h phi_2(hL)`, `h (2 phi_2 - 4 phi_3)(hL)`, `h (4 phi_3 - phi_2)(hL)`, `12 h phi_4(hL)`.
     pub(crate) m: [[[f64; 7]; 7]; 7],
@@ -63,12 +81,22 @@ impl Linearisation {
     /// was last used with (0 = none), its matrix functions not yet computed: what a saved state
     /// holds of it ([`Linearisation::jacobian`], [`Linearisation::step`]).
     pub fn from_jacobian(jac: [[f64; 7]; 7], h: f64) -> Linearisation {
+        let mut jac_columns = [[0.0; 7]; 7];
+        for (i, row) in jac.iter().enumerate() {
+            for (j, v) in row.iter().enumerate() {
+                jac_columns[j][i] = *v;
+            }
+        }
         Linearisation {
             jac,
             h,
-            ready: false,
-            jac_columns: [[0.0; 7]; 7],
-            m: [[[0.0; 7]; 7]; 7],
+            jac_columns,
+            sets: [PhiSet {
+                h: 0.0,
+                m: [[[0.0; 7]; 7]; 7],
+            }; PHI_SETS],
+            current: None,
+            next: 0,
         }
     }
 

@@ -10,8 +10,9 @@
 //! (the FMU's case), where DOPRI5 needs several steps and RODAS4 damps them instead. ETDRK4-B is
 //! exact for linear problems and of classical order 4 for any `L` (its order conditions do not
 //! assume that `L` is the Jacobian): a stale `L` only moves work to the explicitly treated `N`.
-//! So the Jacobian and its matrix functions ([`super::phi`]) are formed only when a step is
-//! refused with a stale `L`, or when the step size changes.
+//! So the Jacobian is formed only when a step is refused with a stale `L`, and its matrix
+//! functions ([`super::phi`], about six steps' worth of work) once for each step size it takes:
+//! a [`Linearisation`] keeps them for the last four.
 //!
 //! In terms of `D(Y, c) = f(Y, t + c h) - f(y, t) - L (Y - y)` (the change of `N`; `f` moves the
 //! inputs to the stage's time), one step from `y` at `t` is
@@ -35,23 +36,49 @@
 //! with `L` formed where it starts when that part was the larger (or the step failed outright),
 //! and shortened otherwise.
 //!
-//! Steps within a call are equal (`dt / n`), so that their matrix functions are formed once; the
-//! step grows within a call only when the controller allows twice the current one.
+//! The steps of a call lie on a grid of whole fractions of it ([`Grid`]): the step sizes a held
+//! input takes (a third of the call after a jump, then the rest) are then the same numbers from
+//! call to call, and their matrix functions are formed once per `L`, where sizes cut from what is
+//! left of each call (`dt - dt/3`, `2 dt/3`) differ in their last bits and were formed afresh
+//! nearly every call (measured on the README's held benchmark at rtol 1e-4: forming them took 46 %
+//! of the instructions, and on the grid the run takes half as many; docs/integrator-study.md).
+//! A step grows within a
+//! call only when the controller allows twice the current one.
 
 use super::adaptive::keep_going;
 use super::controller::{error_norm, EXPONENTIAL_CONTROL};
-use super::phi::{apply_columns as apply, phi, transpose};
+use super::phi::{apply_columns as apply, phi};
 use super::report::StepReport;
 use super::system::{Eq7, System};
 use crate::dynamics::inputs::Excite;
-use crate::dynamics::state::{comb7, Linearisation, StateVector};
+use crate::dynamics::state::{comb7, Linearisation, StateVector, PHI_SETS};
 use crate::dynamics::StepError;
 use crate::model::Tolerance;
 
 impl Linearisation {
-    /// Forms the matrix functions for step `h`; false when they are not finite.
+    /// The matrix functions of the current step (those of `h L`, after [`Self::prepare`]).
+    #[inline(always)]
+    fn matrices(&self) -> &[[[f64; 7]; 7]; 7] {
+        &self.sets[self.current.unwrap_or(0)].m
+    }
+
+    /// Whether the matrix functions of the current step are those of step `h`.
+    #[inline(always)]
+    fn is_ready(&self, h: f64) -> bool {
+        self.h == h && self.current.is_some_and(|c| self.sets[c].h == h)
+    }
+
+    /// Makes `h` the current step: its matrix functions as kept, or formed (in the slot formed
+    /// longest ago); false when they are not finite.
+    // index loops read best for the matrix algebra (as in `phi`)
+    #[allow(clippy::needless_range_loop)]
     fn prepare(&mut self, h: f64) -> bool {
-        if self.ready && self.h == h {
+        if self.is_ready(h) {
+            return true;
+        }
+        if let Some(c) = self.sets.iter().position(|s| s.h == h) {
+            self.current = Some(c);
+            self.h = h;
             return true;
         }
         let mut a = self.jac;
@@ -61,22 +88,25 @@ impl Linearisation {
         let Some(p) = phi(&a) else {
             return false;
         };
+        let slot = self.next;
+        let m = &mut self.sets[slot].m;
         // stored by columns, for `apply`
         for i in 0..7 {
             for j in 0..7 {
                 let (p2, p3) = (p.k[2][i][j], p.k[3][i][j]);
-                self.m[0][j][i] = 0.5 * h * p.half[1][i][j];
-                self.m[1][j][i] = h * p.half[2][i][j];
-                self.m[2][j][i] = h * p.k[1][i][j];
-                self.m[3][j][i] = 2.0 * h * p2;
-                self.m[4][j][i] = h * (2.0 * p2 - 4.0 * p3);
-                self.m[5][j][i] = h * (4.0 * p3 - p2);
-                self.m[6][j][i] = 12.0 * h * p.k[4][i][j];
+                m[0][j][i] = 0.5 * h * p.half[1][i][j];
+                m[1][j][i] = h * p.half[2][i][j];
+                m[2][j][i] = h * p.k[1][i][j];
+                m[3][j][i] = 2.0 * h * p2;
+                m[4][j][i] = h * (2.0 * p2 - 4.0 * p3);
+                m[5][j][i] = h * (4.0 * p3 - p2);
+                m[6][j][i] = 12.0 * h * p.k[4][i][j];
             }
         }
-        self.jac_columns = transpose(&self.jac);
+        self.sets[slot].h = h;
+        self.next = (slot + 1) % PHI_SETS;
+        self.current = Some(slot);
         self.h = h;
-        self.ready = true;
         true
     }
 }
@@ -93,7 +123,7 @@ fn exp_step<S: System>(
     lin: &Linearisation,
 ) -> (StateVector, StateVector, StateVector, StateVector) {
     let h = lin.h;
-    let [a1, a2, b1, b2, c23, e4, _] = &lin.m;
+    let [a1, a2, b1, b2, c23, e4, _] = lin.matrices();
     let l = &lin.jac_columns;
     // D(Y) = f(Y) - f0 - L (Y - y)
     let change = |fy: &StateVector, yy: &StateVector| {
@@ -126,18 +156,139 @@ fn exp_step<S: System>(
     (yn, fn_, v, w)
 }
 
-/// `remaining` cut into equal steps of at most `want`: the step size and how many.
-fn partition(remaining: f64, want: f64, cached: f64) -> (f64, u64) {
-    // keep the step whose matrix functions are formed when it fits a whole number of times and
-    // is within a factor of two below what the controller wants
-    if cached > 0.0 && cached <= want * (1.0 + 1e-12) && cached >= 0.5 * want {
-        let n = (remaining / cached).round();
-        if n >= 1.0 && (n * cached - remaining).abs() <= 1e-12 * remaining {
-            return (cached, n as u64);
+/// A call's steps on a grid: the part of the call from `base` (s from its start) to its end cut
+/// into `n` equal cells, `k` of them done, each step `m` cells. A step is the fraction `m/n` of
+/// that length in lowest terms, so that the same step reached by different routes (`dt - dt/3`
+/// and `2 dt/3`) is the same number. The grid changes by whole factors where it can: a rejected
+/// step refines it; a step allowed to grow takes a whole multiple of itself where the steps done
+/// and to do allow, and cuts the rest into equal steps where they do not and it may grow
+/// fourfold. So the few step sizes a held input takes recur from call to call, and their matrix
+/// functions are formed once per linearisation.
+struct Grid {
+    dt: f64,
+    base: f64,
+    n: u64,
+    k: u64,
+    m: u64,
+}
+
+fn gcd(mut a: u64, mut b: u64) -> u64 {
+    while b != 0 {
+        (a, b) = (b, a % b);
+    }
+    a
+}
+
+/// The most cells a grid holds; a finer one starts again where the steps have come to.
+const MAX_GRID: u64 = 1 << 40;
+
+impl Grid {
+    /// The grid of `dt` from `base` in steps of at most `want` (s), or of `cached` (the step
+    /// whose matrix functions are formed) when it divides the rest and is within a factor of two
+    /// below `want`. `None` when the steps would be more than [`MAX_GRID`].
+    fn new(dt: f64, base: f64, want: f64, cached: f64) -> Option<Grid> {
+        let len = dt - base;
+        let mut n = (len / want * (1.0 - 1e-12)).ceil().max(1.0);
+        if cached > 0.0 && cached <= want * (1.0 + 1e-12) && cached >= 0.5 * want {
+            let j = (len / cached).round();
+            if j >= 1.0 && (j * cached - len).abs() <= 1e-12 * len {
+                n = j;
+            }
+        }
+        (n <= MAX_GRID as f64).then_some(Grid {
+            dt,
+            base,
+            n: n as u64,
+            k: 0,
+            m: 1,
+        })
+    }
+
+    fn len(&self) -> f64 {
+        self.dt - self.base
+    }
+
+    /// The step (s): `m/n` of the grid's length, the fraction in lowest terms.
+    fn h(&self) -> f64 {
+        let g = gcd(self.m, self.n);
+        (self.m / g) as f64 * self.len() / (self.n / g) as f64
+    }
+
+    /// The time done (s from the call's start); exactly `dt` at the end.
+    fn t(&self) -> f64 {
+        if self.k >= self.n {
+            self.dt
+        } else {
+            self.base + self.k as f64 * self.len() / self.n as f64
         }
     }
-    let n = (remaining / want * (1.0 - 1e-12)).ceil().max(1.0);
-    (remaining / n, n as u64)
+
+    fn done(&self) -> bool {
+        self.k >= self.n
+    }
+
+    /// The step done (the steps always fit the rest a whole number of times).
+    fn advance(&mut self) {
+        self.k += self.m;
+    }
+
+    /// Each cell cut into `j`, in lowest terms; false when that would be more than
+    /// [`MAX_GRID`] cells.
+    fn split(&mut self, j: u64, m: u64) -> bool {
+        let (Some(n), Some(k)) = (self.n.checked_mul(j), self.k.checked_mul(j)) else {
+            return false;
+        };
+        let g = gcd(gcd(n, k), m);
+        if n / g > MAX_GRID {
+            return false;
+        }
+        (self.n, self.k, self.m) = (n / g, k / g, m / g);
+        true
+    }
+
+    /// Steps of at most `want` (s), a whole fraction of the current one; false when the grid
+    /// cannot hold them (the caller starts a new one).
+    fn refine(&mut self, want: f64) -> bool {
+        let j = (self.h() / want * (1.0 - 1e-12)).ceil().max(1.0);
+        if j > MAX_GRID as f64 {
+            return false;
+        }
+        let j = j as u64;
+        if self.m % j == 0 {
+            self.m /= j;
+            return true;
+        }
+        self.split(j, self.m)
+    }
+
+    /// Longer steps, of at most `want` (s): a whole multiple of the step where the steps done and
+    /// to do are whole multiples of it, or else, when `want` is at least four steps, the rest cut
+    /// into equal steps.
+    fn coarsen(&mut self, want: f64) {
+        let cells = self.n - self.k;
+        let most = (want / self.h() * (1.0 + 1e-12)).floor() as u64;
+        if let Some(d) = (2..=most.min(cells / self.m))
+            .rev()
+            .find(|d| self.k % (d * self.m) == 0 && cells % (d * self.m) == 0)
+        {
+            self.m *= d;
+            return;
+        }
+        if most < 4 {
+            return;
+        }
+        let rest = cells as f64 * self.len() / self.n as f64;
+        let steps = (rest / want * (1.0 - 1e-12)).ceil().max(1.0) as u64;
+        if steps * self.m >= cells {
+            return;
+        }
+        if cells % steps == 0 {
+            self.m = cells / steps;
+        } else {
+            // a grid too fine for it keeps the steps it has
+            self.split(steps, cells);
+        }
+    }
 }
 
 /// Integrates `y` from absolute time `t0` over `dt`, starting with the step size `hint` (0: none)
@@ -179,25 +330,32 @@ fn integrate_with<E: Excite>(
     let control = EXPONENTIAL_CONTROL;
     let mut rep = StepReport::default();
     let want = if hint > 0.0 { hint } else { dt.min(1e-4) };
-    let (mut h, mut left) = partition(dt, want, memory.as_ref().map_or(0.0, |m| m.h));
+    let Some(mut grid) = Grid::new(dt, 0.0, want, memory.as_ref().map_or(0.0, |m| m.h)) else {
+        return Err(StepError::StepTooSmall {
+            time: t0,
+            step: dt / MAX_GRID as f64,
+        });
+    };
+    let mut h = grid.h();
     let mut t = 0.0;
     let mut proposal = h;
     // the linearisation was formed at the current point
     let mut fresh = false;
     let mut f0: Option<StateVector> = None;
-    while t < dt {
+    while !grid.done() {
         sys.at(t0 + t);
         let fy = *f0.get_or_insert_with(|| {
             rep.evaluations += 1;
             sys.f(&y)
         });
-        if memory.as_ref().is_none_or(|m| !(m.ready && m.h == h)) {
+        if memory.as_ref().is_none_or(|m| !m.is_ready(h)) {
             before.get_or_insert(*memory);
         }
         let m = match memory.as_mut() {
             Some(m) => m,
             None => {
                 rep.evaluations += 3;
+
                 fresh = true;
                 memory.insert(Linearisation::from_jacobian(sys.jacobian(&y, &fy), 0.0))
             }
@@ -206,7 +364,7 @@ fn integrate_with<E: Excite>(
         let (y_new, f_new, err, stale) = if m.prepare(h) {
             let (yn, fnew, v, w) = exp_step(sys, t0 + t, &y, &fy, m);
             rep.evaluations += 4;
-            let mut err = error_norm(&apply(&m.m[6], &v), &y, &yn, tol);
+            let mut err = error_norm(&apply(&m.matrices()[6], &v), &y, &yn, tol);
             let mut stale = 0.0;
             if (!fresh || E::VARYING) && err.is_finite() {
                 // a stale L adds (J - L)(delta_5 - 4 delta_3) to D_5 - 4 D_3, a term the method
@@ -224,8 +382,13 @@ fn integrate_with<E: Excite>(
                     rep.evaluations += 1;
                     let lw = apply(&m.jac_columns, &w);
                     let jw = comb7(|i| -(fw[i] - fy[i]) / eps - lw[i]);
-                    stale = error_norm(&apply(&m.m[6], &jw), &y, &yn, tol);
-                    err = error_norm(&apply(&m.m[6], &comb7(|i| v[i] - jw[i])), &y, &yn, tol);
+                    stale = error_norm(&apply(&m.matrices()[6], &jw), &y, &yn, tol);
+                    err = error_norm(
+                        &apply(&m.matrices()[6], &comb7(|i| v[i] - jw[i])),
+                        &y,
+                        &yn,
+                        tol,
+                    );
                 }
             }
             let ok = yn.iter().all(|v| v.is_finite()) && err.is_finite();
@@ -234,16 +397,17 @@ fn integrate_with<E: Excite>(
             (y, fy, f64::INFINITY, 0.0)
         };
         if err <= 1.0 {
-            left -= 1;
-            t = if left == 0 { dt } else { t + h };
+            grid.advance();
+            t = grid.t();
             y = y_new;
             // f at the new point, with the inputs at its time (first same as last)
             f0 = Some(f_new);
             fresh = false;
             rep.accepted += 1;
             proposal = h * control.grow(err, 0.0);
-            if left > 0 && proposal >= 2.0 * h {
-                (h, left) = partition(dt - t, proposal, h);
+            if !grid.done() && proposal >= 2.0 * h {
+                grid.coarsen(proposal);
+                h = grid.h();
             }
         } else {
             rep.rejected += 1;
@@ -254,7 +418,14 @@ fn integrate_with<E: Excite>(
                 *memory = None;
             } else {
                 let fac = control.reject_factor(err).unwrap_or(0.1);
-                (h, left) = partition(dt - t, h * fac, 0.0);
+                if !grid.refine(h * fac) {
+                    // finer than the grid holds: a new grid over the rest
+                    grid = Grid::new(dt, t, h * fac, 0.0).ok_or(StepError::StepTooSmall {
+                        time: t0 + t,
+                        step: h * fac,
+                    })?;
+                }
+                h = grid.h();
             }
         }
         keep_going(&rep, tol, t0, t, dt, h)?;

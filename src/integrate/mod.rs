@@ -23,7 +23,7 @@
 //!
 //! Which one runs is decided in one place, [`choose`], from the model's
 //! [`Tolerance::method`](crate::model::Tolerance): [`Method::Auto`] (the default) picks the
-//! measured winner: for held inputs ([`Model::step`]) the exponential method at `rtol >= 1e-3`,
+//! measured winner: for held inputs ([`Model::step`]) the exponential method at `rtol >= 1e-5`,
 //! for smooth inputs ([`Model::advance`]) RODAS4 at `rtol >= 1e-3`, and DOPRI5 at tighter
 //! tolerances (`cargo run --release --example integrator_study`). `q` is projected back to unit norm at the end of each call. Every method is
 //! deterministic: the result depends only on the state (including [`State::step_hint`]), the
@@ -61,9 +61,10 @@ pub use stick_slip::{FRICTION_STIFF, STICK_SCAN};
 pub const AUTO_RODAS_RTOL: f64 = 1e-3;
 
 /// [`Method::Auto`] uses the exponential method in [`Model::step`] from this relative tolerance
-/// up (measured in instructions on the README benchmark's held 1 ms steps: 2.4x fewer than DOPRI5
-/// at 1e-3, 9 % more at 1e-4).
-pub const AUTO_EXPONENTIAL_RTOL: f64 = 1e-3;
+/// up (measured in instructions on the README benchmark's held 1 ms steps, `scripts/instructions.sh
+/// --method M --rtol R --atol A`: 0.43x DOPRI5's at 1e-3 / 1e-5, 0.55x at 1e-4 / 1e-6, 0.53x at
+/// 1e-5 / 1e-6, 0.91x at 1e-5 / 1e-7, 1.9x at 1e-6 / 1e-8).
+pub const AUTO_EXPONENTIAL_RTOL: f64 = 1e-5;
 
 /// The integrator of a call.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -60,12 +60,6 @@ pub(crate) fn apply_columns(mt: &Mat7, v: &[f64; 7]) -> [f64; 7] {
     out
 }
 
-/// The transpose.
-#[inline(always)]
-pub(crate) fn transpose(m: &Mat7) -> Mat7 {
-    std::array::from_fn(|i| std::array::from_fn(|j| m[j][i]))
-}
-
 fn identity() -> Mat7 {
     let mut m = [[0.0; 7]; 7];
     for (i, row) in m.iter_mut().enumerate() {

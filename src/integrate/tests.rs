@@ -315,12 +315,12 @@ fn auto_picks_rodas_for_smooth_loose_runs_dopri_for_smooth_tight_ones_and_expone
         go(&tight, true),
         go(&model(Method::Dopri5, 1e-6, 1e-8), true)
     );
-    for (rtol, atol) in [(1e-3, 1e-5), (1e-2, 1e-4)] {
+    for (rtol, atol) in [(1e-5, 1e-6), (1e-4, 1e-6), (1e-3, 1e-5), (1e-2, 1e-4)] {
         let held = go(&model(Method::Exponential, rtol, atol), false);
         assert_eq!(go(&model(Method::Auto, rtol, atol), false), held);
         assert!(held.linearisation.is_some());
     }
-    for (rtol, atol) in [(1e-4, 1e-6), (1e-6, 1e-8)] {
+    for (rtol, atol) in [(9e-6, 1e-7), (1e-6, 1e-8)] {
         let held = go(&model(Method::Dopri5, rtol, atol), false);
         assert_eq!(go(&model(Method::Auto, rtol, atol), false), held);
         assert!(held.linearisation.is_none());

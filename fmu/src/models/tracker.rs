@@ -50,8 +50,15 @@ impl Control for Tracker {
         if !(norm.is_finite() && norm > 0.0) {
             return Err(FmuError::QuaternionRefused { time, q: c });
         }
+        // a unit quaternion (the plant's output) is taken as it is: normalising it again would
+        // move its last bits, and the measurement would differ from the library's in round-off
+        let unit = if (norm - 1.0).abs() <= 4.0 * f64::EPSILON {
+            UnitQuaternion::new_unchecked(q)
+        } else {
+            UnitQuaternion::new_normalize(q)
+        };
         self.tracker
-            .capture(time, &UnitQuaternion::new_normalize(q))
+            .capture(time, &unit)
             .map_err(|e| input_refused(time, e))?;
         if let Some(m) = self.tracker.deliver(time).last() {
             self.last = m.theta;
