@@ -1,12 +1,12 @@
 //! Cost of ball-socket dry friction (contract section 3 `tau_f`; paper section III.A, which found
 //! dry friction "too computationally expensive to be practical"): the paper's Fig. 4 run
 //! (theta1 = 20 deg sin(2 pi 0.5 t), open loop, no pretension, 1 ms held commands, 3 s) with and
-//! without friction, at the same tolerance (the default rtol = 1e-4, atol = 1e-6).
+//! without friction, at the same tolerance (the default rtol = 1e-5, atol = 1e-6).
 //!
 //! "At equal accuracy": each case's largest rotation error against its own reference run
-//! (rtol 1e-9, atol 1e-11) is measured first. The group "default tolerance" times every case at
-//! rtol 1e-4; the group "equal accuracy" times each friction case at the loosest tolerance of a
-//! fixed ladder (rtol 1e-4, 2e-4, 3e-4, 5e-4, 1e-3, atol = rtol / 100 as in the default) up to
+//! (rtol 1e-9, atol 1e-10) is measured first. The group "default tolerance" times every case at
+//! rtol 1e-5; the group "equal accuracy" times each friction case at the loosest tolerance of a
+//! fixed ladder (rtol 1e-5, 2e-5, 3e-5, 5e-5, 1e-4, atol = rtol / 10 as in the default) up to
 //! which every rung's error is no larger than the frictionless run's at the default tolerance (the
 //! bench climbs the ladder, prints every rung it tries and stops at the first less accurate one).
 //!
@@ -50,8 +50,14 @@ fn evaluations(m: &Model, sc: &Scenario, cmds: &[Vec<f64>]) -> u64 {
 }
 
 /// The largest rotation error (rad) of a run against its rtol 1e-9 reference.
-fn error(mu_s: f64, mu_k: f64, rtol: f64, sc: &Scenario, reference: &[UnitQuaternion<f64>]) -> f64 {
-    let m = model(mu_s, mu_k, tolerance(rtol));
+fn error(
+    mu_s: f64,
+    mu_k: f64,
+    tol: (f64, f64),
+    sc: &Scenario,
+    reference: &[UnitQuaternion<f64>],
+) -> f64 {
+    let m = model(mu_s, mu_k, tolerance(tol));
     let cmds = commands(&m, sc).unwrap();
     replay(&m, sc, &cmds)
         .unwrap()
@@ -61,15 +67,22 @@ fn error(mu_s: f64, mu_k: f64, rtol: f64, sc: &Scenario, reference: &[UnitQuater
         .fold(0.0, f64::max)
 }
 
-fn tolerance(rtol: f64) -> Tolerance {
+fn tolerance((rtol, atol): (f64, f64)) -> Tolerance {
     Tolerance {
         rtol,
-        atol: rtol / 100.0,
+        atol,
         ..Default::default()
     }
 }
 
-const LADDER: [f64; 5] = [1e-4, 2e-4, 3e-4, 5e-4, 1e-3];
+/// The tolerance ladder, (rtol, atol), from the default.
+const LADDER: [(f64, f64); 5] = [
+    (1e-5, 1e-6),
+    (2e-5, 2e-6),
+    (3e-5, 3e-6),
+    (5e-5, 5e-6),
+    (1e-4, 1e-5),
+];
 
 fn fig4(c: &mut Criterion) {
     let sc = Scenario {
@@ -77,20 +90,21 @@ fn fig4(c: &mut Criterion) {
         t_min: 0.0,
         ..Scenario::paper_sine()
     };
-    assert_eq!(tolerance(1e-4), Tolerance::default());
+    assert_eq!(tolerance(LADDER[0]), Tolerance::default());
     println!("max rotation error vs rtol 1e-9 over 3000 steps, evaluations:");
     let mut chosen = Vec::new();
     let mut target = 0.0;
     for (name, mu_s, mu_k) in CASES {
-        let tight = model(mu_s, mu_k, tolerance(1e-9));
+        let tight = model(mu_s, mu_k, tolerance((1e-9, 1e-10)));
         let reference = replay(&tight, &sc, &commands(&tight, &sc).unwrap()).unwrap();
         let mut pick = None;
-        for rtol in LADDER {
-            let err = error(mu_s, mu_k, rtol, &sc, &reference);
-            let m = model(mu_s, mu_k, tolerance(rtol));
+        for rung in LADDER {
+            let rtol = rung.0;
+            let err = error(mu_s, mu_k, rung, &sc, &reference);
+            let m = model(mu_s, mu_k, tolerance(rung));
             let ev = evaluations(&m, &sc, &commands(&m, &sc).unwrap());
             println!("  {name:30} rtol {rtol:.0e}: error {err:.2e} rad, {ev} evaluations");
-            if rtol == 1e-4 && mu_s == 0.0 {
+            if rung == LADDER[0] && mu_s == 0.0 {
                 target = err;
             }
             if mu_s == 0.0 {
@@ -100,7 +114,7 @@ fn fig4(c: &mut Criterion) {
                 // the first rung less accurate than the frictionless run ends the climb
                 break;
             }
-            pick = Some(rtol);
+            pick = Some(rung);
         }
         chosen.push(pick);
     }
@@ -115,11 +129,11 @@ fn fig4(c: &mut Criterion) {
     let mut g = c.benchmark_group("fig4 open-loop sine, 3 s, equal accuracy");
     g.sample_size(10);
     for ((name, mu_s, mu_k), pick) in CASES.iter().zip(&chosen).skip(1) {
-        let Some(rtol) = pick else {
+        let Some((rtol, atol)) = pick else {
             println!("{name}: no rung of the ladder is as accurate as the frictionless run");
             continue;
         };
-        let m = model(*mu_s, *mu_k, tolerance(*rtol));
+        let m = model(*mu_s, *mu_k, tolerance((*rtol, *atol)));
         let cmds = commands(&m, &sc).unwrap();
         let label = format!("{name} at rtol {rtol:.0e}");
         g.bench_function(label, |b| b.iter(|| replay(&m, &sc, &cmds).unwrap()));

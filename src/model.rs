@@ -14,8 +14,9 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum Method {
     /// The measured winner for each case (`cargo run --release --example integrator_study`):
-    /// for held inputs (`Model::step`), [`Method::Exponential`] at `rtol >= 1e-5` (it follows the
-    /// tendon transient each hold restarts) and [`Method::Dopri5`] below; for smooth inputs
+    /// for held inputs (`Model::step`), [`Method::Exponential`] at `rtol >= 1e-5` for calls that
+    /// start with every tendon taut (it follows the tendon transient each hold restarts) and
+    /// [`Method::Dopri5`] otherwise; for smooth inputs
     /// (`Model::advance`), [`Method::Rodas4`] at `rtol >= 1e-3`, where its steps are no longer
     /// limited by the stiff modes, and [`Method::Dopri5`] below (tight tolerances limit every
     /// method by accuracy, where DOPRI5's cheaper steps win).
@@ -73,10 +74,10 @@ impl Default for Tolerance {
 }
 
 /// Default relative tolerance, chosen by measurement (the README's "Integrator" section): with
-/// [`DEFAULT_ATOL`], 6.7e-7 rad on the hard case (`scenario::HardCase`, slack transitions held
-/// over 1 ms steps) and 8.1e-8 rad on the paper's sine, where the former default (rtol 1e-4,
-/// DOPRI5) gave 4.6e-6 rad on the hard case; the exponential method it selects for held inputs takes 0.58x the instructions
-/// DOPRI5 took at the former default (1e-4) on the sine.
+/// [`DEFAULT_ATOL`], 6.6e-7 rad on the hard case (`scenario::HardCase`, slack transitions held
+/// over 1 ms steps) and 3.6e-7 rad on the paper's sine, where the former default (rtol 1e-4,
+/// DOPRI5) gave 4.6e-6 rad on the hard case; the exponential method it selects for held inputs
+/// takes 0.59x the instructions DOPRI5 took at the former default on the sine.
 pub const DEFAULT_RTOL: f64 = 1e-5;
 /// Default absolute tolerance.
 pub const DEFAULT_ATOL: f64 = 1e-6;

@@ -40,6 +40,21 @@ impl Model {
         tau
     }
 
+    /// Whether every tendon is taut (`s_n > 0`, eq. 1 for the arc length) at the state vector `y`.
+    pub(crate) fn all_taut(&self, y: &StateVector, drives: &Drives) -> bool {
+        let rm = rotation_matrix(y);
+        let layout = &self.params.layout;
+        let arcs = layout
+            .origins()
+            .iter()
+            .zip(layout.insertions())
+            .map(|(o, i)| {
+                let a = rm * i;
+                layout.radius() * arc_angle(a.cross(o).norm(), a.dot(o))
+            });
+        arcs.zip(drives).all(|(l, d)| stretch(d.h, d.l0, l) > 0.0)
+    }
+
     /// The right-hand side of eq. 7 (generalised) on `y = [q_w, q_x, q_y, q_z, omega_x, omega_y, omega_z]`.
     #[inline(always)]
     pub(crate) fn rhs(&self, y: &StateVector, drives: &Drives, tau_ext: &Vec3) -> StateVector {

@@ -23,9 +23,9 @@
 //!
 //! Which one runs is decided in one place, [`choose`], from the model's
 //! [`Tolerance::method`](crate::model::Tolerance): [`Method::Auto`] (the default) picks the
-//! measured winner: for held inputs ([`Model::step`]) the exponential method at `rtol >= 1e-5`,
-//! for smooth inputs ([`Model::advance`]) RODAS4 at `rtol >= 1e-3`, and DOPRI5 at tighter
-//! tolerances (`cargo run --release --example integrator_study`). `q` is projected back to unit norm at the end of each call. Every method is
+//! measured winner: for held inputs ([`Model::step`]) the exponential method at `rtol >= 1e-5`
+//! when the call starts with every tendon taut, for smooth inputs ([`Model::advance`]) RODAS4 at
+//! `rtol >= 1e-3`, and DOPRI5 otherwise (`cargo run --release --example integrator_study`). `q` is projected back to unit norm at the end of each call. Every method is
 //! deterministic: the result depends only on the state (including [`State::step_hint`]), the
 //! inputs and dt.
 
@@ -80,14 +80,24 @@ pub enum Choice {
 }
 
 /// Which integrator advances a call of a model with `params`, for inputs held over the call
-/// (`varying = false`, [`Model::step`]) or varying within it ([`Model::advance`]).
-pub fn choose(params: &Params, varying: bool) -> Choice {
+/// (`varying = false`, [`Model::step`]) or varying within it ([`Model::advance`]). `taut`: whether
+/// every tendon is taut where the call starts, asked only when the answer matters.
+///
+/// [`Method::Auto`] takes the exponential method for held inputs only when the call starts with
+/// every tendon taut: a slack tendon is at or beyond its kink (`t_n = k_n max(0, s_n)`), and one
+/// held at zero tension (the paper's Fig. 4 without pretension) crosses it over and over, where
+/// the exponential method's linearisation is wrong on one side and its steps are refused and
+/// its matrix functions formed afresh (measured on that case, 3 s at rtol 1e-5: 42x real time and
+/// 1.0e-6 rad against DOPRI5's 102x and 2.1e-7 rad).
+pub fn choose(params: &Params, varying: bool, taut: impl FnOnce() -> bool) -> Choice {
     if params.friction.is_on() {
         return Choice::StickSlip;
     }
     let tol = &params.tolerance;
     match tol.method {
-        Method::Auto if !varying && tol.rtol >= AUTO_EXPONENTIAL_RTOL => Choice::Exponential,
+        Method::Auto if !varying && tol.rtol >= AUTO_EXPONENTIAL_RTOL && taut() => {
+            Choice::Exponential
+        }
         Method::Auto if varying && tol.rtol >= AUTO_RODAS_RTOL => Choice::Rodas4,
         Method::Auto => Choice::Dopri5,
         Method::Rodas4 => Choice::Rodas4,
@@ -160,7 +170,8 @@ impl Model {
         let y0 = pack(state);
         check_state(&y0)?;
         let (t0, hint, tol) = (state.time, state.step_hint, &self.params.tolerance);
-        let (y, hint, report) = match choose(&self.params, E::VARYING) {
+        let choice = choose(&self.params, E::VARYING, || self.all_taut(&y0, &eq.drives));
+        let (y, hint, report) = match choice {
             Choice::StickSlip => stick_slip::integrate(eq, y0, t0, dt, hint, tol),
             Choice::Rodas4 => adaptive::integrate::<rodas4::Rodas4, E>(eq, y0, t0, dt, hint, tol),
             Choice::Dopri5 => adaptive::integrate::<dopri5::Dopri5, E>(eq, y0, t0, dt, hint, tol),

@@ -289,7 +289,8 @@ fn one_long_step_equals_many_short_ones() {
 }
 
 #[test]
-fn auto_picks_rodas_for_smooth_loose_runs_dopri_for_smooth_tight_ones_and_exponential_for_held() {
+fn auto_picks_rodas_for_smooth_loose_runs_dopri_for_tight_ones_and_exponential_for_held_taut_ones()
+{
     let (rtol, atol) = (1e-3, 1e-5);
     let auto = model(Method::Auto, rtol, atol);
     let (s0, inputs) = slack_case(&auto);
@@ -315,10 +316,28 @@ fn auto_picks_rodas_for_smooth_loose_runs_dopri_for_smooth_tight_ones_and_expone
         go(&tight, true),
         go(&model(Method::Dopri5, 1e-6, 1e-8), true)
     );
+    // held: the exponential method for a call that starts with every tendon taut, DOPRI5 for
+    // one that starts with a tendon slack (tendon 1 here)
+    let taut = Inputs {
+        h: open_loop_command(&auto, [0.2, 0.0, 0.0], 5.0).unwrap(),
+        tau_ext: Vec3::zeros(),
+    };
+    let s_taut = auto.initial_state([0.2, 0.0, 0.0], Vec3::new(0.1, 0.0, 0.0));
+    assert!(auto.stretches(&s_taut.q, &taut).iter().all(|s| *s > 0.0));
+    assert!(auto.stretches(&s0.q, &inputs)[0] <= 0.0);
+    let one = |m: &Model, s: &State, inputs: &Inputs| {
+        let mut s = *s;
+        m.step(&mut s, 0.01, inputs).unwrap();
+        s
+    };
     for (rtol, atol) in [(1e-5, 1e-6), (1e-4, 1e-6), (1e-3, 1e-5), (1e-2, 1e-4)] {
-        let held = go(&model(Method::Exponential, rtol, atol), false);
-        assert_eq!(go(&model(Method::Auto, rtol, atol), false), held);
+        let auto = model(Method::Auto, rtol, atol);
+        let held = one(&model(Method::Exponential, rtol, atol), &s_taut, &taut);
+        assert_eq!(one(&auto, &s_taut, &taut), held);
         assert!(held.linearisation.is_some());
+        let held = one(&model(Method::Dopri5, rtol, atol), &s0, &inputs);
+        assert_eq!(one(&auto, &s0, &inputs), held);
+        assert!(held.linearisation.is_none());
     }
     for (rtol, atol) in [(9e-6, 1e-7), (1e-6, 1e-8)] {
         let held = go(&model(Method::Dopri5, rtol, atol), false);
