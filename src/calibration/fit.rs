@@ -23,6 +23,7 @@ use super::rig::RigParams;
 use super::unknowns::{apply, Unknown};
 use crate::control::tracker::TrackerSpec;
 use crate::geometry::rotation::angles_from_quaternion;
+use crate::Method;
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
 use nalgebra::{storage::Owned, DMatrix, DVector, Dyn};
 use serde::Serialize;
@@ -63,7 +64,8 @@ pub struct FitOptions {
     /// At most this many evaluations of the residuals (Jacobian columns included).
     pub max_evaluations: usize,
     /// The simulation's relative tolerance during the fit (the nominal's absolute tolerance and
-    /// method stay); the Jacobian of the standard errors is taken at a thousandth of it
+    /// method stay, with DOPRI5 for `Auto`); the Jacobian of the standard errors is taken at a
+    /// thousandth of it
     /// ([`ANALYSIS_RTOL_FACTOR`]).
     pub rtol: f64,
     /// The solver stops when an iteration lowers the loss by less than this fraction.
@@ -186,6 +188,13 @@ impl Problem<'_> {
         self.evaluations.fetch_add(1, Relaxed);
         let mut rig = apply(self.nominal, self.unknowns, z)?;
         rig.params.tolerance.rtol = self.rtol;
+        if rig.params.tolerance.method == Method::Auto {
+            // Auto would take the exponential method for the held calls at the fit's rtol; the
+            // fit keeps DOPRI5, as Auto did there before 2026-12-20 (measured: with the
+            // exponential method the four offsets of test_record's known-stiffness fit came
+            // 3.0-3.1 standard errors from their truth, with DOPRI5 2.6-2.7)
+            rig.params.tolerance.method = Method::Dopri5;
+        }
         let model = rig.model()?;
         let poses = predict(&model, &self.rec.commands, &self.times)?;
         Ok(self

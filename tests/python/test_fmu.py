@@ -293,13 +293,14 @@ def test_simulate_fmu_raises_on_a_bad_parameter_and_the_process_survives(version
 
 
 def test_a_do_step_past_the_work_budget_is_refused_and_shorter_steps_go_on(version):
-    # a 0.1 s step of a 1 mm pull needs about 150 internal steps: with max_steps = 20 it is refused
-    # by name, at the time it was asked from; the same 0.1 s in 1 ms steps then runs
-    p = Plant(version, logging_on=True).init(max_steps=20.0, h1=1e-3)
+    # a 0.1 s step of a 1 mm pull needs about 360 internal steps, and at most 26 in each 1 ms step
+    # (the default tolerance): with max_steps = 40 it is refused by name, at the time it was asked
+    # from; the same 0.1 s in 1 ms steps then runs
+    p = Plant(version, logging_on=True).init(max_steps=40.0, h1=1e-3)
     theta0 = p.get("theta1")
     with pytest.raises(FMICallException):
         p.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.1)
-    assert "max_steps = 20" in p.errors(), p.messages
+    assert "max_steps = 40" in p.errors(), p.messages
     assert p.get("theta1") == theta0
     for _ in range(100):
         p.step(1e-3)
