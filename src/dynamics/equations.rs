@@ -21,6 +21,17 @@ use super::inputs::{Drives, Inputs};
 use super::state::{Outputs, State, StateVector, StepError};
 
 impl Model {
+    /// Tendon n's lever at rotation matrix `rm` (M to F), from its origin `o` and insertion `i`:
+    /// `w = (R i) x o` (the torque direction times `sin phi`), `|w|`, and its arc length on the
+    /// ball (m, eq. 1).
+    #[inline(always)]
+    fn lever(&self, rm: &Mat3, o: &Vec3, i: &Vec3) -> (Vec3, f64, f64) {
+        let a = rm * i;
+        let w = a.cross(o);
+        let wn = w.norm();
+        (w, wn, self.params.layout.radius() * arc_angle(wn, a.dot(o)))
+    }
+
     /// The tendon torque `A t` (N.m, F) at rotation matrix `rm` (M to F): normalised eq. 3 summed (eq. 6).
     #[inline(always)]
     pub(crate) fn tendon_torque(&self, rm: &Mat3, drives: &Drives) -> Vec3 {
@@ -28,10 +39,7 @@ impl Model {
         let r = layout.radius();
         let mut tau = Vec3::zeros();
         for ((o, i), d) in layout.origins().iter().zip(layout.insertions()).zip(drives) {
-            let a = rm * i;
-            let w = a.cross(o);
-            let wn = w.norm();
-            let l = r * arc_angle(wn, a.dot(o));
+            let (w, wn, l) = self.lever(rm, o, i);
             let s = stretch(d.h, d.l0, l);
             if s > 0.0 && wn > 0.0 {
                 tau += w * (r * d.k * s / wn);
@@ -40,19 +48,12 @@ impl Model {
         tau
     }
 
-    /// Whether every tendon is taut (`s_n > 0`, eq. 1 for the arc length) at the state vector `y`.
+    /// Whether every tendon is taut (`s_n > 0`) at the state vector `y`.
     pub(crate) fn all_taut(&self, y: &StateVector, drives: &Drives) -> bool {
         let rm = rotation_matrix(y);
         let layout = &self.params.layout;
-        let arcs = layout
-            .origins()
-            .iter()
-            .zip(layout.insertions())
-            .map(|(o, i)| {
-                let a = rm * i;
-                layout.radius() * arc_angle(a.cross(o).norm(), a.dot(o))
-            });
-        arcs.zip(drives).all(|(l, d)| stretch(d.h, d.l0, l) > 0.0)
+        (layout.origins().iter().zip(layout.insertions()).zip(drives))
+            .all(|((o, i), d)| stretch(d.h, d.l0, self.lever(&rm, o, i).2) > 0.0)
     }
 
     /// The right-hand side of eq. 7 (generalised) on `y = [q_w, q_x, q_y, q_z, omega_x, omega_y, omega_z]`.

@@ -42,8 +42,7 @@
 //! left of each call (`dt - dt/3`, `2 dt/3`) differ in their last bits and were formed afresh
 //! nearly every call (measured on the README's held benchmark at rtol 1e-4: forming them took 46 %
 //! of the instructions, and on the grid the run takes half as many; docs/integrator-study.md).
-//! A step grows within a
-//! call only when the controller allows twice the current one.
+//! A step grows within a call only when the controller allows twice the current one.
 
 use super::adaptive::keep_going;
 use super::controller::{error_norm, EXPONENTIAL_CONTROL};
@@ -62,10 +61,11 @@ impl Linearisation {
         &self.sets[self.current.unwrap_or(0)].m
     }
 
-    /// Whether the matrix functions of the current step are those of step `h`.
+    /// Whether the matrix functions of the current step are those of step `h` (the current set's
+    /// step is the linearisation's `h`: [`Self::prepare`] sets both).
     #[inline(always)]
     fn is_ready(&self, h: f64) -> bool {
-        self.h == h && self.current.is_some_and(|c| self.sets[c].h == h)
+        self.current.is_some_and(|c| self.sets[c].h == h)
     }
 
     /// Makes `h` the current step: its matrix functions as kept, or formed (in the slot formed
@@ -216,7 +216,7 @@ impl Grid {
 
     /// The time done (s from the call's start); exactly `dt` at the end.
     fn t(&self) -> f64 {
-        if self.k >= self.n {
+        if self.done() {
             self.dt
         } else {
             self.base + self.k as f64 * self.len() / self.n as f64
@@ -355,7 +355,6 @@ fn integrate_with<E: Excite>(
             Some(m) => m,
             None => {
                 rep.evaluations += 3;
-
                 fresh = true;
                 memory.insert(Linearisation::from_jacobian(sys.jacobian(&y, &fy), 0.0))
             }

@@ -25,9 +25,9 @@
 //! [`Tolerance::method`](crate::model::Tolerance): [`Method::Auto`] (the default) picks the
 //! measured winner: for held inputs ([`Model::step`]) the exponential method at `rtol >= 1e-5`
 //! when the call starts with every tendon taut, for smooth inputs ([`Model::advance`]) RODAS4 at
-//! `rtol >= 1e-3`, and DOPRI5 otherwise (`cargo run --release --example integrator_study`). `q` is projected back to unit norm at the end of each call. Every method is
-//! deterministic: the result depends only on the state (including [`State::step_hint`]), the
-//! inputs and dt.
+//! `rtol >= 1e-3`, and DOPRI5 otherwise (`cargo run --release --example integrator_study`). `q`
+//! is projected back to unit norm at the end of each call. Every method is deterministic: the
+//! result depends only on the state (including [`State::step_hint`]), the inputs and dt.
 
 pub(crate) mod adaptive;
 pub(crate) mod controller;
