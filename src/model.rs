@@ -4,7 +4,7 @@
 //! [`crate::integrate`]), as MuJoCo keeps it in mjOption.
 
 use crate::geometry::kinematics::rest_lengths;
-use crate::geometry::{Layout, LayoutError};
+use crate::geometry::{Layout, LayoutError, Registration};
 use crate::statics::require_closure_at_home;
 use crate::{Mat3, Vec3};
 use nalgebra::Rotation3;
@@ -116,6 +116,11 @@ pub struct Params {
     /// The model folds them into its rest lengths ([`Model::rest_lengths`]).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub actuator_offsets: Vec<f64>,
+    /// Where the rig's tracker's frames sit relative to F and M (identity by default; absent in
+    /// serialised parameters = identity). The dynamics never read it: it maps the joint's
+    /// orientation to what the tracker reports, for the calibration and a virtual rig's tracker.
+    #[serde(default, skip_serializing_if = "Registration::is_identity")]
+    pub registration: Registration,
 }
 
 /// Coulomb dry friction with stiction between ball and socket (the `tau_f` of contract section 3,
@@ -206,6 +211,7 @@ impl Params {
             tolerance: Tolerance::default(),
             friction: Friction::OFF,
             actuator_offsets: Vec::new(),
+            registration: Registration::IDENTITY,
         }
     }
 
@@ -323,6 +329,9 @@ impl Model {
                 true,
                 "actuator offset must be finite (m)",
             )?;
+        }
+        if let Some((name, value, reason)) = p.registration.invalid() {
+            return Err(ModelError::bad(&name, value, reason));
         }
         let f = p.friction;
         check(

@@ -19,7 +19,7 @@ fn short(duration: f64) -> ExciteOptions {
 fn whitened_rms(rec: &Recording, rig: &RigParams, sigma: [f64; 3]) -> [f64; 3] {
     let frames = rec.usable_frames();
     let times: Vec<f64> = frames.iter().map(|f| f.t).collect();
-    let q = predict(&rig.model().unwrap(), &rec.commands, &times).unwrap();
+    let q = predict_seen(rig, &rec.commands, &times).unwrap();
     let mut s = [0.0; 3];
     for (f, q) in frames.iter().zip(&q) {
         let th = angles_from_quaternion(q);
@@ -90,9 +90,12 @@ fn csv_errors_name_the_line_and_skip_non_finite_samples() {
 fn params_files_round_trip_and_name_the_file() {
     let dir = std::env::temp_dir().join(format!("tj-cal-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let truth = RigParams::prototype()
-        .perturbed(&Departure::default(), 4)
-        .unwrap();
+    let registered = Departure {
+        registration: 0.05,
+        ..Default::default()
+    };
+    let truth = RigParams::prototype().perturbed(&registered, 4).unwrap();
+    assert!(!truth.params.registration.is_identity());
     for name in ["rig.toml", "rig.json"] {
         let p = dir.join(name);
         truth.save(&p).unwrap();
@@ -106,6 +109,13 @@ fn params_files_round_trip_and_name_the_file() {
     short_offsets.params.actuator_offsets.pop();
     let e = short_offsets.model().unwrap_err().to_string();
     assert!(e.contains("h0_1") && e.contains("one per tendon"), "{e}");
+    let mut turned = truth.clone();
+    turned.params.registration.marker[1] = f64::NAN;
+    let e = turned.model().unwrap_err().to_string();
+    assert!(e.contains("registration.marker[1]"), "{e}");
+    turned.params.registration.marker = [4.0, 0.0, 0.0];
+    let e = turned.model().unwrap_err().to_string();
+    assert!(e.contains("registration.marker") && e.contains("pi"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -244,6 +254,152 @@ fn stiffness_and_gravity_moment_are_reported_undetermined() {
     let after = whitened_rms(&rec, &rep.rig, FitOptions::for_rig(&nominal).sigma);
     for i in 0..3 {
         assert!(after[i] <= 1.05 * floor[i], "{after:?} vs {floor:?}");
+    }
+}
+
+/// The gauge's symmetry, checked on the dynamics: a rig and the same rig in the registration's
+/// gauge ([`in_gauge`]: the points' best-fit rotation moved into the registration, with c, the
+/// inertia and gravity) show the tracker the same orientations, although every point moved.
+#[test]
+fn a_rig_in_the_registration_gauge_shows_the_tracker_the_same_motion() {
+    let (nominal, cmds, truth) = registered_rig(6.0, Departure::default().point, 3);
+    let mut unknowns = Unknown::all(4, false);
+    unknowns.extend(Unknown::registration());
+    let gauged = in_gauge(&truth, &nominal, &unknowns).unwrap();
+    let times: Vec<f64> = (0..120).map(|k| 0.05 * k as f64).collect();
+    let a = predict_seen(&truth, &cmds, &times).unwrap();
+    let b = predict_seen(&gauged, &cmds, &times).unwrap();
+    let worst = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| x.angle_to(y))
+        .fold(0.0, f64::max);
+    assert!(
+        worst < 1e-6,
+        "the gauge moved what the tracker sees by {worst} rad"
+    );
+    // and the points did move: the gauge is not the identity here
+    let moved = truth
+        .params
+        .layout
+        .insertions()
+        .iter()
+        .zip(gauged.params.layout.insertions())
+        .map(|(x, y)| (x - y).norm())
+        .fold(0.0, f64::max);
+    assert!(moved > 1e-4, "{moved}");
+    // in the gauge, the points' best-fit rotation from the nominal is the identity
+    for frame in [Tracked::Base, Tracked::Marker] {
+        let w = tendon_joint::calibration::unknowns::points_rotation(&gauged, &nominal, frame);
+        assert!(w.norm() < 1e-9, "{frame:?}: {w:?}");
+    }
+}
+
+/// The registration fitted with the points and offsets (`calibrate --registration`), on a rig
+/// whose tracker is turned by up to 4 deg at both ends: the fit fixes the gauge on the points'
+/// best-fit rotation, every estimate it calls determined is within 3 standard errors of the truth
+/// in that gauge, what it cannot determine from 20 s is reported so, and the residual falls to
+/// the truth's floor.
+#[test]
+fn the_registration_with_every_point_free_is_fitted_in_the_points_gauge() {
+    let (nominal, cmds, truth) = registered_rig(20.0, Departure::default().point, 5);
+    let rec = record_virtual(&truth, &cmds, &TrackerSpec::paper(), 105).unwrap();
+    let (start, opts) = known_stiffness(&nominal, &truth, |u| {
+        matches!(u, Unknown::Point { .. } | Unknown::Offset { .. })
+    });
+    let rep = calibrate(&rec, &start, &opts).unwrap();
+    assert!(rep.gauge.contains("best-fit rotation"), "{}", rep.gauge);
+    let seen_truth = in_gauge(&truth, &start, &opts.unknowns).unwrap();
+    within_3_se_or_undetermined(&opts.unknowns, &rep, &seen_truth, &start);
+    let floor = whitened_rms(&rec, &truth, opts.sigma);
+    let after = whitened_rms(&rec, &rep.rig, opts.sigma);
+    for i in 0..3 {
+        assert!(
+            after[i] <= 1.05 * floor[i],
+            "angle {i}: {after:?} vs {floor:?}"
+        );
+    }
+}
+
+/// The registration fitted where the layout is known (from CAD, say) and only the tracker and
+/// the offsets are not: the points set the gauge, and the six registration angles of a tracker
+/// turned by up to 4 deg at both ends are determined from 20 s, each within 3 standard errors
+/// (seeds 3 and 5).
+#[test]
+fn the_registration_of_a_known_layout_is_determined() {
+    for seed in [3, 5] {
+        let (nominal, cmds, truth) = registered_rig(20.0, 0.0, seed);
+        let rec = record_virtual(&truth, &cmds, &TrackerSpec::paper(), seed + 100).unwrap();
+        let (start, opts) =
+            known_stiffness(&nominal, &truth, |u| matches!(u, Unknown::Offset { .. }));
+        let rep = calibrate(&rec, &start, &opts).unwrap();
+        assert!(!rep.gauge.contains("best-fit rotation"), "{}", rep.gauge);
+        within_3_se_or_undetermined(&opts.unknowns, &rep, &truth, &start);
+        for (u, e) in opts.unknowns.iter().zip(&rep.estimates) {
+            if matches!(u, Unknown::Registration { .. }) {
+                assert!(e.value.is_some(), "seed {seed}: {} undetermined", e.name);
+            }
+        }
+    }
+}
+
+/// A rig whose tracker is turned by up to 4 deg at both ends (points displaced by up to `point`
+/// m, the other departures the defaults, friction off), and `seconds` of `excite` for it.
+fn registered_rig(
+    seconds: f64,
+    point: f64,
+    seed: u64,
+) -> (RigParams, Vec<CommandSample>, RigParams) {
+    let nominal = RigParams::prototype();
+    let cmds = excite(&nominal.model().unwrap(), &short(seconds)).unwrap();
+    let departure = Departure {
+        point,
+        friction: Friction::OFF,
+        registration: 4f64.to_radians(),
+        ..Default::default()
+    };
+    let truth = nominal.perturbed(&departure, seed).unwrap();
+    (nominal, cmds, truth)
+}
+
+/// Fit options for `unknowns` from the nominal rig with the truth's EA and B.
+fn known_stiffness(
+    nominal: &RigParams,
+    truth: &RigParams,
+    keep: fn(&Unknown) -> bool,
+) -> (RigParams, FitOptions) {
+    let mut start = nominal.clone();
+    start.params.ea = truth.params.ea;
+    start.params.damping = truth.params.damping;
+    let mut opts = FitOptions::for_rig(&start);
+    opts.unknowns.retain(keep);
+    opts.unknowns.extend(Unknown::registration());
+    (start, opts)
+}
+
+fn within_3_se_or_undetermined(
+    unknowns: &[Unknown],
+    rep: &CalibrationReport,
+    truth: &RigParams,
+    start: &RigParams,
+) {
+    for c in &rep.undetermined {
+        println!(
+            "undetermined ({:.3} prior ranges): {:?}",
+            c.relative_error, c.terms
+        );
+    }
+    for (u, e) in unknowns.iter().zip(&rep.estimates) {
+        let t = u.value(truth, start);
+        println!(
+            "{:12} {:?} +/- {:?}, truth {t:.4e}",
+            e.name, e.value, e.standard_error
+        );
+        if let (Some(v), Some(se)) = (e.value, e.standard_error) {
+            assert!((v - t).abs() <= 3.0 * se, "{}: {v} vs {t} +/- {se}", e.name);
+        } else {
+            assert!(e.relative_error > UNDETERMINED, "{}", e.name);
+        }
     }
 }
 

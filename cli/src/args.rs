@@ -512,10 +512,15 @@ pub struct CalibrateArgs {
     /// The params as the FMU's start values, too.
     #[command(flatten)]
     pub fmu_files: FmuParamFiles,
-    /// Keep these at their nominal values: points, offsets, EA, B, friction, mc, or one name
-    /// (O1.e2, h0_3, mc_x, ...); repeatable.
+    /// Keep these at their nominal values: points, offsets, EA, B, friction, mc, registration,
+    /// or one name (O1.e2, h0_3, mc_x, reg_marker_z, ...); repeatable.
     #[arg(long, value_name = "WHAT")]
     pub fix: Vec<String>,
+    /// Fit the tracker's registration too (six more unknowns, reg_base_x .. reg_marker_z). The
+    /// gauge then moves to the points: their best-fit rotation from the nominal positions is
+    /// held at the identity (docs/calibration.md, "The gauge").
+    #[arg(long)]
+    pub registration: bool,
     /// The integrator's relative tolerance during the fit (the standard errors' Jacobian is
     /// taken at a thousandth of it).
     #[arg(long, default_value_t = 1e-4)]
@@ -574,4 +579,8 @@ pub struct TruthArgs {
     /// The truth's friction coefficients mu_s and mu_k (0 0: none).
     #[arg(long, num_args = 2, default_values_t = [0.3, 0.25], value_names = ["MU_S", "MU_K"])]
     pub friction: Vec<f64>,
+    /// Each of the tracker's registrations (base and marker) turned about a random axis by up
+    /// to this (deg); 0 keeps the nominal's.
+    #[arg(long, default_value_t = 0.0, value_name = "DEG")]
+    pub registration: f64,
 }

@@ -18,9 +18,9 @@
 //!   `None`), and the combinations are named in words.
 
 use super::error::CalibrationError;
-use super::recording::{predict, Recording};
+use super::recording::{predict_seen, Recording};
 use super::rig::RigParams;
-use super::unknowns::{apply, Unknown};
+use super::unknowns::{apply, gauged, points_rotation, Tracked, Unknown, POINT_SCALE};
 use crate::control::tracker::TrackerSpec;
 use crate::geometry::rotation::angles_from_quaternion;
 use crate::Method;
@@ -49,6 +49,11 @@ const ANALYSIS_STEP: f64 = 1e-2;
 /// (1,866 +/- 171 N, the truth 4,200 N) and an offset 76 standard errors from its truth; at
 /// 1e-4 and 1e-6 both were undetermined, as they are.
 pub const ANALYSIS_RTOL_FACTOR: f64 = 1e-3;
+/// The weight of a gauge row (a component of the points' best-fit rotation, in prior ranges of a
+/// point over the radius): the gauge is a constraint, held a thousand times tighter than the
+/// prior ranges, and its rows stay in the analysis so that the directions it fixes are not
+/// reported undetermined.
+const GAUGE_WEIGHT: f64 = 1e3;
 /// The whitened residual of a trial point the model refuses (the trust region then shrinks).
 const REFUSED: f64 = 1e3;
 
@@ -162,16 +167,44 @@ pub struct CalibrationReport {
     /// Why the solver stopped.
     pub termination: String,
     /// The gauge this calibration fixes.
-    pub gauge: &'static str,
+    pub gauge: String,
 }
 
-/// What the report says of the gauge.
+/// What the report says of the gauge when the registration is not fitted.
 pub const GAUGE: &str = "the tracker's base body is F and its end-effector body is M (registration fixed at the identity): a rotation of either frame is otherwise the same as a rotation of every origin (and gravity) or every insertion (and c)";
+
+/// What the report says of the gauge of `unknowns`.
+fn gauge_words(unknowns: &[Unknown], gauge: &[Tracked]) -> String {
+    let fitted = |f: Tracked| {
+        unknowns
+            .iter()
+            .any(|u| matches!(u, Unknown::Registration { frame, .. } if *frame == f))
+    };
+    if !fitted(Tracked::Base) && !fitted(Tracked::Marker) {
+        return GAUGE.into();
+    }
+    let part = |f: Tracked, held: &str, points: &str| {
+        if gauge.contains(&f) {
+            format!("the {points}' best-fit rotation from their nominal positions is held at the identity and the tracker's {held} registration is fitted")
+        } else if fitted(f) {
+            format!("the tracker's {held} registration is fitted, and the {points} or offsets held fixed set its gauge")
+        } else {
+            format!("the tracker's {held} registration is held at its nominal value")
+        }
+    };
+    format!(
+        "{}; {} (a rotation of a registration is otherwise the same as the opposite rotation of its points, with gravity or c, the offsets taking up the rest lengths)",
+        part(Tracked::Base, "base", "origins"),
+        part(Tracked::Marker, "marker", "insertions")
+    )
+}
 
 struct Problem<'a> {
     rec: &'a Recording,
     nominal: &'a RigParams,
     unknowns: &'a [Unknown],
+    /// The registrations whose gauge is held on the points ([`gauged`]).
+    gauge: Vec<Tracked>,
     times: Vec<f64>,
     sigma: [f64; 3],
     huber: f64,
@@ -195,8 +228,7 @@ impl Problem<'_> {
             // 3.0-3.1 standard errors from their truth, with DOPRI5 2.6-2.7)
             rig.params.tolerance.method = Method::Dopri5;
         }
-        let model = rig.model()?;
-        let poses = predict(&model, &self.rec.commands, &self.times)?;
+        let poses = predict_seen(&rig, &self.rec.commands, &self.times)?;
         Ok(self
             .rec
             .usable_frames()
@@ -214,19 +246,40 @@ impl Problem<'_> {
             .collect())
     }
 
-    /// The solver's residuals: whitened, through Huber's loss, and the prior.
+    /// Rows of the data and the gauge (those the analysis keeps; the prior's follow).
+    fn constrained_rows(&self) -> usize {
+        3 * self.times.len() + 3 * self.gauge.len()
+    }
+
+    /// The solver's residuals: whitened, through Huber's loss; the gauge; and the prior.
     fn residuals_at(&self, z: &[f64]) -> DVector<f64> {
-        let m = 3 * self.times.len() + z.len();
-        match self.raw(z) {
-            Ok(d) => {
+        let m = self.constrained_rows() + z.len();
+        let gauge = || -> Result<Vec<f64>, CalibrationError> {
+            let rig = apply(self.nominal, self.unknowns, z)?;
+            let scale = GAUGE_WEIGHT * rig.params.layout.radius() / POINT_SCALE;
+            Ok(self
+                .gauge
+                .iter()
+                .flat_map(|&f| {
+                    let w = points_rotation(&rig, self.nominal, f) * scale;
+                    [w.x, w.y, w.z]
+                })
+                .collect())
+        };
+        match self.raw(z).and_then(|d| Ok((d, gauge()?))) {
+            Ok((d, g)) => {
                 let mut r = DVector::zeros(m);
                 for (j, dj) in d.iter().enumerate() {
                     for i in 0..3 {
                         r[3 * j + i] = huber(dj[i] / self.sigma[i], self.huber);
                     }
                 }
+                let data = 3 * self.times.len();
+                for (k, gk) in g.iter().enumerate() {
+                    r[data + k] = *gk;
+                }
                 for (k, zk) in z.iter().enumerate() {
-                    r[3 * self.times.len() + k] = zk / PRIOR_SIGMA;
+                    r[self.constrained_rows() + k] = zk / PRIOR_SIGMA;
                 }
                 r
             }
@@ -353,6 +406,7 @@ pub fn calibrate(
         rec,
         nominal,
         unknowns: &opts.unknowns,
+        gauge: gauged(&opts.unknowns, nominal.params.layout.len()),
         times: frames.iter().map(|f| f.t).collect(),
         sigma: opts.sigma,
         huber: opts.huber,
@@ -372,15 +426,15 @@ pub fn calibrate(
     let after = problem.raw(z.as_slice())?;
     let rig = apply(nominal, &opts.unknowns, z.as_slice())?;
 
-    // the data's Jacobian at the optimum (without the prior's rows)
+    // the Jacobian of the data and the gauge at the optimum (without the prior's rows)
     let mut problem = problem;
     problem.rtol = opts.rtol * ANALYSIS_RTOL_FACTOR;
     problem.set_params(&z);
     let jac = problem.differences(ANALYSIS_STEP, true);
     let m_data = 3 * frames.len();
-    let j = jac.rows(0, m_data).into_owned();
+    let j = jac.rows(0, problem.constrained_rows()).into_owned();
     let r = problem.r.rows(0, m_data);
-    let dof = (m_data - n).max(1) as f64;
+    let dof = (m_data + 3 * problem.gauge.len() - n).max(1) as f64;
     let s = (r.norm_squared() / dof).sqrt();
     let svd = j.svd(false, true);
     let v_t = svd.v_t.as_ref().expect("V^T was asked for");
@@ -450,6 +504,6 @@ pub fn calibrate(
         evaluations: problem.evaluations.load(Relaxed),
         refused_trials: problem.refused.load(Relaxed),
         termination: format!("{:?}", report.termination),
-        gauge: GAUGE,
+        gauge: gauge_words(&opts.unknowns, &problem.gauge),
     })
 }

@@ -15,12 +15,17 @@
 //!   identifiability analysis ([`calibrate`]).
 //!
 //! # The gauge
-//! The tracker's frames are taken as the joint's: the tracker's base body defines F and its
-//! end-effector body defines M (the registration is fixed at the identity, not fitted). A rotation
-//! of the marker frame is otherwise indistinguishable from a rotation of every insertion and of the
-//! centre of mass together (the tendons only see `R I_n`), and a rotation of the base frame from a
-//! rotation of every origin and of gravity: fixing the registration removes those six exact
-//! symmetries, and the points are then estimated in the tracker's frames.
+//! The tendons only see `R I_n`: a rotation of the tracker's marker frame is otherwise the same
+//! as a rotation of every insertion and of the centre of mass, and a rotation of its base frame
+//! the same as a rotation of every origin and of gravity (with the actuator offsets taking up the
+//! rest lengths at home). Two gauges remove those six symmetries:
+//! * By default the registration is fixed at the identity: the tracker's base body defines F, its
+//!   end-effector body M, and the points are estimated in the tracker's frames.
+//! * With the registration among the unknowns ([`Unknown::registration`], `calibrate
+//!   --registration`), where every point of a frame and every offset is free, the fit holds those
+//!   points' best-fit rotation from their nominal positions at the identity, and the registration
+//!   takes up the rotation ([`unknowns::gauged`]); [`in_gauge`] states a truth in that gauge.
+//!   Where some of them are fixed, they set the gauge.
 
 pub mod error;
 pub mod excite;
@@ -32,6 +37,6 @@ pub mod unknowns;
 pub use error::CalibrationError;
 pub use excite::{excite, ExciteOptions};
 pub use fit::{calibrate, CalibrationReport, Estimate, FitOptions};
-pub use recording::{predict, record_virtual, CommandSample, Frame, Recording};
+pub use recording::{predict, predict_seen, record_virtual, CommandSample, Frame, Recording};
 pub use rig::{Departure, RigParams};
-pub use unknowns::Unknown;
+pub use unknowns::{in_gauge, Tracked, Unknown};

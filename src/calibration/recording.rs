@@ -356,7 +356,21 @@ pub fn predict(
     Ok(out)
 }
 
-/// A virtual rig's recording: `truth` driven by `commands`, seen by a seeded tracker with `spec`
+/// What `rig`'s tracker reports over `commands` at `frame_times`: [`predict`] through the rig's
+/// tracker registration ([`Registration::seen`](crate::geometry::Registration::seen)).
+pub fn predict_seen(
+    rig: &RigParams,
+    commands: &[CommandSample],
+    frame_times: &[f64],
+) -> Result<Vec<UnitQuaternion<f64>>, CalibrationError> {
+    let reg = rig.params.registration;
+    Ok(predict(&rig.model()?, commands, frame_times)?
+        .iter()
+        .map(|q| reg.seen(q))
+        .collect())
+}
+
+/// A virtual rig's recording: `truth` driven by `commands`, seen through its registration by a seeded tracker with `spec`
 /// (frames at `k / rate` within the commands' span, stamped with the instant they show).
 pub fn record_virtual(
     truth: &RigParams,
@@ -364,7 +378,6 @@ pub fn record_virtual(
     spec: &TrackerSpec,
     seed: u64,
 ) -> Result<Recording, CalibrationError> {
-    let model = truth.model()?;
     let mut tracker = OpticalTracker::new(*spec, seed)
         .map_err(|e| CalibrationError::option("tracker", e.to_string()))?;
     let (Some(first), Some(last)) = (commands.first(), commands.last()) else {
@@ -373,7 +386,7 @@ pub fn record_virtual(
     let k0 = (first.t * spec.rate).ceil() as i64;
     let k1 = (last.t * spec.rate + 1e-9).floor() as i64;
     let times: Vec<f64> = (k0..=k1).map(|k| k as f64 / spec.rate).collect();
-    let poses = predict(&model, commands, &times)?;
+    let poses = predict_seen(truth, commands, &times)?;
     let frames = times
         .iter()
         .zip(&poses)

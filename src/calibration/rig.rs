@@ -112,6 +112,9 @@ pub struct Departure {
     pub damping_factor: f64,
     /// The truth's friction (mu_s, mu_k).
     pub friction: crate::Friction,
+    /// Each of the tracker's registrations turned about a random axis by an angle uniform in
+    /// [0, this] (rad); 0 (the default) keeps the nominal's.
+    pub registration: f64,
 }
 
 impl Default for Departure {
@@ -126,6 +129,7 @@ impl Default for Departure {
                 mu_static: 0.3,
                 mu_kinetic: 0.25,
             },
+            registration: 0.0,
         }
     }
 }
@@ -165,6 +169,23 @@ impl RigParams {
         p.ea *= departure.ea_factor;
         p.damping *= departure.damping_factor;
         p.friction = departure.friction;
+        if departure.registration > 0.0 {
+            // drawn after the rest, so that a truth's other departures do not depend on it
+            let mut turn = |v: [f64; 3]| -> [f64; 3] {
+                let axis = loop {
+                    let a = crate::Vec3::new(rng.normal(), rng.normal(), rng.normal());
+                    if a.norm() > 1e-9 {
+                        break a.normalize();
+                    }
+                };
+                let q = nalgebra::UnitQuaternion::from_scaled_axis(
+                    axis * (departure.registration * rng.uniform()),
+                ) * nalgebra::UnitQuaternion::from_scaled_axis(crate::Vec3::from(v));
+                q.scaled_axis().into()
+            };
+            p.registration.base = turn(p.registration.base);
+            p.registration.marker = turn(p.registration.marker);
+        }
         truth.model()?;
         Ok(truth)
     }

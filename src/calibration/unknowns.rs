@@ -5,7 +5,9 @@
 use super::error::CalibrationError;
 use super::rig::RigParams;
 use crate::analysis::sensitivity::tangent_basis;
+use crate::geometry::kinematics::rest_lengths;
 use crate::geometry::layout::Point;
+use crate::geometry::registration::{best_rotation, Registration};
 use crate::{Layout, Vec3};
 
 /// One unknown of the calibration.
@@ -40,14 +42,53 @@ pub enum Unknown {
         /// 0, 1, 2.
         axis: usize,
     },
+    /// One component (0 = x, 1 = y, 2 = z) of the rotation vector of one of the tracker's
+    /// registrations ([`Registration`](crate::geometry::Registration)), rad. Not among
+    /// [`Unknown::all`]: [`Unknown::registration`] adds them, and the fit then fixes the gauge on the
+    /// points instead ([`gauged`]).
+    Registration {
+        /// The base's (`A`, F in the tracker's base frame) or the marker's (`B`).
+        frame: Tracked,
+        /// 0, 1, 2.
+        axis: usize,
+    },
+}
+
+/// Which of the tracker's two registrations.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Tracked {
+    /// `A`: the tracker's base body against F (it co-varies with every origin).
+    Base,
+    /// `B`: the tracker's marker against M (it co-varies with every insertion).
+    Marker,
+}
+
+impl Tracked {
+    fn word(self) -> &'static str {
+        match self {
+            Tracked::Base => "base",
+            Tracked::Marker => "marker",
+        }
+    }
+
+    /// The tendon points that turn with this registration.
+    pub fn points(self) -> Point {
+        match self {
+            Tracked::Base => Point::Origin,
+            Tracked::Marker => Point::Insertion,
+        }
+    }
 }
 
 /// Prior ranges (the scale of each fit coordinate).
-const POINT_SCALE: f64 = 1e-3;
+/// A point coordinate's prior range (m).
+pub const POINT_SCALE: f64 = 1e-3;
 const OFFSET_SCALE: f64 = 5e-4;
 const LOG_SCALE: f64 = 0.5;
 const FRICTION_SCALE: f64 = 0.3;
 const GRAVITY_MOMENT_SCALE: f64 = 2e-4;
+/// A registration component's prior range (rad, about 3 deg): a tracker registered by hand.
+const REGISTRATION_SCALE: f64 = 0.05;
 
 impl Unknown {
     /// Every unknown this module knows for `n` tendons, in report order; the friction
@@ -76,6 +117,14 @@ impl Unknown {
         v
     }
 
+    /// The six registration components (base x, y, z, then marker x, y, z).
+    pub fn registration() -> Vec<Unknown> {
+        [Tracked::Base, Tracked::Marker]
+            .into_iter()
+            .flat_map(|frame| (0..3).map(move |axis| Unknown::Registration { frame, axis }))
+            .collect()
+    }
+
     /// A short name: `O1.e1`, `I3.e2`, `h0_2`, `EA`, `B`, `mu_s`, `mu_k`, `mc_x` (tendons from 1).
     pub fn name(&self) -> String {
         match *self {
@@ -90,6 +139,9 @@ impl Unknown {
             Unknown::StaticFriction => "mu_s".into(),
             Unknown::KineticFriction => "mu_k".into(),
             Unknown::GravityMoment { axis } => format!("mc_{}", ["x", "y", "z"][axis]),
+            Unknown::Registration { frame, axis } => {
+                format!("reg_{}_{}", frame.word(), ["x", "y", "z"][axis])
+            }
         }
     }
 
@@ -117,6 +169,11 @@ impl Unknown {
                     ["x", "y", "z"][axis]
                 )
             }
+            Unknown::Registration { frame, axis } => format!(
+                "the tracker's {} registration about {}",
+                frame.word(),
+                ["x", "y", "z"][axis]
+            ),
         }
     }
 
@@ -128,6 +185,7 @@ impl Unknown {
             Unknown::Damping => "N.m.s/rad",
             Unknown::StaticFriction | Unknown::KineticFriction => "1",
             Unknown::GravityMoment { .. } => "kg.m",
+            Unknown::Registration { .. } => "rad",
         }
     }
 
@@ -139,6 +197,7 @@ impl Unknown {
             Unknown::Stiffness | Unknown::Damping => LOG_SCALE,
             Unknown::StaticFriction | Unknown::KineticFriction => FRICTION_SCALE,
             Unknown::GravityMoment { .. } => GRAVITY_MOMENT_SCALE,
+            Unknown::Registration { .. } => REGISTRATION_SCALE,
         }
     }
 
@@ -165,17 +224,19 @@ impl Unknown {
             Unknown::StaticFriction => p.friction.mu_static,
             Unknown::KineticFriction => p.friction.mu_kinetic,
             Unknown::GravityMoment { axis } => p.link_mass * p.com[axis],
+            Unknown::Registration { frame, axis } => registration(&p.registration, frame)[axis],
         }
     }
 
     /// Whether `--fix name` keeps this unknown at its nominal value: `points`, `offsets`,
-    /// `friction`, `mc`, or its own name.
+    /// `friction`, `mc`, `registration`, or its own name.
     pub fn fixed_by(&self, name: &str) -> bool {
         match name {
             "points" => matches!(self, Unknown::Point { .. }),
             "offsets" => matches!(self, Unknown::Offset { .. }),
             "friction" => matches!(self, Unknown::StaticFriction | Unknown::KineticFriction),
             "mc" => matches!(self, Unknown::GravityMoment { .. }),
+            "registration" => matches!(self, Unknown::Registration { .. }),
             other => self.name() == other,
         }
     }
@@ -207,7 +268,17 @@ impl Unknown {
             Unknown::GravityMoment { axis } => {
                 (v - p.link_mass * p.com[*axis]) / GRAVITY_MOMENT_SCALE
             }
+            Unknown::Registration { frame, axis } => {
+                (v - registration(&p.registration, *frame)[*axis]) / REGISTRATION_SCALE
+            }
         }
+    }
+}
+
+fn registration(reg: &Registration, frame: Tracked) -> &[f64; 3] {
+    match frame {
+        Tracked::Base => &reg.base,
+        Tracked::Marker => &reg.marker,
     }
 }
 
@@ -267,6 +338,14 @@ pub fn apply(
                 }
                 p.com[axis] = nominal.params.com[axis] + z * GRAVITY_MOMENT_SCALE / p.link_mass;
             }
+            Unknown::Registration { frame, axis } => {
+                let v = match frame {
+                    Tracked::Base => &mut p.registration.base,
+                    Tracked::Marker => &mut p.registration.marker,
+                };
+                v[axis] = registration(&nominal.params.registration, frame)[axis]
+                    + z * REGISTRATION_SCALE;
+            }
         }
     }
     if let Some(k) = mu_k {
@@ -282,4 +361,95 @@ pub fn apply(
         p.layout = Layout::new(r, origins, insertions).map_err(crate::ModelError::from)?;
     }
     Ok(rig)
+}
+
+/// The registrations whose gauge the fit fixes on the points: those among `unknowns` whose points
+/// (every origin for the base, every insertion for the marker) are all free too. A rotation of
+/// such a registration is otherwise the same as the opposite rotation of all its points (and of c
+/// with the insertions, of gravity with the origins), so the fit holds the points' best-fit
+/// rotation from their nominal positions ([`best_rotation`]) at the identity, and the
+/// registration takes up the rotation. The offsets must be free as well: the rest lengths are the
+/// arc lengths at home (eq. 2's `L0_n`), which the rotation changes and the offsets take up. Where
+/// some of the points or offsets are fixed, they set the gauge.
+pub fn gauged(unknowns: &[Unknown], n_tendons: usize) -> Vec<Tracked> {
+    [Tracked::Base, Tracked::Marker]
+        .into_iter()
+        .filter(|&frame| {
+            let reg = unknowns
+                .iter()
+                .any(|u| matches!(u, Unknown::Registration { frame: f, .. } if *f == frame));
+            let free = unknowns
+                .iter()
+                .filter(|u| matches!(u, Unknown::Point { point, .. } if *point == frame.points()))
+                .count();
+            let offsets = unknowns
+                .iter()
+                .filter(|u| matches!(u, Unknown::Offset { .. }))
+                .count();
+            reg && free == 2 * n_tendons && offsets == n_tendons
+        })
+        .collect()
+}
+
+/// The rotation vector (rad) of the best-fit rotation from `nominal`'s points of `frame` to
+/// `rig`'s: what the gauge of a [`gauged`] registration holds at zero.
+pub fn points_rotation(rig: &RigParams, nominal: &RigParams, frame: Tracked) -> Vec3 {
+    let pick = |r: &RigParams| points(&r.params.layout, frame.points()).to_vec();
+    best_rotation(&pick(nominal), &pick(rig)).scaled_axis()
+}
+
+/// `truth` in the fit's gauge for `unknowns`: for each [`gauged`] registration, the same rig
+/// described with its points' best-fit rotation moved into the registration. For the marker
+/// (rotation `Q` of the insertions): insertions `Q^T I_n`, c `Q^T c`, inertia `Q^T J Q`, marker
+/// `Q^T B`, so that the tracker sees the same `A R B` with the joint at `R Q`. For the base
+/// (rotation `P` of the origins): origins and gravity `P^T`, base `A P`, the joint at `P^T R`.
+/// The home pose moves with the joint, so each offset `h0_n` takes up the change of its rest
+/// length `L0_n` (the stretch of eq. 2 sees `L0_n - h0_n`).
+/// (The fit holds gravity and the inertia at their nominal values, so for them the symmetry is
+/// not exact: the estimates of a light link are compared in this gauge.)
+pub fn in_gauge(
+    truth: &RigParams,
+    nominal: &RigParams,
+    unknowns: &[Unknown],
+) -> Result<RigParams, CalibrationError> {
+    let mut out = truth.clone();
+    let p = &mut out.params;
+    let r = p.layout.radius();
+    let mut origins = p.layout.origins().to_vec();
+    let mut insertions = p.layout.insertions().to_vec();
+    for frame in gauged(unknowns, p.layout.len()) {
+        let q = nalgebra::UnitQuaternion::from_scaled_axis(points_rotation(truth, nominal, frame));
+        let qt = q.inverse();
+        let reg = p.registration;
+        match frame {
+            Tracked::Marker => {
+                insertions.iter_mut().for_each(|x| *x = qt * *x);
+                p.com = qt * p.com;
+                let m = *q.to_rotation_matrix().matrix();
+                p.inertia = m.transpose() * p.inertia * m;
+                p.registration = Registration::from_rotations(
+                    &reg.base_rotation(),
+                    &(qt * reg.marker_rotation()),
+                );
+            }
+            Tracked::Base => {
+                origins.iter_mut().for_each(|x| *x = qt * *x);
+                p.gravity = qt * p.gravity;
+                p.registration = Registration::from_rotations(
+                    &(reg.base_rotation() * q),
+                    &reg.marker_rotation(),
+                );
+            }
+        }
+    }
+    let project = |v: &mut Vec<Vec3>| v.iter_mut().for_each(|x| *x = x.normalize() * r);
+    project(&mut origins);
+    project(&mut insertions);
+    let layout = Layout::new(r, origins, insertions).map_err(crate::ModelError::from)?;
+    let (before, after) = (rest_lengths(&p.layout), rest_lengths(&layout));
+    p.actuator_offsets = (0..layout.len())
+        .map(|n| p.actuator_offset(n) + after[n] - before[n])
+        .collect();
+    p.layout = layout;
+    Ok(out)
 }

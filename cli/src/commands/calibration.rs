@@ -8,13 +8,13 @@ use serde_json::json;
 use std::path::PathBuf;
 use std::time::Instant;
 use tendon_joint::calibration::{
-    calibrate as fit, excite as make_excitation, predict, Departure, ExciteOptions, FitOptions,
-    Recording, RigParams,
+    calibrate as fit, excite as make_excitation, in_gauge, predict_seen, Departure, ExciteOptions,
+    FitOptions, Recording, RigParams, Unknown,
 };
 use tendon_joint::Params;
 
 /// Plots the recording's angles (the usable frames) against those the nominal and the calibrated
-/// model predict for its commands ([`predict`]): the residual before and after. Returns the file.
+/// model predict for its commands, as their trackers see them ([`predict_seen`]): the residual before and after. Returns the file.
 fn plot_residuals(
     path: &std::path::Path,
     rec: &Recording,
@@ -26,7 +26,7 @@ fn plot_residuals(
     let t: Vec<f64> = frames.iter().map(|f| f.t).collect();
     let measured: Vec<[f64; 3]> = frames.iter().map(|f| f.theta).collect();
     let angles = |rig: &RigParams| -> CliResult<Vec<[f64; 3]>> {
-        Ok(predict(&rig.model()?, &rec.commands, &t)?
+        Ok(predict_seen(rig, &rec.commands, &t)?
             .iter()
             .map(angles_from_quaternion)
             .collect())
@@ -158,8 +158,17 @@ pub fn calibrate(params: Params, args: &CalibrateArgs, json: bool) -> CliResult 
         return Err(format!("--rtol = {}: must be in (0, 0.1]", args.rtol).into());
     }
     opts.rtol = args.rtol;
+    if args.registration {
+        opts.unknowns.extend(Unknown::registration());
+    }
     opts.fix(&args.fix)?;
-    let truth = args.truth.as_deref().map(RigParams::load).transpose()?;
+    // the truth in the fit's gauge (the same rig, with the points' rotation moved into the
+    // registration when the fit holds it on the points)
+    let truth = args
+        .truth
+        .as_deref()
+        .map(|p| RigParams::load(p).and_then(|t| in_gauge(&t, &rig, &opts.unknowns)))
+        .transpose()?;
     let start = Instant::now();
     let report = fit(&rec, &rig, &opts)?;
     let wall = start.elapsed().as_secs_f64();
@@ -301,6 +310,7 @@ pub fn truth(params: Params, args: &TruthArgs, json: bool) -> CliResult {
         ("--offset", args.offset),
         ("--ea-factor", args.ea_factor),
         ("--damping-factor", args.damping_factor),
+        ("--registration", args.registration),
     ] {
         if !(v.is_finite() && v >= 0.0) {
             return Err(format!("{name} = {v}: must be finite and >= 0").into());
@@ -315,6 +325,7 @@ pub fn truth(params: Params, args: &TruthArgs, json: bool) -> CliResult {
             mu_static: args.friction[0],
             mu_kinetic: args.friction[1],
         },
+        registration: args.registration.to_radians(),
     };
     let truth = rig.perturbed(&departure, args.seed)?;
     truth.save(&args.out)?;
@@ -330,6 +341,7 @@ pub fn truth(params: Params, args: &TruthArgs, json: bool) -> CliResult {
             "offsets": truth.offsets(),
             "also_written": also,
             "EA": truth.params.ea,
+            "registration": truth.params.registration,
         }),
         json,
     );

@@ -23,6 +23,7 @@ use tendon_joint::analysis::sensitivity::{displaced, tangent_basis};
 use tendon_joint::calibration::RigParams;
 use tendon_joint::control::tracker::{OpticalTracker, TrackerSpec, Xoshiro256pp};
 use tendon_joint::geometry::layout::Point;
+use tendon_joint::geometry::rotation::angles_from_quaternion;
 use tendon_joint::geometry::rotation::quaternion_wxyz;
 use tendon_joint::{Friction, Inputs, Layout, Model, Params, State, Vec3};
 use tendon_joint_bridge::link::{close, declare_token, Ros2Node};
@@ -528,14 +529,21 @@ impl Rig<'_> {
             Ok(_) => self.summary.samples_measured_tendon += 1,
             Err(e) => eprintln!("rig {}: {e}", self.keys.rig),
         }
+        // the tracker sees the joint through its registration (the identity unless the params
+        // or the truth give one); truth/joint stays in F and M
+        let registration = self.model.params().registration;
         let (theta, q) = match &mut self.tracker {
             Some(tr) => {
-                let (theta, q) = tr.measure(&self.state.q);
+                let (theta, q) = tr.measure(&registration.seen(&self.state.q));
                 (theta, quaternion_wxyz(&q))
             }
-            None => {
+            None if registration.is_identity() => {
                 let o = self.model.outputs(&self.state, &self.inputs);
                 (o.theta, o.q)
+            }
+            None => {
+                let q = registration.seen(&self.state.q);
+                (angles_from_quaternion(&q), quaternion_wxyz(&q))
             }
         };
         if let Some(out) = &mut self.truth_out {

@@ -149,6 +149,14 @@ impl Acc {
 /// Run the twin; errors before the first step are returned, errors during the run end it and
 /// are reported in the summary.
 pub fn run(args: &TwinArgs, params: Option<&Params>) -> Result<TwinSummary, String> {
+    if let Some(p) = params.filter(|p| !p.registration.is_identity()) {
+        // the FMU's residual takes measured/joint as it comes; a registration would have to be
+        // undone before the FMU reads the stream, which the bridge does not do yet
+        eprintln!(
+            "twin: warning: --params gives a tracker registration (base {:?}, marker {:?} rad); the twin's residual compares measured/joint with the FMU's angles in the joint's frames and does not apply it",
+            p.registration.base, p.registration.marker
+        );
+    }
     if !(args.step.is_finite() && args.step > 0.0) {
         return Err(format!("--step = {}: must be finite and > 0", args.step));
     }
