@@ -5,7 +5,7 @@ use tendon_joint::calibration::fit::UNDETERMINED;
 use tendon_joint::calibration::*;
 use tendon_joint::control::tracker::TrackerSpec;
 use tendon_joint::geometry::rotation::angles_from_quaternion;
-use tendon_joint::Friction;
+use tendon_joint::{Friction, Method};
 
 fn short(duration: f64) -> ExciteOptions {
     ExciteOptions {
@@ -230,15 +230,7 @@ fn recovers_points_and_offsets_when_the_stiffness_is_known() {
 fn stiffness_and_gravity_moment_are_reported_undetermined() {
     let nominal = RigParams::prototype();
     let cmds = excite(&nominal.model().unwrap(), &short(10.0)).unwrap();
-    let truth = nominal
-        .perturbed(
-            &Departure {
-                friction: Friction::OFF,
-                ..Default::default()
-            },
-            3,
-        )
-        .unwrap();
+    let truth = frictionless(&nominal, 0.0, Departure::default().point, 3);
     let rec = record_virtual(&truth, &cmds, &TrackerSpec::paper(), 9).unwrap();
     let rep = calibrate(&rec, &nominal, &FitOptions::for_rig(&nominal)).unwrap();
     let ea = rep.estimates.iter().find(|e| e.name == "EA").unwrap();
@@ -304,9 +296,12 @@ fn a_rig_in_the_registration_gauge_shows_the_tracker_the_same_motion() {
 fn the_registration_with_every_point_free_is_fitted_in_the_points_gauge() {
     let (nominal, cmds, truth) = registered_rig(20.0, Departure::default().point, 5);
     let rec = record_virtual(&truth, &cmds, &TrackerSpec::paper(), 105).unwrap();
-    let (start, opts) = known_stiffness(&nominal, &truth, |u| {
-        matches!(u, Unknown::Point { .. } | Unknown::Offset { .. })
-    });
+    let (start, opts) = known_stiffness(
+        &nominal,
+        &truth,
+        |u| matches!(u, Unknown::Point { .. } | Unknown::Offset { .. }),
+        true,
+    );
     let rep = calibrate(&rec, &start, &opts).unwrap();
     assert!(rep.gauge.contains("best-fit rotation"), "{}", rep.gauge);
     let seen_truth = in_gauge(&truth, &start, &opts.unknowns).unwrap();
@@ -330,8 +325,12 @@ fn the_registration_of_a_known_layout_is_determined() {
     for seed in [3, 5] {
         let (nominal, cmds, truth) = registered_rig(20.0, 0.0, seed);
         let rec = record_virtual(&truth, &cmds, &TrackerSpec::paper(), seed + 100).unwrap();
-        let (start, opts) =
-            known_stiffness(&nominal, &truth, |u| matches!(u, Unknown::Offset { .. }));
+        let (start, opts) = known_stiffness(
+            &nominal,
+            &truth,
+            |u| matches!(u, Unknown::Offset { .. }),
+            true,
+        );
         let rep = calibrate(&rec, &start, &opts).unwrap();
         assert!(!rep.gauge.contains("best-fit rotation"), "{}", rep.gauge);
         within_3_se_or_undetermined(&opts.unknowns, &rep, &truth, &start);
@@ -343,8 +342,20 @@ fn the_registration_of_a_known_layout_is_determined() {
     }
 }
 
+/// `nominal` departed as `excite`'s acceptance case has it (the defaults of [`Departure`], the
+/// points by up to `point` m), friction off, the tracker turned by up to `registration` rad.
+fn frictionless(nominal: &RigParams, registration: f64, point: f64, seed: u64) -> RigParams {
+    let departure = Departure {
+        point,
+        friction: Friction::OFF,
+        registration,
+        ..Default::default()
+    };
+    nominal.perturbed(&departure, seed).unwrap()
+}
+
 /// A rig whose tracker is turned by up to 4 deg at both ends (points displaced by up to `point`
-/// m, the other departures the defaults, friction off), and `seconds` of `excite` for it.
+/// m), and `seconds` of `excite` for it.
 fn registered_rig(
     seconds: f64,
     point: f64,
@@ -352,28 +363,26 @@ fn registered_rig(
 ) -> (RigParams, Vec<CommandSample>, RigParams) {
     let nominal = RigParams::prototype();
     let cmds = excite(&nominal.model().unwrap(), &short(seconds)).unwrap();
-    let departure = Departure {
-        point,
-        friction: Friction::OFF,
-        registration: 4f64.to_radians(),
-        ..Default::default()
-    };
-    let truth = nominal.perturbed(&departure, seed).unwrap();
+    let truth = frictionless(&nominal, 4f64.to_radians(), point, seed);
     (nominal, cmds, truth)
 }
 
-/// Fit options for `unknowns` from the nominal rig with the truth's EA and B.
+/// Fit options for the unknowns `keep` keeps (and the registration's, with `registration`), from
+/// the nominal rig with the truth's EA and B.
 fn known_stiffness(
     nominal: &RigParams,
     truth: &RigParams,
     keep: fn(&Unknown) -> bool,
+    registration: bool,
 ) -> (RigParams, FitOptions) {
     let mut start = nominal.clone();
     start.params.ea = truth.params.ea;
     start.params.damping = truth.params.damping;
     let mut opts = FitOptions::for_rig(&start);
     opts.unknowns.retain(keep);
-    opts.unknowns.extend(Unknown::registration());
+    if registration {
+        opts.unknowns.extend(Unknown::registration());
+    }
     (start, opts)
 }
 
@@ -424,4 +433,105 @@ fn an_idle_start_is_dropped() {
         ..Default::default()
     };
     assert_eq!(moving.trim_idle_start(), 0);
+}
+
+/// The whitened norm (over frames and angles, in tracker sigmas) of how far `rig`'s predicted
+/// orientations for `commands` move from `base`'s, at the paper's 20 Hz frame times, with both
+/// integrated at rtol 1e-8 so that the integrator's own error does not count.
+fn seen_change(
+    rig: &RigParams,
+    base: &RigParams,
+    commands: &[CommandSample],
+    sigma: [f64; 3],
+) -> f64 {
+    let tight = |r: &RigParams| {
+        let mut r = r.clone();
+        r.params = r.params.with_tolerance(Method::Dopri5, 1e-8, 1e-10);
+        r
+    };
+    let (rig, base) = (&tight(rig), &tight(base));
+    let (t0, t1) = (commands[0].t, commands.last().unwrap().t);
+    let times: Vec<f64> = (0..)
+        .map(|k| t0 + 0.05 * k as f64)
+        .take_while(|&t| t <= t1)
+        .collect();
+    let (a, b) = (
+        predict_seen(rig, commands, &times).unwrap(),
+        predict_seen(base, commands, &times).unwrap(),
+    );
+    let mut s = 0.0;
+    for (a, b) in a.iter().zip(&b) {
+        let (a, b) = (angles_from_quaternion(a), angles_from_quaternion(b));
+        s += (0..3)
+            .map(|i| ((a[i] - b[i]) / sigma[i]).powi(2))
+            .sum::<f64>();
+    }
+    s.sqrt()
+}
+
+/// A recording that does not move roll (20 s of `excite --roll 0`, seed 3, EA and B known, the
+/// points and offsets fitted): the report names as undetermined the combinations that only roll
+/// motion shows, instead of inventing values for them. Checked on the dynamics, independently of
+/// the fit's finite differences: a step along each named combination, from the optimum in the
+/// fit's coordinates,
+/// - moves the roll-less commands' predicted orientations by `s / SE` per prior range (whitened),
+///   as the report's standard error says, within 0.7-1.4x (s, the residual per degree of freedom,
+///   is about 1 at the noise floor);
+/// - moves those of 20 s of `excite` with its 10 deg of roll at least 10 times as much, summed
+///   over the named combinations: roll motion is what would determine them.
+#[test]
+fn a_recording_without_roll_reports_what_only_roll_shows() {
+    let nominal = RigParams::prototype();
+    let model = nominal.model().unwrap();
+    let no_roll = excite(
+        &model,
+        &ExciteOptions {
+            duration: 20.0,
+            roll: 0.0,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let rolling = excite(&model, &short(20.0)).unwrap();
+    let truth = frictionless(&nominal, 0.0, Departure::default().point, 3);
+    let rec = record_virtual(&truth, &no_roll, &TrackerSpec::paper(), 103).unwrap();
+    let (start, opts) = known_stiffness(
+        &nominal,
+        &truth,
+        |u| matches!(u, Unknown::Point { .. } | Unknown::Offset { .. }),
+        false,
+    );
+    let rep = calibrate(&rec, &start, &opts).unwrap();
+    within_3_se_or_undetermined(&opts.unknowns, &rep, &truth, &start);
+    // at the optimum, in the fit's own coordinates
+    use tendon_joint::calibration::unknowns::apply;
+    let z: Vec<f64> = opts
+        .unknowns
+        .iter()
+        .map(|u| u.z_of(&rep.rig, &start))
+        .collect();
+    let at = apply(&start, &opts.unknowns, &z).unwrap();
+    let (mut without, mut with) = (0.0, 0.0);
+    assert!(!rep.undetermined.is_empty());
+    for c in &rep.undetermined {
+        let step: Vec<f64> = z.iter().zip(&c.vector).map(|(z, v)| z + 0.1 * v).collect();
+        let moved = apply(&start, &opts.unknowns, &step).unwrap();
+        let (d0, d1) = (
+            10.0 * seen_change(&moved, &at, &no_roll, opts.sigma),
+            10.0 * seen_change(&moved, &at, &rolling, opts.sigma),
+        );
+        println!(
+            "{:.2} prior ranges: without roll {d0:.3} sigma per prior range, with {d1:.3}: {}",
+            c.relative_error, c.words
+        );
+        let consistent = d0 * c.relative_error;
+        assert!(
+            (0.7..=1.4).contains(&consistent),
+            "{consistent}: {}",
+            c.words
+        );
+        without += d0 * d0;
+        with += d1 * d1;
+    }
+    assert!(with >= 10.0 * without, "{with} vs {without}");
 }

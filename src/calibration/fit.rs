@@ -1,5 +1,5 @@
 //! The fit: nonlinear least squares of the simulated against the measured joint angles, through
-//! the dynamics the FMU runs ([`predict`]: eq. 7 through [`Model::step`](crate::Model::step)), by
+//! the dynamics the FMU runs ([`predict`](super::predict): eq. 7 through [`Model::step`](crate::Model::step)), by
 //! the Levenberg-Marquardt method (the `levenberg-marquardt` crate, a MINPACK port over nalgebra),
 //! with forward-difference Jacobians (on all cores with the feature `parallel`).
 //!
@@ -137,6 +137,10 @@ pub struct Combination {
     pub terms: Vec<(String, f64)>,
     /// The same in words.
     pub words: String,
+    /// The whole unit combination: one weight per unknown, in the order of
+    /// [`FitOptions::unknowns`], each in that unknown's prior ranges (a right singular vector of
+    /// the whitened Jacobian).
+    pub vector: Vec<f64>,
 }
 
 /// The result of [`calibrate`].
@@ -463,6 +467,7 @@ pub fn calibrate(
                 relative_error: se,
                 terms,
                 words: format!("not determined (standard error {se:.2} prior ranges): {words}"),
+                vector: (0..n).map(|i| v_t[(k, i)]).collect(),
             });
         }
     }

@@ -43,7 +43,7 @@ pub enum Unknown {
         axis: usize,
     },
     /// One component (0 = x, 1 = y, 2 = z) of the rotation vector of one of the tracker's
-    /// registrations ([`Registration`](crate::geometry::Registration)), rad. Not among
+    /// registrations ([`Registration`]), rad. Not among
     /// [`Unknown::all`]: [`Unknown::registration`] adds them, and the fit then fixes the gauge on the
     /// points instead ([`gauged`]).
     Registration {
