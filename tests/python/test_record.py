@@ -241,3 +241,20 @@ def test_drive_plays_a_file_in_real_time(tmp_path):
     assert wall >= 4.5  # paced by the file's times, not as fast as it can
     s = json.loads(out.strip().splitlines()[-1])
     assert s["commands_received"] == n and s["commands_rejected"] == 0 and s["lost"] == 0
+
+
+def test_the_rig_publishes_measured_joint_at_the_trackers_rate():
+    """`rig --tracker-rate 20 --rate 1000`: measured/joint on the tracker's 20 Hz clock and
+    measured/tendon at every 1 ms step, as a real rig with the paper's tracker would; a tracker
+    faster than --rate is refused by name."""
+    out = cli("rig", "--listen", f"tcp/127.0.0.1:{free_port()}", "--duration", "2", "--rate", "1000",
+              "--tracker-rate", "20", "--json-summary", timeout=60)
+    assert out.returncode == 0, out.stderr
+    summary = json.loads(out.stdout.strip().splitlines()[-1])
+    t = summary["rig_time"]
+    assert t > 1.0, summary
+    assert abs(summary["samples_measured_joint"] - 20 * t) <= 1.5, summary
+    assert abs(summary["samples_measured_tendon"] - 1000 * t) <= 1.5, summary
+    bad = cli("rig", "--rate", "100", "--tracker-rate", "200", "--duration", "1", timeout=60)
+    assert bad.returncode != 0
+    assert "--tracker-rate = 200" in bad.stderr, bad.stderr

@@ -4,7 +4,7 @@
 //! prototype model (with friction, tracker noise and, optionally, layout errors) in a fixed-step
 //! loop paced by the wall clock. It publishes `measured/tendon` (the h it held over the step that
 //! ended at t) and `measured/joint` (the tracker's q and theta of the simulated joint at t) at
-//! `--rate`, after each step, and faults on
+//! `--rate` (measured/joint at `--tracker-rate` when given), after each step, and faults on
 //! `fault`: watchdog, position and rate limits, malformed payloads, lost commands.
 //!
 //! With `--lockstep` the model is not paced by the wall clock: each command advances it to the
@@ -60,6 +60,10 @@ pub struct RigArgs {
     /// Publish rate of measured/tendon and measured/joint (Hz), at most 1 / --step.
     #[arg(long, default_value_t = 100.0, value_name = "HZ")]
     pub rate: f64,
+    /// The tracker's frame rate (Hz): measured/joint is published at this rate, measured/tendon
+    /// at --rate. At most --rate; default --rate. The paper's tracker runs at 20 Hz.
+    #[arg(long, value_name = "HZ")]
+    pub tracker_rate: Option<f64>,
     /// Model step (s) of the fixed-step loop.
     #[arg(long, default_value_t = 1e-3, value_name = "S")]
     pub step: f64,
@@ -126,6 +130,7 @@ impl RigArgs {
             config: None,
             rig_id: DEFAULT_RIG.into(),
             rate: 100.0,
+            tracker_rate: None,
             step: 1e-3,
             duration: None,
             watchdog: 0.5,
@@ -153,6 +158,15 @@ impl RigArgs {
             }
         };
         pos("--rate", self.rate)?;
+        if let Some(r) = self.tracker_rate {
+            pos("--tracker-rate", r)?;
+            if r > self.rate * (1.0 + 1e-9) {
+                return Err(format!(
+                    "--tracker-rate = {r} Hz is faster than --rate = {} Hz: measured/joint goes out with measured/tendon, at most as often",
+                    self.rate
+                ));
+            }
+        }
         pos("--step", self.step)?;
         pos("--watchdog", self.watchdog)?;
         pos("--pos-limit", self.pos_limit)?;
@@ -286,6 +300,8 @@ struct Rig<'a> {
     /// the model adds its actuator offsets).
     inputs: Inputs,
     tracker: Option<OpticalTracker>,
+    /// Rig time (s) from which the next measured/joint is due (--tracker-rate).
+    next_frame: f64,
     /// truth/joint, with --truth.
     truth_out: Option<Outbox>,
     started: Instant,
@@ -522,12 +538,34 @@ impl Rig<'_> {
         self.state.time = to;
     }
 
-    /// Publish measured/tendon and measured/joint at rig time `t`.
+    /// Publish measured/tendon (and truth/joint) at rig time `t`, and measured/joint when a
+    /// tracker frame is due (--tracker-rate).
     fn publish(&mut self, t: f64) {
         let h: [f64; 4] = std::array::from_fn(|n| self.inputs.h[n]);
         match self.tendon_out.publish(|seq| TendonSample { seq, t, h }) {
             Ok(_) => self.summary.samples_measured_tendon += 1,
             Err(e) => eprintln!("rig {}: {e}", self.keys.rig),
+        }
+        if let Some(out) = &mut self.truth_out {
+            let o = self.model.outputs(&self.state, &self.inputs);
+            if let Err(e) = out.publish(|seq| JointSample {
+                seq,
+                t,
+                q: o.q,
+                theta: o.theta,
+            }) {
+                eprintln!("rig {}: {e}", self.keys.rig);
+            }
+        }
+        if let Some(rate) = self.args.tracker_rate {
+            if t < self.next_frame - 1e-9 {
+                return;
+            }
+            // frames on the tracker's own clock (k / rate), a missed one not made up
+            self.next_frame += 1.0 / rate;
+            if self.next_frame <= t {
+                self.next_frame = t + 1.0 / rate;
+            }
         }
         // the tracker sees the joint through its registration (the identity unless the params
         // or the truth give one); truth/joint stays in F and M
@@ -546,17 +584,6 @@ impl Rig<'_> {
                 (angles_from_quaternion(&q), quaternion_wxyz(&q))
             }
         };
-        if let Some(out) = &mut self.truth_out {
-            let o = self.model.outputs(&self.state, &self.inputs);
-            if let Err(e) = out.publish(|seq| JointSample {
-                seq,
-                t,
-                q: o.q,
-                theta: o.theta,
-            }) {
-                eprintln!("rig {}: {e}", self.keys.rig);
-            }
-        }
         match self
             .joint_out
             .publish(|seq| JointSample { seq, t, q, theta })
@@ -665,6 +692,7 @@ pub fn run(
             state,
             inputs: Inputs::zeros(n),
             tracker,
+            next_frame: 0.0,
             truth_out,
             started: Instant::now(),
             tendon_out,
