@@ -169,37 +169,16 @@ fn recovers_points_and_offsets_when_the_stiffness_is_known() {
     let nominal = RigParams::prototype();
     let cmds = excite(&nominal.model().unwrap(), &short(20.0)).unwrap();
     for seed in [3, 5] {
-        let truth = nominal
-            .perturbed(
-                &Departure {
-                    friction: Friction::OFF,
-                    ..Default::default()
-                },
-                seed,
-            )
-            .unwrap();
+        let truth = frictionless(&nominal, 0.0, Departure::default().point, seed);
         let rec = record_virtual(&truth, &cmds, &TrackerSpec::paper(), seed + 100).unwrap();
-        let mut start = nominal.clone();
-        start.params.ea = truth.params.ea;
-        start.params.damping = truth.params.damping;
-        let mut opts = FitOptions::for_rig(&start);
-        opts.unknowns
-            .retain(|u| matches!(u, Unknown::Point { .. } | Unknown::Offset { .. }));
+        let (start, opts) = known_stiffness(
+            &nominal,
+            &truth,
+            |u| matches!(u, Unknown::Point { .. } | Unknown::Offset { .. }),
+            false,
+        );
         let rep = calibrate(&rec, &start, &opts).unwrap();
-        let mut determined = 0;
-        for (u, e) in opts.unknowns.iter().zip(&rep.estimates) {
-            let t = u.value(&truth, &start);
-            if let (Some(v), Some(se)) = (e.value, e.standard_error) {
-                determined += 1;
-                assert!(
-                    (v - t).abs() <= 3.0 * se,
-                    "seed {seed} {}: {v} vs {t} +/- {se}",
-                    e.name
-                );
-            } else {
-                assert!(e.relative_error > UNDETERMINED);
-            }
-        }
+        let determined = within_3_se_or_undetermined(&opts.unknowns, &rep, &truth, &start);
         // 20 s determine every offset and some of the 16 point coordinates (the rest are reported
         // undetermined, and checked above to be beyond the bound)
         assert!(
@@ -386,12 +365,15 @@ fn known_stiffness(
     (start, opts)
 }
 
+/// Asserts that each estimate is within 3 standard errors of `truth`, or reported undetermined
+/// beyond the bound; prints the report. Returns how many were determined.
 fn within_3_se_or_undetermined(
     unknowns: &[Unknown],
     rep: &CalibrationReport,
     truth: &RigParams,
     start: &RigParams,
-) {
+) -> usize {
+    let mut determined = 0;
     for c in &rep.undetermined {
         println!(
             "undetermined ({:.3} prior ranges): {:?}",
@@ -406,10 +388,12 @@ fn within_3_se_or_undetermined(
         );
         if let (Some(v), Some(se)) = (e.value, e.standard_error) {
             assert!((v - t).abs() <= 3.0 * se, "{}: {v} vs {t} +/- {se}", e.name);
+            determined += 1;
         } else {
             assert!(e.relative_error > UNDETERMINED, "{}", e.name);
         }
     }
+    determined
 }
 
 #[test]
