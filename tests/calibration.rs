@@ -30,6 +30,31 @@ fn whitened_rms(rec: &Recording, rig: &RigParams, sigma: [f64; 3]) -> [f64; 3] {
     s.map(|x| (x / frames.len() as f64).sqrt())
 }
 
+/// Asserts that `fitted`'s whitened residual on `rec` is within 1.05x of `truth`'s on every
+/// angle (`what` names the case); returns it.
+fn at_the_floor(
+    rec: &Recording,
+    truth: &RigParams,
+    fitted: &RigParams,
+    sigma: [f64; 3],
+    what: &str,
+) -> [f64; 3] {
+    let floor = whitened_rms(rec, truth, sigma);
+    let after = whitened_rms(rec, fitted, sigma);
+    for i in 0..3 {
+        assert!(
+            after[i] <= 1.05 * floor[i],
+            "{what}, angle {i}: {after:?} vs {floor:?}"
+        );
+    }
+    after
+}
+
+/// The geometry and the offsets: the unknowns of the known-stiffness fits.
+fn points_and_offsets(u: &Unknown) -> bool {
+    matches!(u, Unknown::Point { .. } | Unknown::Offset { .. })
+}
+
 #[test]
 fn csv_round_trip() {
     let model = RigParams::prototype().model().unwrap();
@@ -171,12 +196,7 @@ fn recovers_points_and_offsets_when_the_stiffness_is_known() {
     for seed in [3, 5] {
         let truth = frictionless(&nominal, 0.0, Departure::default().point, seed);
         let rec = record_virtual(&truth, &cmds, &TrackerSpec::paper(), seed + 100).unwrap();
-        let (start, opts) = known_stiffness(
-            &nominal,
-            &truth,
-            |u| matches!(u, Unknown::Point { .. } | Unknown::Offset { .. }),
-            false,
-        );
+        let (start, opts) = known_stiffness(&nominal, &truth, points_and_offsets, false);
         let rep = calibrate(&rec, &start, &opts).unwrap();
         let determined = within_3_se_or_undetermined(&opts.unknowns, &rep, &truth, &start);
         // 20 s determine every offset and some of the 16 point coordinates (the rest are reported
@@ -186,15 +206,8 @@ fn recovers_points_and_offsets_when_the_stiffness_is_known() {
             "seed {seed}: an offset undetermined"
         );
         assert!(determined > 4, "seed {seed}: {determined} of 20 determined");
-        let floor = whitened_rms(&rec, &truth, opts.sigma);
-        let after = whitened_rms(&rec, &rep.rig, opts.sigma);
+        let after = at_the_floor(&rec, &truth, &rep.rig, opts.sigma, &format!("seed {seed}"));
         let before = whitened_rms(&rec, &start, opts.sigma);
-        for i in 0..3 {
-            assert!(
-                after[i] <= 1.05 * floor[i],
-                "seed {seed} angle {i}: {after:?} vs {floor:?}"
-            );
-        }
         assert!(
             before[2] > 1.5 * after[2],
             "seed {seed}: {before:?} -> {after:?}"
@@ -221,11 +234,8 @@ fn stiffness_and_gravity_moment_are_reported_undetermined() {
         .any(|c| c.terms.iter().any(|t| t.0 == "EA")
             && c.terms.iter().any(|t| t.0.starts_with("mc_"))));
     // the determined part still fits: the residual falls to the truth's floor
-    let floor = whitened_rms(&rec, &truth, FitOptions::for_rig(&nominal).sigma);
-    let after = whitened_rms(&rec, &rep.rig, FitOptions::for_rig(&nominal).sigma);
-    for i in 0..3 {
-        assert!(after[i] <= 1.05 * floor[i], "{after:?} vs {floor:?}");
-    }
+    let sigma = FitOptions::for_rig(&nominal).sigma;
+    at_the_floor(&rec, &truth, &rep.rig, sigma, "all free");
 }
 
 /// The gauge's symmetry, checked on the dynamics: a rig and the same rig in the registration's
@@ -275,24 +285,12 @@ fn a_rig_in_the_registration_gauge_shows_the_tracker_the_same_motion() {
 fn the_registration_with_every_point_free_is_fitted_in_the_points_gauge() {
     let (nominal, cmds, truth) = registered_rig(20.0, Departure::default().point, 5);
     let rec = record_virtual(&truth, &cmds, &TrackerSpec::paper(), 105).unwrap();
-    let (start, opts) = known_stiffness(
-        &nominal,
-        &truth,
-        |u| matches!(u, Unknown::Point { .. } | Unknown::Offset { .. }),
-        true,
-    );
+    let (start, opts) = known_stiffness(&nominal, &truth, points_and_offsets, true);
     let rep = calibrate(&rec, &start, &opts).unwrap();
     assert!(rep.gauge.contains("best-fit rotation"), "{}", rep.gauge);
     let seen_truth = in_gauge(&truth, &start, &opts.unknowns).unwrap();
     within_3_se_or_undetermined(&opts.unknowns, &rep, &seen_truth, &start);
-    let floor = whitened_rms(&rec, &truth, opts.sigma);
-    let after = whitened_rms(&rec, &rep.rig, opts.sigma);
-    for i in 0..3 {
-        assert!(
-            after[i] <= 1.05 * floor[i],
-            "angle {i}: {after:?} vs {floor:?}"
-        );
-    }
+    at_the_floor(&rec, &truth, &rep.rig, opts.sigma, "registration");
 }
 
 /// The registration fitted where the layout is known (from CAD, say) and only the tracker and
@@ -479,12 +477,7 @@ fn a_recording_without_roll_reports_what_only_roll_shows() {
     let rolling = excite(&model, &short(20.0)).unwrap();
     let truth = frictionless(&nominal, 0.0, Departure::default().point, 3);
     let rec = record_virtual(&truth, &no_roll, &TrackerSpec::paper(), 103).unwrap();
-    let (start, opts) = known_stiffness(
-        &nominal,
-        &truth,
-        |u| matches!(u, Unknown::Point { .. } | Unknown::Offset { .. }),
-        false,
-    );
+    let (start, opts) = known_stiffness(&nominal, &truth, points_and_offsets, false);
     let rep = calibrate(&rec, &start, &opts).unwrap();
     within_3_se_or_undetermined(&opts.unknowns, &rep, &truth, &start);
     // at the optimum, in the fit's own coordinates

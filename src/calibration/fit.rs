@@ -222,8 +222,13 @@ struct Problem<'a> {
 impl Problem<'_> {
     /// Measured minus predicted angles (rad) with the fit coordinates `z`.
     fn raw(&self, z: &[f64]) -> Result<Vec<[f64; 3]>, CalibrationError> {
+        self.errors(&apply(self.nominal, self.unknowns, z)?)
+    }
+
+    /// Measured minus predicted angles (rad) of `rig`, simulated at the fit's tolerance.
+    fn errors(&self, rig: &RigParams) -> Result<Vec<[f64; 3]>, CalibrationError> {
         self.evaluations.fetch_add(1, Relaxed);
-        let mut rig = apply(self.nominal, self.unknowns, z)?;
+        let mut rig = rig.clone();
         rig.params.tolerance.rtol = self.rtol;
         if rig.params.tolerance.method == Method::Auto {
             // Auto would take the exponential method for the held calls at the fit's rtol; the
@@ -255,22 +260,24 @@ impl Problem<'_> {
         3 * self.times.len() + 3 * self.gauge.len()
     }
 
+    /// The gauge's rows of `rig`: each gauged frame's points' best-fit rotation, weighted.
+    fn gauge_rows(&self, rig: &RigParams) -> Vec<f64> {
+        let scale = GAUGE_WEIGHT * rig.params.layout.radius() / POINT_SCALE;
+        self.gauge
+            .iter()
+            .flat_map(|&f| {
+                let w = points_rotation(rig, self.nominal, f) * scale;
+                [w.x, w.y, w.z]
+            })
+            .collect()
+    }
+
     /// The solver's residuals: whitened, through Huber's loss; the gauge; and the prior.
     fn residuals_at(&self, z: &[f64]) -> DVector<f64> {
         let m = self.constrained_rows() + z.len();
-        let gauge = || -> Result<Vec<f64>, CalibrationError> {
-            let rig = apply(self.nominal, self.unknowns, z)?;
-            let scale = GAUGE_WEIGHT * rig.params.layout.radius() / POINT_SCALE;
-            Ok(self
-                .gauge
-                .iter()
-                .flat_map(|&f| {
-                    let w = points_rotation(&rig, self.nominal, f) * scale;
-                    [w.x, w.y, w.z]
-                })
-                .collect())
-        };
-        match self.raw(z).and_then(|d| Ok((d, gauge()?))) {
+        let rows = apply(self.nominal, self.unknowns, z)
+            .and_then(|rig| Ok((self.errors(&rig)?, self.gauge_rows(&rig))));
+        match rows {
             Ok((d, g)) => {
                 let mut r = DVector::zeros(m);
                 for (j, dj) in d.iter().enumerate() {

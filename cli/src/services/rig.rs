@@ -547,13 +547,11 @@ impl Rig<'_> {
             Err(e) => eprintln!("rig {}: {e}", self.keys.rig),
         }
         if let Some(out) = &mut self.truth_out {
-            let o = self.model.outputs(&self.state, &self.inputs);
-            if let Err(e) = out.publish(|seq| JointSample {
-                seq,
-                t,
-                q: o.q,
-                theta: o.theta,
-            }) {
+            let (q, theta) = (
+                quaternion_wxyz(&self.state.q),
+                angles_from_quaternion(&self.state.q),
+            );
+            if let Err(e) = out.publish(|seq| JointSample { seq, t, q, theta }) {
                 eprintln!("rig {}: {e}", self.keys.rig);
             }
         }
@@ -569,20 +567,13 @@ impl Rig<'_> {
         }
         // the tracker sees the joint through its registration (the identity unless the params
         // or the truth give one); truth/joint stays in F and M
-        let registration = self.model.params().registration;
+        let seen = self.model.params().registration.seen(&self.state.q);
         let (theta, q) = match &mut self.tracker {
             Some(tr) => {
-                let (theta, q) = tr.measure(&registration.seen(&self.state.q));
+                let (theta, q) = tr.measure(&seen);
                 (theta, quaternion_wxyz(&q))
             }
-            None if registration.is_identity() => {
-                let o = self.model.outputs(&self.state, &self.inputs);
-                (o.theta, o.q)
-            }
-            None => {
-                let q = registration.seen(&self.state.q);
-                (angles_from_quaternion(&q), quaternion_wxyz(&q))
-            }
+            None => (angles_from_quaternion(&seen), quaternion_wxyz(&seen)),
         };
         match self
             .joint_out
