@@ -254,8 +254,10 @@ fn one_long_step_equals_many_short_ones_with_friction() {
 /// `q` bits after 0.5 s of the paper's sine (5 N pretension, 1 ms held steps, and under the smooth
 /// command with 10 ms calls), recorded with the frictionless code, held and smooth. Recorded
 /// again when the arc angles moved to [`tendon_joint::geometry::kinematics::arc_angle`] (its
-/// own rounding, within 4 ulp of atan2's), with the exponential method added, and when its steps
-/// moved to a grid (below).
+/// own rounding, within 4 ulp of atan2's), with the exponential method added, when its steps
+/// moved to a grid (below), and when its estimate under inputs that vary kept the part a stale
+/// linearisation adds (the exponential smooth run moved by 4.2e-10 rad, and is now 1.0e-10 rad
+/// from DOPRI5 at rtol 1e-12 where it was 3.5e-10).
 const BASELINE: [(Method, [u64; 4], [u64; 4]); 4] = [
     (
         Method::Auto,
@@ -311,10 +313,10 @@ const BASELINE: [(Method, [u64; 4], [u64; 4]); 4] = [
             4531681863349791446,
         ],
         [
-            4607045502329410868,
-            13748189221093494517,
-            4595426098891401727,
-            4531723360512921738,
+            4607045502329194137,
+            13748189154040802541,
+            4595426098896317218,
+            4531723269734651768,
         ],
     ),
 ];

@@ -32,38 +32,47 @@ impl Model {
         (w, wn, self.params.layout.radius() * arc_angle(wn, a.dot(o)))
     }
 
-    /// The tendon torque `A t` (N.m, F) at rotation matrix `rm` (M to F): normalised eq. 3 summed (eq. 6).
+    /// The tendon torque `A t` (N.m, F) at rotation matrix `rm` (M to F): normalised eq. 3 summed
+    /// (eq. 6), and whether every tendon is taut (`s_n > 0`).
     #[inline(always)]
-    pub(crate) fn tendon_torque(&self, rm: &Mat3, drives: &Drives) -> Vec3 {
+    pub(crate) fn tendon_torque(&self, rm: &Mat3, drives: &Drives) -> (Vec3, bool) {
         let layout = &self.params.layout;
         let r = layout.radius();
         let mut tau = Vec3::zeros();
+        let mut taut = true;
         for ((o, i), d) in layout.origins().iter().zip(layout.insertions()).zip(drives) {
             let (w, wn, l) = self.lever(rm, o, i);
             let s = stretch(d.h, d.l0, l);
+            taut &= s > 0.0;
             if s > 0.0 && wn > 0.0 {
                 tau += w * (r * d.k * s / wn);
             }
         }
-        tau
-    }
-
-    /// Whether every tendon is taut (`s_n > 0`) at the state vector `y`.
-    pub(crate) fn all_taut(&self, y: &StateVector, drives: &Drives) -> bool {
-        let rm = rotation_matrix(y);
-        let layout = &self.params.layout;
-        (layout.origins().iter().zip(layout.insertions()).zip(drives))
-            .all(|((o, i), d)| stretch(d.h, d.l0, self.lever(&rm, o, i).2) > 0.0)
+        (tau, taut)
     }
 
     /// The right-hand side of eq. 7 (generalised) on `y = [q_w, q_x, q_y, q_z, omega_x, omega_y, omega_z]`.
     #[inline(always)]
     pub(crate) fn rhs(&self, y: &StateVector, drives: &Drives, tau_ext: &Vec3) -> StateVector {
+        self.rhs_taut(y, drives, tau_ext).0
+    }
+
+    /// [`Self::rhs`], and whether every tendon is taut (`s_n > 0`) at `y`: what
+    /// [`crate::integrate::choose`] asks at a call's start, from the call's first evaluation.
+    #[inline(always)]
+    pub(crate) fn rhs_taut(
+        &self,
+        y: &StateVector,
+        drives: &Drives,
+        tau_ext: &Vec3,
+    ) -> (StateVector, bool) {
         let p = &self.params;
         let rm = rotation_matrix(y);
         let omega = Vec3::new(y[4], y[5], y[6]);
-        let tau = self.tendon_torque(&rm, drives) + tau_ext - p.damping.component_mul(&omega);
-        self.derivative(y, &rm, &omega, self.with_body_torques(tau, &rm, &omega))
+        let (tendons, taut) = self.tendon_torque(&rm, drives);
+        let tau = tendons + tau_ext - p.damping.component_mul(&omega);
+        let f = self.derivative(y, &rm, &omega, self.with_body_torques(tau, &rm, &omega));
+        (f, taut)
     }
 
     /// `tau` plus the link's weight `(R c) x W` and minus the gyroscopic torque

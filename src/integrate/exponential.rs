@@ -30,11 +30,17 @@
 //! between its orders 4 and 3, which compares `N` at the nodes 1/2 and 1 and so sees the
 //! nonlinearity over the step. Its last terms are the parts of `D5 - 4 D3` that a stale `L` adds
 //! (zero when `L` is the Jacobian at `y`) and that inputs varying in time add, first-order terms
-//! that the method does not suffer from (it is exact for any `L` and of order 4): they are formed
-//! whenever `L` is stale or the inputs vary, by one directional difference of `f` (left in, they would make the
-//! controller shorten steps that need no shortening). A step still refused is tried again
-//! with `L` formed where it starts when that part was the larger (or the step failed outright),
-//! and shortened otherwise.
+//! (left in, they would make the controller shorten steps that need no shortening):
+//!
+//! * held inputs: the method does not suffer from the stale part (it is exact for any `L` and of
+//!   order 4), so it is taken out whenever `L` is stale, by one directional difference of `f`. A
+//!   step still refused is tried again with `L` formed where it starts when that part was the
+//!   larger (or the step failed outright), and shortened otherwise.
+//! * inputs that vary: only `h df/dt` is taken out (a difference of `f` in time). The stale part
+//!   is error the method makes there: taken out as well, the paper's sine as a smooth command
+//!   ended 1.7e-5 rad from the reference at rtol 1e-3, where RODAS4 and DOPRI5 were within 4.5e-7
+//!   (`cargo run --release --example integrator_study`). A step refused with a stale `L` is tried
+//!   again with `L` formed where it starts.
 //!
 //! The steps of a call lie on a grid of whole fractions of it ([`Grid`]): the step sizes a held
 //! input takes (a third of the call after a jump, then the rest) are then the same numbers from
@@ -48,7 +54,7 @@ use super::adaptive::keep_going;
 use super::controller::{error_norm, EXPONENTIAL_CONTROL};
 use super::phi::{apply_columns as apply, phi};
 use super::report::StepReport;
-use super::system::{Eq7, System};
+use super::system::{time_derivative, Eq7, System};
 use crate::dynamics::inputs::Excite;
 use crate::dynamics::state::{comb7, Linearisation, StateVector, PHI_SETS};
 use crate::dynamics::StepError;
@@ -292,11 +298,14 @@ impl Grid {
 }
 
 /// Integrates `y` from absolute time `t0` over `dt`, starting with the step size `hint` (0: none)
-/// and the linearisation `lin` (updated on success). Returns the state, the step size proposed
-/// for the next call, and the counts.
+/// and the linearisation `lin` (updated on success). `first`: `f(y)` at `t0` when the caller has
+/// it (counted here as an evaluation). Returns the state, the step size proposed for the next
+/// call, and the counts.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn integrate<E: Excite>(
     sys: &mut Eq7<'_, E>,
     y: StateVector,
+    first: Option<StateVector>,
     t0: f64,
     dt: f64,
     hint: f64,
@@ -306,7 +315,7 @@ pub(crate) fn integrate<E: Excite>(
     // the linearisation is changed in place (it is 2.7 KB, and most calls leave it as it is),
     // and put back as it was if the call fails
     let mut before: Option<Option<Linearisation>> = None;
-    let result = integrate_with(sys, y, t0, dt, hint, tol, lin, &mut before);
+    let result = integrate_with(sys, y, first, t0, dt, hint, tol, lin, &mut before);
     if result.is_err() {
         if let Some(b) = before {
             *lin = b;
@@ -320,6 +329,7 @@ pub(crate) fn integrate<E: Excite>(
 fn integrate_with<E: Excite>(
     sys: &mut Eq7<'_, E>,
     mut y: StateVector,
+    first: Option<StateVector>,
     t0: f64,
     dt: f64,
     hint: f64,
@@ -341,7 +351,8 @@ fn integrate_with<E: Excite>(
     let mut proposal = h;
     // the linearisation was formed at the current point
     let mut fresh = false;
-    let mut f0: Option<StateVector> = None;
+    let mut f0 = first;
+    rep.evaluations += u32::from(first.is_some());
     while !grid.done() {
         sys.at(t0 + t);
         let fy = *f0.get_or_insert_with(|| {
@@ -365,19 +376,27 @@ fn integrate_with<E: Excite>(
             rep.evaluations += 4;
             let mut err = error_norm(&apply(&m.matrices()[6], &v), &y, &yn, tol);
             let mut stale = 0.0;
-            if (!fresh || E::VARYING) && err.is_finite() {
+            if E::VARYING && err.is_finite() {
+                // inputs that vary add -h df/dt to D_5 - 4 D_3 (its nodes' times: h - 4 h/2), a
+                // first-order term the method does not suffer from: take it out. What a stale L
+                // adds is kept here: under inputs that vary it is error the method makes (the
+                // paper's sine as a smooth command at rtol 1e-3 was 1.7e-5 rad from the
+                // reference with it taken out, docs/integrator-study.md), so a step refused with a
+                // stale L forms it again
+                let ft = time_derivative(sys, t0 + t, &y, &fy, &mut rep);
+                let e = &m.matrices()[6];
+                err = error_norm(&apply(e, &comb7(|i| v[i] + h * ft[i])), &y, &yn, tol);
+                stale = if fresh { 0.0 } else { f64::INFINITY };
+            } else if !fresh && err.is_finite() {
                 // a stale L adds (J - L)(delta_5 - 4 delta_3) to D_5 - 4 D_3, a term the method
-                // itself does not suffer from (it is exact for any L); take it out with one
-                // directional difference of f along w, and judge the step by the rest
+                // itself does not suffer from on held inputs (it is exact for any L); take it
+                // out with one directional difference of f along w, and judge the step by the
+                // rest
                 let wn = w.iter().map(|x| x * x).sum::<f64>().sqrt();
                 let yn_norm = y.iter().map(|x| x * x).sum::<f64>().sqrt();
                 if wn > 0.0 {
-                    // inputs that vary add -h df/dt to D_5 - 4 D_3 in the same way (its nodes'
-                    // times: h - 4 h/2): one difference along (-w, +h) in (y, t) takes out both
                     let eps = 1.4901161193847656e-8 * (1.0 + yn_norm) / wn;
-                    sys.at(t0 + t + eps * h);
                     let fw = sys.f(&comb7(|i| y[i] - eps * w[i]));
-                    sys.at(t0 + t);
                     rep.evaluations += 1;
                     let lw = apply(&m.jac_columns, &w);
                     let jw = comb7(|i| -(fw[i] - fy[i]) / eps - lw[i]);

@@ -170,13 +170,21 @@ impl Model {
         let y0 = pack(state);
         check_state(&y0)?;
         let (t0, hint, tol) = (state.time, state.step_hint, &self.params.tolerance);
-        let choice = choose(&self.params, E::VARYING, || self.all_taut(&y0, &eq.drives));
+        // the taut check is the call's first evaluation, which the exponential method then starts
+        // from (asked only for held inputs, whose drives are those of the call's start)
+        let mut first = None;
+        let choice = choose(&self.params, E::VARYING, || {
+            let (f, taut) = self.rhs_taut(&y0, &eq.drives, &eq.tau);
+            first = Some(f);
+            taut
+        });
         let (y, hint, report) = match choice {
             Choice::StickSlip => stick_slip::integrate(eq, y0, t0, dt, hint, tol),
             Choice::Rodas4 => adaptive::integrate::<rodas4::Rodas4, E>(eq, y0, t0, dt, hint, tol),
             Choice::Dopri5 => adaptive::integrate::<dopri5::Dopri5, E>(eq, y0, t0, dt, hint, tol),
             Choice::Exponential => {
-                exponential::integrate(eq, y0, t0, dt, hint, tol, &mut state.linearisation)
+                let lin = &mut state.linearisation;
+                exponential::integrate(eq, y0, first, t0, dt, hint, tol, lin)
             }
         }?;
         // project back onto unit quaternions (dq/dt = 0.5 (0, omega) q preserves |q| exactly, so

@@ -434,6 +434,32 @@ fn advance_through_a_step_signal_matches_dopri() {
 }
 
 #[test]
+fn under_a_smooth_command_every_method_is_as_accurate_as_its_tolerance() {
+    // the paper's sine as a C1 command in 10 ms calls, 2 s, at rtol 1e-3: the exponential
+    // method's linearisation goes stale along the trajectory, which costs accuracy under inputs
+    // that vary; its estimate once took that part out and the run ended 1.7e-5 rad from the
+    // reference over 10 s where RODAS4 and DOPRI5 were within 4.5e-7
+    use crate::scenario::{replay_smooth, smooth_command, Scenario};
+    let sc = Scenario {
+        duration: 2.0,
+        ..Scenario::paper_sine()
+    };
+    let r = model(Method::Dopri5, 1e-12, 1e-14);
+    let cmd = smooth_command(&r, &sc).unwrap();
+    let reference = replay_smooth(&r, &sc, &cmd, 0.01).unwrap();
+    for method in [Method::Exponential, Method::Rodas4, Method::Dopri5] {
+        let m = model(method, 1e-3, 1e-5);
+        let run = replay_smooth(&m, &sc, &cmd, 0.01).unwrap();
+        let err = run
+            .iter()
+            .zip(&reference)
+            .map(|(a, b)| a.angle_to(b))
+            .fold(0.0, f64::max);
+        assert!(err < 1e-6, "{method:?}: {err:e} rad");
+    }
+}
+
+#[test]
 fn bad_states_are_errors_not_nan() {
     let m = model(Method::Rodas4, 1e-6, 1e-8);
     let (mut s, inputs) = slack_case(&m);
