@@ -6,9 +6,10 @@
 //! "At equal accuracy": each case's largest rotation error against its own reference run
 //! (rtol 1e-9, atol 1e-10) is measured first. The group "default tolerance" times every case at
 //! rtol 1e-5; the group "equal accuracy" times each friction case at the loosest tolerance of a
-//! fixed ladder (rtol 1e-5, 2e-5, 3e-5, 5e-5, 1e-4, atol = rtol / 10 as in the default) up to
-//! which every rung's error is no larger than the frictionless run's at the default tolerance (the
-//! bench climbs the ladder, prints every rung it tries and stops at the first less accurate one).
+//! fixed ladder (rtol 1e-6, 2e-6, 3e-6, 5e-6, 1e-5 (the default), 2e-5, 3e-5, 5e-5, 1e-4,
+//! atol = rtol / 10 as in the default) up to which every rung's error is no larger than the
+//! frictionless run's at the default tolerance (the bench climbs the ladder from its tightest
+//! rung, prints every rung it tries and stops at the first less accurate one).
 //!
 //! Run: `cargo bench --bench friction`
 
@@ -75,8 +76,14 @@ fn tolerance((rtol, atol): (f64, f64)) -> Tolerance {
     }
 }
 
-/// The tolerance ladder, (rtol, atol), from the default.
-const LADDER: [(f64, f64); 5] = [
+/// The tolerance ladder, (rtol, atol), from below the default (the frictionless run, whose steps
+/// end at every slack/taut crossing, is more accurate at the default than a run with friction)
+/// to above it.
+const LADDER: [(f64, f64); 9] = [
+    (1e-6, 1e-7),
+    (2e-6, 2e-7),
+    (3e-6, 3e-7),
+    (5e-6, 5e-7),
     (1e-5, 1e-6),
     (2e-5, 2e-6),
     (3e-5, 3e-6),
@@ -84,13 +91,16 @@ const LADDER: [(f64, f64); 5] = [
     (1e-4, 1e-5),
 ];
 
+/// The default tolerance's rung, where the frictionless run is timed and measured.
+const DEFAULT_RUNG: usize = 4;
+
 fn fig4(c: &mut Criterion) {
     let sc = Scenario {
         duration: 3.0,
         t_min: 0.0,
         ..Scenario::paper_sine()
     };
-    assert_eq!(tolerance(LADDER[0]), Tolerance::default());
+    assert_eq!(tolerance(LADDER[DEFAULT_RUNG]), Tolerance::default());
     println!("max rotation error vs rtol 1e-9 over 3000 steps, evaluations:");
     let mut chosen = Vec::new();
     let mut target = 0.0;
@@ -98,16 +108,19 @@ fn fig4(c: &mut Criterion) {
         let tight = model(mu_s, mu_k, tolerance((1e-9, 1e-10)));
         let reference = replay(&tight, &sc, &commands(&tight, &sc).unwrap()).unwrap();
         let mut pick = None;
-        for rung in LADDER {
+        let rungs = if mu_s == 0.0 {
+            &LADDER[DEFAULT_RUNG..=DEFAULT_RUNG]
+        } else {
+            &LADDER[..]
+        };
+        for &rung in rungs {
             let rtol = rung.0;
             let err = error(mu_s, mu_k, rung, &sc, &reference);
             let m = model(mu_s, mu_k, tolerance(rung));
             let ev = evaluations(&m, &sc, &commands(&m, &sc).unwrap());
             println!("  {name:30} rtol {rtol:.0e}: error {err:.2e} rad, {ev} evaluations");
-            if rung == LADDER[0] && mu_s == 0.0 {
-                target = err;
-            }
             if mu_s == 0.0 {
+                target = err;
                 break;
             }
             if err > target {

@@ -84,10 +84,11 @@ fn dynamics_comes_to_rest_at_the_static_equilibrium() {
 fn the_hard_case_against_an_independent_solution() {
     // the hard case against DOPRI5 at rtol 1e-12, itself checked against fixed-step RK4 (2 us
     // steps) over the first 0.2 s: the exponential method and RODAS4 hold 1e-6 rad at rtol 1e-5,
-    // atol 1e-7. The default tolerance (rtol 1e-5, atol 1e-6; Auto: the exponential method for
-    // held calls that start with every tendon taut, DOPRI5 for the others) does not quite
-    // (measured: 1.17e-6 rad, where the former default, rtol 1e-4 with DOPRI5, gave 4.6e-6;
-    // `STUDY_CASES=hard cargo run --release --example integrator_study`)
+    // atol 1e-7, and so do DOPRI5 and the default tolerance (rtol 1e-5, atol 1e-6; Auto: the
+    // exponential method for held calls that start with every tendon taut, DOPRI5 for the
+    // others), now that a DOPRI5 step ends where a tendon goes slack or taut (measured: 3.4e-7
+    // rad, where steps across the kink gave 1.17e-6, and the former default, rtol 1e-4 with
+    // DOPRI5, 4.6e-6; `STUDY_CASES=hard cargo run --release --example integrator_study`)
     use tendon_joint::scenario::HardCase;
     use tendon_joint::Method;
     let model = Model::new(HardCase::params()).unwrap();
@@ -155,8 +156,10 @@ fn the_hard_case_against_an_independent_solution() {
             .map(|(a, b)| a.angle_to(b))
             .fold(0.0, f64::max)
     };
-    for method in [Method::Exponential, Method::Rodas4] {
+    for method in [Method::Exponential, Method::Rodas4, Method::Dopri5] {
         let e = worst(&with(method, 1e-5, 1e-7));
         assert!(e <= 1e-6, "{method:?}, rtol 1e-5: {e:e} rad");
     }
+    let e = worst(&model);
+    assert!(e <= 1e-6, "the default tolerance: {e:e} rad");
 }

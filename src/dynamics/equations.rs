@@ -20,6 +20,9 @@ use nalgebra::UnitQuaternion;
 use super::inputs::{Drives, Inputs};
 use super::state::{Outputs, State, StateVector, StepError};
 
+/// Per-tendon stretches (m), as [`Model::stretches_at`] forms them.
+pub(crate) type Stretches = smallvec::SmallVec<[f64; 8]>;
+
 impl Model {
     /// Tendon n's lever at rotation matrix `rm` (M to F), from its origin `o` and insertion `i`:
     /// `w = (R i) x o` (the torque direction times `sin phi`), `|w|`, and its arc length on the
@@ -33,28 +36,42 @@ impl Model {
     }
 
     /// The tendon torque `A t` (N.m, F) at rotation matrix `rm` (M to F): normalised eq. 3 summed
-    /// (eq. 6), and whether every tendon is taut (`s_n > 0`).
+    /// (eq. 6). `each` is told every tendon's stretch `s_n` (m), in order.
     #[inline(always)]
-    pub(crate) fn tendon_torque(&self, rm: &Mat3, drives: &Drives) -> (Vec3, bool) {
+    pub(crate) fn tendon_torque(
+        &self,
+        rm: &Mat3,
+        drives: &Drives,
+        mut each: impl FnMut(f64),
+    ) -> Vec3 {
         let layout = &self.params.layout;
         let r = layout.radius();
         let mut tau = Vec3::zeros();
-        let mut taut = true;
         for ((o, i), d) in layout.origins().iter().zip(layout.insertions()).zip(drives) {
             let (w, wn, l) = self.lever(rm, o, i);
             let s = stretch(d.h, d.l0, l);
-            taut &= s > 0.0;
+            each(s);
             if s > 0.0 && wn > 0.0 {
                 tau += w * (r * d.k * s / wn);
             }
         }
-        (tau, taut)
+        tau
+    }
+
+    /// The stretches `s_n` (m) at the state vector `y` with `drives`, by the arithmetic of
+    /// [`Self::rhs`] (so that their signs are the tendons it takes as taut).
+    pub(crate) fn stretches_at(&self, y: &StateVector, drives: &Drives) -> Stretches {
+        let rm = rotation_matrix(y);
+        let layout = &self.params.layout;
+        (layout.origins().iter().zip(layout.insertions()).zip(drives))
+            .map(|((o, i), d)| stretch(d.h, d.l0, self.lever(&rm, o, i).2))
+            .collect()
     }
 
     /// The right-hand side of eq. 7 (generalised) on `y = [q_w, q_x, q_y, q_z, omega_x, omega_y, omega_z]`.
     #[inline(always)]
     pub(crate) fn rhs(&self, y: &StateVector, drives: &Drives, tau_ext: &Vec3) -> StateVector {
-        self.rhs_taut(y, drives, tau_ext).0
+        self.rhs_each(y, drives, tau_ext, |_| {})
     }
 
     /// [`Self::rhs`], and whether every tendon is taut (`s_n > 0`) at `y`: what
@@ -66,13 +83,38 @@ impl Model {
         drives: &Drives,
         tau_ext: &Vec3,
     ) -> (StateVector, bool) {
+        let mut taut = true;
+        let f = self.rhs_each(y, drives, tau_ext, |s| taut &= s > 0.0);
+        (f, taut)
+    }
+
+    /// [`Self::rhs`], and the stretches at `y` (those of [`Self::stretches_at`]).
+    #[inline(always)]
+    pub(crate) fn rhs_stretches(
+        &self,
+        y: &StateVector,
+        drives: &Drives,
+        tau_ext: &Vec3,
+    ) -> (StateVector, Stretches) {
+        let mut out = Stretches::new();
+        let f = self.rhs_each(y, drives, tau_ext, |s| out.push(s));
+        (f, out)
+    }
+
+    /// [`Self::rhs`], each tendon's stretch told to `each`.
+    #[inline(always)]
+    fn rhs_each(
+        &self,
+        y: &StateVector,
+        drives: &Drives,
+        tau_ext: &Vec3,
+        each: impl FnMut(f64),
+    ) -> StateVector {
         let p = &self.params;
         let rm = rotation_matrix(y);
         let omega = Vec3::new(y[4], y[5], y[6]);
-        let (tendons, taut) = self.tendon_torque(&rm, drives);
-        let tau = tendons + tau_ext - p.damping.component_mul(&omega);
-        let f = self.derivative(y, &rm, &omega, self.with_body_torques(tau, &rm, &omega));
-        (f, taut)
+        let tau = self.tendon_torque(&rm, drives, each) + tau_ext - p.damping.component_mul(&omega);
+        self.derivative(y, &rm, &omega, self.with_body_torques(tau, &rm, &omega))
     }
 
     /// `tau` plus the link's weight `(R c) x W` and minus the gyroscopic torque

@@ -7,12 +7,14 @@ use super::controller::{error_norm, StepController, DOPRI5_CONTROL};
 use super::report::StepReport;
 use super::system::{Eq7, System};
 use super::tableau::DOPRI5;
+use crate::dynamics::equations::Stretches;
 use crate::dynamics::inputs::Excite;
 use crate::dynamics::state::{comb7, StateVector};
 use crate::model::Tolerance;
 
 /// One Dormand-Prince 5(4) step of size `h` from `y` at absolute time `t`, `k1 = f(y)`: the
-/// 5th-order solution, the derivative there (FSAL) and the scaled RMS error norm.
+/// 5th-order solution, the derivative there (FSAL), the scaled RMS error norm, and the
+/// stretches there when the system tracks them ([`System::f_stretches`]).
 #[inline(always)]
 pub(crate) fn dopri_step<S: System>(
     sys: &mut S,
@@ -21,7 +23,7 @@ pub(crate) fn dopri_step<S: System>(
     k1: &StateVector,
     h: f64,
     tol: &Tolerance,
-) -> (StateVector, StateVector, f64) {
+) -> (StateVector, StateVector, f64, Option<Stretches>) {
     let c = &DOPRI5;
     let at = |sys: &mut S, ci: f64| {
         if S::VARYING {
@@ -49,7 +51,7 @@ pub(crate) fn dopri_step<S: System>(
         y[i] + h * (c.b1 * k1[i] + c.b3 * k3[i] + c.b4 * k4[i] + c.b5 * k5[i] + c.b6 * k6[i])
     });
     at(sys, c.c7);
-    let k7 = sys.f(&yn);
+    let (k7, end) = sys.f_stretches(&yn);
     let est = comb7(|i| {
         h * (c.e1 * k1[i]
             + c.e3 * k3[i]
@@ -58,7 +60,7 @@ pub(crate) fn dopri_step<S: System>(
             + c.e6 * k6[i]
             + c.e7 * k7[i])
     });
-    (yn, k7, error_norm(&est, y, &yn, tol))
+    (yn, k7, error_norm(&est, y, &yn, tol), end)
 }
 
 /// DOPRI5 in the adaptive loop: `k1` is the derivative at the current point (FSAL), `k7` that at
@@ -67,6 +69,8 @@ pub(crate) fn dopri_step<S: System>(
 pub(crate) struct Dopri5 {
     k1: Option<StateVector>,
     k7: StateVector,
+    /// The stretches of `k1` (the call's first) or of the last attempt's `k7`, until taken.
+    end: Option<Stretches>,
 }
 
 impl OneStep for Dopri5 {
@@ -82,7 +86,9 @@ impl OneStep for Dopri5 {
     ) {
         if self.k1.is_none() {
             sys.at(t);
-            self.k1 = Some(sys.f(y));
+            let (k1, start) = sys.f_stretches(y);
+            self.k1 = Some(k1);
+            self.end = start;
             rep.evaluations += 1;
         }
     }
@@ -98,10 +104,16 @@ impl OneStep for Dopri5 {
         rep: &mut StepReport,
     ) -> Option<(StateVector, f64)> {
         let k1 = self.k1.as_ref().expect("prepared");
-        let (yn, k7, err) = dopri_step(sys, t, y, k1, h, tol);
+        let (yn, k7, err, end) = dopri_step(sys, t, y, k1, h, tol);
         rep.evaluations += 6;
         self.k7 = k7;
+        self.end = end;
         Some((yn, err))
+    }
+
+    #[inline(always)]
+    fn take_stretches(&mut self) -> Option<Stretches> {
+        self.end.take()
     }
 
     #[inline(always)]

@@ -21,6 +21,9 @@
 //! With dry friction on, `stick_slip` integrates instead (stick and slip as events, each sliding
 //! step by DOPRI5 or, where the friction makes it stiff, by RODAS4).
 //!
+//! With held inputs, the steps of `adaptive` and `stick_slip` end where a tendon goes slack or
+//! taut (the kink of `t_n = k_n max(0, s_n)`, which a step's error estimate misjudges).
+//!
 //! Which one runs is decided in one place, [`choose`], from the model's
 //! [`Tolerance::method`](crate::model::Tolerance): [`Method::Auto`] (the default) picks the
 //! measured winner: for held inputs ([`Model::step`]) the exponential method at `rtol >= 1e-5`
@@ -88,7 +91,8 @@ pub enum Choice {
 /// held at zero tension (the paper's Fig. 4 without pretension) crosses it over and over, where
 /// the exponential method's linearisation is wrong on one side and its steps are refused and
 /// its matrix functions formed afresh (measured on that case, 3 s at rtol 1e-5: 42x real time and
-/// 1.0e-6 rad against DOPRI5's 102x and 2.1e-7 rad).
+/// 1.0e-6 rad against DOPRI5's 102x and 2.1e-7 rad; DOPRI5's steps now end at each crossing,
+/// `adaptive`, and it is 1.3e-8 rad there).
 pub fn choose(params: &Params, varying: bool, taut: impl FnOnce() -> bool) -> Choice {
     if params.friction.is_on() {
         return Choice::StickSlip;

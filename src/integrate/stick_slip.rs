@@ -1,12 +1,13 @@
 //! The integrator with ball-socket dry friction: stick and slip as events, smooth sliding between
 //! them. Used whenever the model's friction is on, whatever [`crate::model::Method`] says.
 
-use super::adaptive::keep_going;
+use super::adaptive::{keep_going, kink_fraction};
 use super::controller::{DOPRI5_CONTROL, ERR_PREV_MIN, RODAS4_CONTROL};
 use super::dopri5::dopri_step;
 use super::report::StepReport;
 use super::rodas4::rodas_step;
 use super::system::{time_derivative, Eq7, Sliding, System};
+use crate::dynamics::equations::Stretches;
 use crate::dynamics::inputs::Excite;
 use crate::dynamics::jacobian::Jacobian;
 use crate::dynamics::state::StateVector;
@@ -71,6 +72,10 @@ pub(crate) fn integrate<E: Excite>(
     // the first accepted step, when the call's first attempt was rejected
     let mut first: Option<f64> = None;
     let mut attempts = 0u32;
+    // held inputs: the stretches at y, and the step to resume after one cut short to end at a
+    // tendon's kink (as in the adaptive loop, `adaptive`)
+    let mut start: Option<Stretches> = None;
+    let mut resume: Option<f64> = None;
     while t < dt {
         let (k, d0, from_rest) = match k1 {
             Some(k) => k,
@@ -162,7 +167,7 @@ pub(crate) fn integrate<E: Excite>(
                 (step.unwrap_or((y, f64::INFINITY)), None, 5)
             }
             None => {
-                let (yn, k7, err) = dopri_step(sys, t0 + t, &y, &k, s, &tol);
+                let (yn, k7, err, _) = dopri_step(sys, t0 + t, &y, &k, s, &tol);
                 ((yn, err), Some(k7), 6)
             }
         };
@@ -176,6 +181,22 @@ pub(crate) fn integrate<E: Excite>(
         }
         let stiff = point.is_some();
         let g1 = d0.dot(&Vec3::new(y_new[4], y_new[5], y_new[6]));
+        let mut end = None;
+        if !E::VARYING && err <= 1.0 && g1 > 0.0 {
+            let (model, drives) = (sys.eq.model, &sys.eq.drives);
+            let s0 = start.get_or_insert_with(|| model.stretches_at(&y, drives));
+            let s1 = model.stretches_at(&y_new, drives);
+            if let Some(theta) = kink_fraction(s0, &s1) {
+                // a tendon went slack or taut within the step: end the step there instead
+                rep.rejected += 1;
+                sys.at(t0 + t);
+                resume.get_or_insert(h);
+                h = hs * theta;
+                keep_going(&rep, &tol, t0, t, dt, h)?;
+                continue;
+            }
+            end = Some(s1);
+        }
         attempts += 1;
         if err <= 1.0 && attempts > 1 && first.is_none() {
             first = Some(hs);
@@ -199,6 +220,10 @@ pub(crate) fn integrate<E: Excite>(
             if last && hs < h {
                 proposal = proposal.max(h);
             }
+            if let Some(r) = resume.take() {
+                proposal = proposal.max(r);
+            }
+            start = end;
             h = proposal;
         } else if err <= 1.0 && !from_rest {
             // the velocity reached zero within the step: locate the stop (Illinois on
@@ -245,10 +270,13 @@ pub(crate) fn integrate<E: Excite>(
             t = if last && b == hs { dt } else { t + b };
             k1 = None;
             point = None;
+            start = None;
+            resume = None;
             rep.accepted += 1;
         } else {
             // error too large, or a start from rest that turned back within the step
             rep.rejected += 1;
+            resume = None;
             sys.at(t0 + t);
             let fac = if err <= 1.0 {
                 // a start from rest that turned back: halve the step

@@ -3,6 +3,7 @@
 //! inputs of one call; [`Sliding`] the same while the ball slides in its socket.
 
 use super::report::StepReport;
+use crate::dynamics::equations::Stretches;
 use crate::dynamics::inputs::{Drives, Excite};
 use crate::dynamics::jacobian::Jacobian;
 use crate::dynamics::state::StateVector;
@@ -17,6 +18,12 @@ pub(crate) trait System {
     fn at(&mut self, t: f64);
     /// `dy/dt` at `y`, with the inputs where [`System::at`] put them.
     fn f(&self, y: &StateVector) -> StateVector;
+    /// [`System::f`], and the tendons' stretches at `y` when the system tracks them (for the
+    /// adaptive loop's kink check, `adaptive`).
+    #[inline(always)]
+    fn f_stretches(&self, y: &StateVector) -> (StateVector, Option<Stretches>) {
+        (self.f(y), None)
+    }
 }
 
 /// Eq. 7 (generalised, frictionless) with the inputs of one call: held, or a signal.
@@ -41,6 +48,11 @@ impl<E: Excite> System for Eq7<'_, E> {
     #[inline(always)]
     fn f(&self, y: &StateVector) -> StateVector {
         self.model.rhs(y, &self.drives, &self.tau)
+    }
+    #[inline(always)]
+    fn f_stretches(&self, y: &StateVector) -> (StateVector, Option<Stretches>) {
+        let (f, s) = self.model.rhs_stretches(y, &self.drives, &self.tau);
+        (f, Some(s))
     }
 }
 
