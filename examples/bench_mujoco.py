@@ -9,8 +9,10 @@ on the sphere, the same stiffness, damping, inertia and gravity; RK4), natively 
 `mujoco.rollout`, so no Python runs per step. For each case the script finds the largest MuJoCo
 step (a divisor of 1 ms) whose largest angle error, against MuJoCo's own solution at a 1e-5 s
 step, is at most 1e-6 rad, times it (median of --repeat), and prints both realtime factors and
-their ratio as JSON. The library's figures are `tendon-joint bench --json`'s (its default rtol
-1e-3, whose errors against its 1e-12 reference it prints beside them), run in the same process.
+their ratio as JSON. The library is measured the same way: `tendon-joint bench --json --only CASE`
+at the loosest tolerance of a ladder (rtol 1e-1 down to 1e-5, atol = rtol / 100 as in `bench`'s
+default) whose largest angle error against its own 1e-12 reference is at most 1e-6 rad, run in
+the same process (`--library-rtol R` fixes it instead; 1e-3 is `bench`'s default).
 
 In the smooth case MuJoCo's control is held over each of its steps (it has no other), sampled at
 the step's midpoint, which keeps the sampling error second order in the step.
@@ -41,6 +43,8 @@ TOLERANCE = 1e-6  # rad, the issue's accuracy
 REFERENCE_STEP = 1e-5
 # divisors of 1 ms, largest first: MuJoCo RK4 is unstable on the fastest tendon mode above ~8e-4 s
 STEPS = [1e-3, 5e-4, 2.5e-4, 2e-4, 1.25e-4, 1e-4, 5e-5, 4e-5, 2.5e-5, 2e-5]
+# the library's tolerances, loosest first (atol = rtol / 100)
+RTOLS = [1e-1, 1e-2, 3e-3, 1e-3, 1e-4, 1e-5]
 
 
 def controls(case: str, dt: float, held: np.ndarray, smooth: tj.SmoothCommand) -> np.ndarray:
@@ -72,6 +76,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--bin", default=str(TARGET / "release" / "tendon-joint"))
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--library-rtol", type=float, default=None,
+                    help="the library's rtol (atol = rtol / 100) instead of the loosest within 1e-6 rad")
     args = ap.parse_args()
     if args.repeat < 1:
         sys.exit("--repeat must be at least 1")
@@ -105,12 +111,25 @@ def main() -> None:
         out["mujoco"][case] = {"step_s": best, "tried": tried, "wall_s": wall,
                                "realtime_factor": DURATION / wall}
 
-    bench = json.loads(subprocess.run([args.bin, "bench", "--json", "--repeat", str(args.repeat)],
-                                      check=True, capture_output=True, text=True).stdout)
-    lib = {"held": {"realtime_factor": bench["held_1ms"]["realtime_factor"],
-                    "max_angle_error_rad": bench["held_1ms"]["max_angle_error_rad"]},
-           "smooth": {"realtime_factor": bench["realtime_factor"],
-                      "max_angle_error_rad": bench["max_angle_error_rad"]}}
+    def bench(case: str, rtol: float) -> dict:
+        cmd = [args.bin, "bench", "--json", "--repeat", str(args.repeat), "--only", case,
+               "--rtol", str(rtol), "--atol", str(rtol / 100)]
+        b = json.loads(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout)
+        r = b["held_1ms"] if case == "held" else b
+        return {"rtol": rtol, "realtime_factor": r["realtime_factor"],
+                "max_angle_error_rad": r["max_angle_error_rad"]}
+
+    lib = {}
+    for case in ["held", "smooth"]:
+        tried = []
+        for rtol in [args.library_rtol] if args.library_rtol else RTOLS:
+            r = bench(case, rtol)
+            tried.append(r)
+            if args.library_rtol or r["max_angle_error_rad"] <= TOLERANCE:
+                break
+        else:
+            sys.exit(f"{case}: no library tolerance down to {RTOLS[-1]} reached {TOLERANCE} rad: {tried}")
+        lib[case] = {**tried[-1], "tried": tried}
     out["library"] = lib
     out["ratio"] = {case: lib[case]["realtime_factor"] / out["mujoco"][case]["realtime_factor"]
                     for case in ["held", "smooth"]}
