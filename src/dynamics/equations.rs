@@ -23,6 +23,16 @@ use super::state::{Outputs, State, StateVector, StepError};
 /// Per-tendon stretches (m), as [`Model::stretches_at`] forms them.
 pub(crate) type Stretches = smallvec::SmallVec<[f64; 8]>;
 
+/// Which tendons are taut (`s_n > 0`): bit n for tendon n, tendons from 63 on sharing bit 63.
+/// Two states with the same mask have no tendon below 63 that changed between slack and taut.
+pub(crate) type TautMask = u64;
+
+/// Tendon `n`'s bit of a [`TautMask`], set when its stretch `s` is positive.
+#[inline(always)]
+pub(crate) fn taut_bit(n: usize, s: f64) -> TautMask {
+    u64::from(s > 0.0) << n.min(63)
+}
+
 impl Model {
     /// Tendon n's lever at rotation matrix `rm` (M to F), from its origin `o` and insertion `i`:
     /// `w = (R i) x o` (the torque direction times `sin phi`), `|w|`, and its arc length on the
@@ -88,17 +98,28 @@ impl Model {
         (f, taut)
     }
 
-    /// [`Self::rhs`], and the stretches at `y` (those of [`Self::stretches_at`]).
+    /// [`Self::rhs`], and which tendons are taut at `y`.
     #[inline(always)]
-    pub(crate) fn rhs_stretches(
+    pub(crate) fn rhs_mask(
         &self,
         y: &StateVector,
         drives: &Drives,
         tau_ext: &Vec3,
-    ) -> (StateVector, Stretches) {
-        let mut out = Stretches::new();
-        let f = self.rhs_each(y, drives, tau_ext, |s| out.push(s));
-        (f, out)
+    ) -> (StateVector, TautMask) {
+        let (mut mask, mut n) = (0, 0);
+        let f = self.rhs_each(y, drives, tau_ext, |s| {
+            mask |= taut_bit(n, s);
+            n += 1;
+        });
+        (f, mask)
+    }
+
+    /// Which tendons are taut at `y` (the mask [`Self::rhs_mask`] gives).
+    pub(crate) fn taut_mask(&self, y: &StateVector, drives: &Drives) -> TautMask {
+        let s = self.stretches_at(y, drives);
+        s.iter()
+            .enumerate()
+            .fold(0, |m, (n, s)| m | taut_bit(n, *s))
     }
 
     /// [`Self::rhs`], each tendon's stretch told to `each`.

@@ -26,7 +26,12 @@ impl Model {
     /// ball): with `w = a x O_n`, `d_n = (w x O_n) / (|w| r)`, so that `O_n x (t_n d_n) = r t_n u_n`
     /// (normalised eq. 3).
     #[inline(always)]
-    pub(crate) fn tendon_torque_force(&self, rm: &Mat3, drives: &Drives) -> (Vec3, Vec3) {
+    pub(crate) fn tendon_torque_force(
+        &self,
+        rm: &Mat3,
+        drives: &Drives,
+        mut each: impl FnMut(f64),
+    ) -> (Vec3, Vec3) {
         let layout = &self.params.layout;
         let r = layout.radius();
         let mut tau = Vec3::zeros();
@@ -37,6 +42,7 @@ impl Model {
             let wn = w.norm();
             let l = r * arc_angle(wn, a.dot(o));
             let s = stretch(d.h, d.l0, l);
+            each(s);
             if s > 0.0 && wn > 0.0 {
                 let t = d.k * s;
                 tau += w * (r * t / wn);
@@ -99,7 +105,7 @@ impl Model {
     ) -> Option<Vec3> {
         let p = &self.params;
         let rm = rotation_matrix(y);
-        let (tt, force) = self.tendon_torque_force(&rm, drives);
+        let (tt, force) = self.tendon_torque_force(&rm, drives, |_| {});
         let mut tau = tt + tau_ext;
         if p.link_mass != 0.0 {
             tau += (rm * p.com).cross(&self.weight);
@@ -166,10 +172,23 @@ impl Model {
         tau_ext: &Vec3,
         d0: &Vec3,
     ) -> (StateVector, f64) {
+        self.rhs_friction_each(y, drives, tau_ext, d0, |_| {})
+    }
+
+    /// [`Model::rhs_friction_fk`], each tendon's stretch told to `each`.
+    #[inline(always)]
+    pub(crate) fn rhs_friction_each(
+        &self,
+        y: &StateVector,
+        drives: &Drives,
+        tau_ext: &Vec3,
+        d0: &Vec3,
+        each: impl FnMut(f64),
+    ) -> (StateVector, f64) {
         let p = &self.params;
         let rm = rotation_matrix(y);
         let omega = Vec3::new(y[4], y[5], y[6]);
-        let (tt, force) = self.tendon_torque_force(&rm, drives);
+        let (tt, force) = self.tendon_torque_force(&rm, drives, each);
         let mut tau =
             self.with_body_torques(tt + tau_ext - p.damping.component_mul(&omega), &rm, &omega);
         let on = omega.norm();

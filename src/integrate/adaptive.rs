@@ -6,22 +6,23 @@
 //! `k_n max(0, s_n)` has a kink there, and a step across it is less accurate than its error
 //! estimate says. So a step whose end has a stretch of another sign than its start is tried again,
 //! cut to end just past the crossing (by linear interpolation of `s_n` between the two ends), and
-//! the step after it resumes the controller's size. DOPRI5 forms the stretches in the evaluations
-//! it makes anyway (`f` at a call's start and at each step's end); RODAS4 forms them apart.
-//! Measured on `scenario::HardCase` at the default tolerance (`STUDY_CASES=hard cargo run
+//! the step after it resumes the controller's size. DOPRI5 learns which tendons are taut
+//! ([`TautMask`]) from the evaluations it makes anyway (`f` at a call's start and at each step's
+//! end), and the stretches are formed only for a step whose ends differ; RODAS4 forms the mask
+//! apart. Measured on `scenario::HardCase` at the default tolerance (`STUDY_CASES=hard cargo run
 //! --release --example integrator_study`, and callgrind on `scenario::replay`): Auto went from
-//! 1.17e-6 to 3.4e-7 rad for 5.9 % more instructions, DOPRI5 alone from 1.27e-6 to 3.4e-7 rad.
+//! 1.17e-6 to 3.4e-7 rad for 7.1 % more instructions, DOPRI5 alone from 1.27e-6 to 3.4e-7 rad.
 //! Where no tendon goes slack (the paper's sine, pretensioned, DOPRI5 at the default tolerance)
-//! the check costs 4.6 % and changes nothing.
+//! the check costs 1.7 % and changes nothing.
 
 use super::controller::{StepController, ERR_PREV_MIN};
 use super::report::StepReport;
 use super::system::Eq7;
-use crate::dynamics::equations::Stretches;
-use crate::dynamics::inputs::Excite;
+use crate::dynamics::equations::TautMask;
+use crate::dynamics::inputs::{Drives, Excite};
 use crate::dynamics::state::StateVector;
 use crate::dynamics::StepError;
-use crate::model::Tolerance;
+use crate::model::{Model, Tolerance};
 
 /// An embedded one-step method as the adaptive loop drives it.
 pub(crate) trait OneStep {
@@ -47,9 +48,10 @@ pub(crate) trait OneStep {
         tol: &Tolerance,
         rep: &mut StepReport,
     ) -> Option<(StateVector, f64)>;
-    /// The stretches where the method last evaluated `f` at a step's start ([`Self::prepare`])
-    /// or end ([`Self::attempt`]), when it formed them there, once (`None`: the loop forms them).
-    fn take_stretches(&mut self) -> Option<Stretches> {
+    /// Which tendons are taut where the method last evaluated `f` at a step's start
+    /// ([`Self::prepare`]) or end ([`Self::attempt`]), when it evaluated it there, once (`None`:
+    /// the loop forms it).
+    fn take_mask(&mut self) -> Option<TautMask> {
         None
     }
     /// The last attempt became the state.
@@ -103,9 +105,9 @@ pub(crate) fn integrate<M: OneStep + Default, E: Excite>(
     let mut proposal = h;
     let mut err_prev: f64 = ERR_PREV_MIN;
     let mut rejected_here = false;
-    // held inputs: the stretches where the step starts, and the controller's step to resume
+    // held inputs: the taut tendons where the step starts, and the controller's step to resume
     // after one cut short to end at a kink
-    let mut start: Option<Stretches> = None;
+    let mut start: Option<TautMask> = None;
     let mut resume: Option<f64> = None;
     while t < dt {
         let remaining = dt - t;
@@ -115,8 +117,8 @@ pub(crate) fn integrate<M: OneStep + Default, E: Excite>(
         if !E::VARYING && start.is_none() {
             start = Some(
                 method
-                    .take_stretches()
-                    .unwrap_or_else(|| sys.model.stretches_at(&y, &sys.drives)),
+                    .take_mask()
+                    .unwrap_or_else(|| sys.model.taut_mask(&y, &sys.drives)),
             );
         }
         // an attempt that could not be made counts as an infinite error
@@ -126,11 +128,13 @@ pub(crate) fn integrate<M: OneStep + Default, E: Excite>(
         let mut end = None;
         let mut kink = None;
         if !E::VARYING && err <= 1.0 {
-            let s1 = method
-                .take_stretches()
-                .unwrap_or_else(|| sys.model.stretches_at(&y_new, &sys.drives));
-            kink = start.as_ref().and_then(|s0| kink_fraction(s0, &s1));
-            end = Some(s1);
+            let m1 = method
+                .take_mask()
+                .unwrap_or_else(|| sys.model.taut_mask(&y_new, &sys.drives));
+            if start != Some(m1) {
+                kink = kink_between(sys.model, &sys.drives, &y, &y_new);
+            }
+            end = Some(m1);
         }
         if let Some(theta) = kink {
             // not an error: the same point, a shorter step that ends at the kink
@@ -186,11 +190,25 @@ const KINK_HIGH: f64 = 0.98;
 /// inside it, near its end, rather than at the start of the next.
 const KINK_PAST: f64 = 1.01;
 
+/// [`kink_fraction`] of the stretches at a step's start `y0` and end `y1`, formed when their
+/// taut tendons differ.
+pub(crate) fn kink_between(
+    model: &Model,
+    drives: &Drives,
+    y0: &StateVector,
+    y1: &StateVector,
+) -> Option<f64> {
+    kink_fraction(
+        &model.stretches_at(y0, drives),
+        &model.stretches_at(y1, drives),
+    )
+}
+
 /// Where, as a fraction of the step, the first tendon whose stretch changed sign between the
 /// step's start `s0` and end `s1` crossed zero (by linear interpolation), times [`KINK_PAST`]:
 /// the step to take instead. `None` when no tendon changed, or the crossing is within
 /// [`KINK_LOW`] of the start or beyond [`KINK_HIGH`].
-pub(crate) fn kink_fraction(s0: &[f64], s1: &[f64]) -> Option<f64> {
+fn kink_fraction(s0: &[f64], s1: &[f64]) -> Option<f64> {
     let first = s0
         .iter()
         .zip(s1)

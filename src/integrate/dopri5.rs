@@ -7,14 +7,14 @@ use super::controller::{error_norm, StepController, DOPRI5_CONTROL};
 use super::report::StepReport;
 use super::system::{Eq7, System};
 use super::tableau::DOPRI5;
-use crate::dynamics::equations::Stretches;
+use crate::dynamics::equations::TautMask;
 use crate::dynamics::inputs::Excite;
 use crate::dynamics::state::{comb7, StateVector};
 use crate::model::Tolerance;
 
 /// One Dormand-Prince 5(4) step of size `h` from `y` at absolute time `t`, `k1 = f(y)`: the
-/// 5th-order solution, the derivative there (FSAL), the scaled RMS error norm, and the
-/// stretches there when the system tracks them ([`System::f_stretches`]).
+/// 5th-order solution, the derivative there (FSAL), the scaled RMS error norm, and which tendons
+/// are taut there ([`System::f_mask`]).
 #[inline(always)]
 pub(crate) fn dopri_step<S: System>(
     sys: &mut S,
@@ -23,7 +23,7 @@ pub(crate) fn dopri_step<S: System>(
     k1: &StateVector,
     h: f64,
     tol: &Tolerance,
-) -> (StateVector, StateVector, f64, Option<Stretches>) {
+) -> (StateVector, StateVector, f64, TautMask) {
     let c = &DOPRI5;
     let at = |sys: &mut S, ci: f64| {
         if S::VARYING {
@@ -51,7 +51,7 @@ pub(crate) fn dopri_step<S: System>(
         y[i] + h * (c.b1 * k1[i] + c.b3 * k3[i] + c.b4 * k4[i] + c.b5 * k5[i] + c.b6 * k6[i])
     });
     at(sys, c.c7);
-    let (k7, end) = sys.f_stretches(&yn);
+    let (k7, end) = sys.f_mask(&yn);
     let est = comb7(|i| {
         h * (c.e1 * k1[i]
             + c.e3 * k3[i]
@@ -69,8 +69,8 @@ pub(crate) fn dopri_step<S: System>(
 pub(crate) struct Dopri5 {
     k1: Option<StateVector>,
     k7: StateVector,
-    /// The stretches of `k1` (the call's first) or of the last attempt's `k7`, until taken.
-    end: Option<Stretches>,
+    /// The taut tendons of `k1` (the call's first) or of the last attempt's `k7`, until taken.
+    mask: Option<TautMask>,
 }
 
 impl OneStep for Dopri5 {
@@ -86,9 +86,9 @@ impl OneStep for Dopri5 {
     ) {
         if self.k1.is_none() {
             sys.at(t);
-            let (k1, start) = sys.f_stretches(y);
+            let (k1, mask) = sys.f_mask(y);
             self.k1 = Some(k1);
-            self.end = start;
+            self.mask = Some(mask);
             rep.evaluations += 1;
         }
     }
@@ -107,13 +107,13 @@ impl OneStep for Dopri5 {
         let (yn, k7, err, end) = dopri_step(sys, t, y, k1, h, tol);
         rep.evaluations += 6;
         self.k7 = k7;
-        self.end = end;
+        self.mask = Some(end);
         Some((yn, err))
     }
 
     #[inline(always)]
-    fn take_stretches(&mut self) -> Option<Stretches> {
-        self.end.take()
+    fn take_mask(&mut self) -> Option<TautMask> {
+        self.mask.take()
     }
 
     #[inline(always)]

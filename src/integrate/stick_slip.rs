@@ -1,13 +1,13 @@
 //! The integrator with ball-socket dry friction: stick and slip as events, smooth sliding between
 //! them. Used whenever the model's friction is on, whatever [`crate::model::Method`] says.
 
-use super::adaptive::{keep_going, kink_fraction};
+use super::adaptive::{keep_going, kink_between};
 use super::controller::{DOPRI5_CONTROL, ERR_PREV_MIN, RODAS4_CONTROL};
 use super::dopri5::dopri_step;
 use super::report::StepReport;
 use super::rodas4::rodas_step;
 use super::system::{time_derivative, Eq7, Sliding, System};
-use crate::dynamics::equations::Stretches;
+use crate::dynamics::equations::TautMask;
 use crate::dynamics::inputs::Excite;
 use crate::dynamics::jacobian::Jacobian;
 use crate::dynamics::state::StateVector;
@@ -72,9 +72,9 @@ pub(crate) fn integrate<E: Excite>(
     // the first accepted step, when the call's first attempt was rejected
     let mut first: Option<f64> = None;
     let mut attempts = 0u32;
-    // held inputs: the stretches at y, and the step to resume after one cut short to end at a
-    // tendon's kink (as in the adaptive loop, `adaptive`)
-    let mut start: Option<Stretches> = None;
+    // held inputs: the taut tendons at y, and the step to resume after one cut short to end at
+    // a tendon's kink (as in the adaptive loop, `adaptive`)
+    let mut start: Option<TautMask> = None;
     let mut resume: Option<f64> = None;
     while t < dt {
         let (k, d0, from_rest) = match k1 {
@@ -160,18 +160,20 @@ pub(crate) fn integrate<E: Excite>(
             }
         }
         // one attempt of length s from y by the method chosen: the end state, the FSAL
-        // derivative (DOPRI5) and the error norm (infinite where RODAS4's matrix is singular)
+        // derivative (DOPRI5) with the taut tendons there, and the error norm (infinite where
+        // RODAS4's matrix is singular)
         let attempt = |s: f64, sys: &mut Sliding<'_, '_, E>| match &point {
             Some((jac, ft, stiff_part)) => {
                 let step = rodas_step(sys, Some(stiff_part), t0 + t, &y, &k, jac, ft, s, &tol);
                 (step.unwrap_or((y, f64::INFINITY)), None, 5)
             }
             None => {
-                let (yn, k7, err, _) = dopri_step(sys, t0 + t, &y, &k, s, &tol);
-                ((yn, err), Some(k7), 6)
+                let (yn, k7, err, mask) = dopri_step(sys, t0 + t, &y, &k, s, &tol);
+                ((yn, err), Some((k7, mask)), 6)
             }
         };
-        let ((y_new, err), k7, n) = attempt(hs, &mut sys);
+        let ((y_new, err), fsal, n) = attempt(hs, &mut sys);
+        let (k7, mask) = (fsal.map(|f| f.0), fsal.map(|f| f.1));
         rep.evaluations += n;
         if !err.is_finite() && point.is_none() {
             return Err(StepError::StepTooSmall {
@@ -184,9 +186,12 @@ pub(crate) fn integrate<E: Excite>(
         let mut end = None;
         if !E::VARYING && err <= 1.0 && g1 > 0.0 {
             let (model, drives) = (sys.eq.model, &sys.eq.drives);
-            let s0 = start.get_or_insert_with(|| model.stretches_at(&y, drives));
-            let s1 = model.stretches_at(&y_new, drives);
-            if let Some(theta) = kink_fraction(s0, &s1) {
+            let m0 = *start.get_or_insert_with(|| model.taut_mask(&y, drives));
+            let m1 = mask.unwrap_or_else(|| model.taut_mask(&y_new, drives));
+            let kink = (m0 != m1)
+                .then(|| kink_between(model, drives, &y, &y_new))
+                .flatten();
+            if let Some(theta) = kink {
                 // a tendon went slack or taut within the step: end the step there instead
                 rep.rejected += 1;
                 sys.at(t0 + t);
@@ -195,7 +200,7 @@ pub(crate) fn integrate<E: Excite>(
                 keep_going(&rep, &tol, t0, t, dt, h)?;
                 continue;
             }
-            end = Some(s1);
+            end = Some(m1);
         }
         attempts += 1;
         if err <= 1.0 && attempts > 1 && first.is_none() {

@@ -3,7 +3,7 @@
 //! inputs of one call; [`Sliding`] the same while the ball slides in its socket.
 
 use super::report::StepReport;
-use crate::dynamics::equations::Stretches;
+use crate::dynamics::equations::{taut_bit, TautMask};
 use crate::dynamics::inputs::{Drives, Excite};
 use crate::dynamics::jacobian::Jacobian;
 use crate::dynamics::state::StateVector;
@@ -18,12 +18,8 @@ pub(crate) trait System {
     fn at(&mut self, t: f64);
     /// `dy/dt` at `y`, with the inputs where [`System::at`] put them.
     fn f(&self, y: &StateVector) -> StateVector;
-    /// [`System::f`], and the tendons' stretches at `y` when the system tracks them (for the
-    /// adaptive loop's kink check, `adaptive`).
-    #[inline(always)]
-    fn f_stretches(&self, y: &StateVector) -> (StateVector, Option<Stretches>) {
-        (self.f(y), None)
-    }
+    /// [`System::f`], and which tendons are taut at `y` (for the kink check of `adaptive`).
+    fn f_mask(&self, y: &StateVector) -> (StateVector, TautMask);
 }
 
 /// Eq. 7 (generalised, frictionless) with the inputs of one call: held, or a signal.
@@ -50,9 +46,8 @@ impl<E: Excite> System for Eq7<'_, E> {
         self.model.rhs(y, &self.drives, &self.tau)
     }
     #[inline(always)]
-    fn f_stretches(&self, y: &StateVector) -> (StateVector, Option<Stretches>) {
-        let (f, s) = self.model.rhs_stretches(y, &self.drives, &self.tau);
-        (f, Some(s))
+    fn f_mask(&self, y: &StateVector) -> (StateVector, TautMask) {
+        self.model.rhs_mask(y, &self.drives, &self.tau)
     }
 }
 
@@ -82,6 +77,18 @@ impl<E: Excite> System for Sliding<'_, '_, E> {
         self.eq
             .model
             .rhs_friction(y, &self.eq.drives, &self.eq.tau, &self.d0)
+    }
+    #[inline(always)]
+    fn f_mask(&self, y: &StateVector) -> (StateVector, TautMask) {
+        let eq = &self.eq;
+        let (mut mask, mut n) = (0, 0);
+        let (f, _) = eq
+            .model
+            .rhs_friction_each(y, &eq.drives, &eq.tau, &self.d0, |s| {
+                mask |= taut_bit(n, s);
+                n += 1;
+            });
+        (f, mask)
     }
 }
 
