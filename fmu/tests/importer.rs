@@ -180,3 +180,60 @@ fn fmi3_model_exchange_through_the_fmi_importer_gives_the_library_derivatives() 
         "the derivatives should move the state"
     );
 }
+
+#[test]
+fn fmi2_at_its_default_tolerance_holds_1e6_rad_on_the_hard_case() {
+    // issue 15's hard case as a new user would set it up through an importer: the heavier link
+    // (10 g at 2 cm, gravity across it), a full inertia tensor, the gyroscopic term, and tendons
+    // that go slack and taut again under a wandering command held over 1 ms; the FMU at its
+    // default tolerance against the library's DOPRI5 at rtol 1e-12 (itself checked against
+    // fixed-step RK4 in tests/dynamics.rs). Measured 1.17e-6 rad before DOPRI5's steps ended at
+    // the slack/taut crossings (src/integrate/adaptive.rs), as the library's default gives 3.4e-7
+    use modeldescription::J_ENTRIES;
+    use tendon_joint::scenario::HardCase;
+    use tendon_joint::Method;
+    let p = HardCase::params();
+    let tight = Model::new(p.clone().with_tolerance(Method::Dopri5, 1e-12, 1e-14)).unwrap();
+    let cmds = HardCase::commands(&tight, 2.0).unwrap();
+    let reference = HardCase::replay(&tight, &cmds).unwrap();
+    let import: fmi::fmi2::import::Fmi2Import =
+        fmi::import::new(Cursor::new(fmu_bytes(2))).expect("fmi crate imports the FMI 2.0 FMU");
+    let mut inst = import
+        .instantiate_cs("hard", false, false)
+        .expect("instantiate");
+    inst.setup_experiment(None, 0.0, None).unwrap();
+    inst.enter_initialization_mode().unwrap();
+    let mut set = |vr: u32, v: f64| inst.set_real(&[vr], &[v]).unwrap();
+    set(vr::M_LINK, p.link_mass);
+    for a in 0..3 {
+        set(vr::COM + a as u32, p.com[a]);
+        set(vr::GRAVITY + a as u32, p.gravity[a]);
+        set(vr::THETA0 + a as u32, HardCase::theta(0.0)[a]);
+    }
+    for (e, (i, j, _)) in J_ENTRIES.into_iter().enumerate() {
+        set(vr::J + e as u32, p.inertia[(i, j)]);
+    }
+    assert!(
+        p.gyroscopic,
+        "the hard case keeps the gyroscopic term (the FMU's default)"
+    );
+    inst.exit_initialization_mode().unwrap();
+    let mut worst: f64 = 0.0;
+    let mut t = 0.0;
+    for (h, r) in cmds.iter().zip(&reference) {
+        inst.set_real(&h_vrs(), h).unwrap();
+        inst.do_step(t, HardCase::DT, true).unwrap();
+        t += HardCase::DT;
+        let mut q = [0.0; 4];
+        inst.get_real(&[vr::Q, vr::Q + 1, vr::Q + 2, vr::Q + 3], &mut q)
+            .unwrap();
+        let q = nalgebra::UnitQuaternion::new_normalize(nalgebra::Quaternion::new(
+            q[0], q[1], q[2], q[3],
+        ));
+        worst = worst.max(q.angle_to(r));
+    }
+    assert!(
+        worst <= 1e-6,
+        "the FMU at its default tolerance is {worst:e} rad from the reference"
+    );
+}
