@@ -27,10 +27,20 @@ pub(crate) type Stretches = smallvec::SmallVec<[f64; 8]>;
 /// Two states with the same mask have no tendon below 63 that changed between slack and taut.
 pub(crate) type TautMask = u64;
 
-/// Tendon `n`'s bit of a [`TautMask`], set when its stretch `s` is positive.
-#[inline(always)]
-pub(crate) fn taut_bit(n: usize, s: f64) -> TautMask {
-    u64::from(s > 0.0) << n.min(63)
+/// A [`TautMask`] built from the stretches of tendons 1, 2, ... told in order.
+#[derive(Default)]
+pub(crate) struct MaskBuilder {
+    pub(crate) mask: TautMask,
+    n: usize,
+}
+
+impl MaskBuilder {
+    /// The next tendon's stretch `s` (m): its bit is set when `s > 0`.
+    #[inline(always)]
+    pub(crate) fn push(&mut self, s: f64) {
+        self.mask |= u64::from(s > 0.0) << self.n.min(63);
+        self.n += 1;
+    }
 }
 
 impl Model {
@@ -106,20 +116,18 @@ impl Model {
         drives: &Drives,
         tau_ext: &Vec3,
     ) -> (StateVector, TautMask) {
-        let (mut mask, mut n) = (0, 0);
-        let f = self.rhs_each(y, drives, tau_ext, |s| {
-            mask |= taut_bit(n, s);
-            n += 1;
-        });
-        (f, mask)
+        let mut m = MaskBuilder::default();
+        let f = self.rhs_each(y, drives, tau_ext, |s| m.push(s));
+        (f, m.mask)
     }
 
     /// Which tendons are taut at `y` (the mask [`Self::rhs_mask`] gives).
     pub(crate) fn taut_mask(&self, y: &StateVector, drives: &Drives) -> TautMask {
-        let s = self.stretches_at(y, drives);
-        s.iter()
-            .enumerate()
-            .fold(0, |m, (n, s)| m | taut_bit(n, *s))
+        let mut m = MaskBuilder::default();
+        self.stretches_at(y, drives)
+            .into_iter()
+            .for_each(|s| m.push(s));
+        m.mask
     }
 
     /// [`Self::rhs`], each tendon's stretch told to `each`.

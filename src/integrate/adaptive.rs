@@ -105,43 +105,35 @@ pub(crate) fn integrate<M: OneStep + Default, E: Excite>(
     let mut proposal = h;
     let mut err_prev: f64 = ERR_PREV_MIN;
     let mut rejected_here = false;
-    // held inputs: the taut tendons where the step starts, and the controller's step to resume
-    // after one cut short to end at a kink
-    let mut start: Option<TautMask> = None;
-    let mut resume: Option<f64> = None;
+    let mut crossings = Crossings::default();
     while t < dt {
         let remaining = dt - t;
         let last = h >= remaining * (1.0 - 1e-12);
         let hs = if last { remaining } else { h };
         method.prepare(sys, t0 + t, &y, &mut rep);
-        if !E::VARYING && start.is_none() {
-            start = Some(
+        if !E::VARYING {
+            crossings.begin(|| {
                 method
                     .take_mask()
-                    .unwrap_or_else(|| sys.model.taut_mask(&y, &sys.drives)),
-            );
+                    .unwrap_or_else(|| sys.model.taut_mask(&y, &sys.drives))
+            });
         }
         // an attempt that could not be made counts as an infinite error
         let (y_new, err) = method
             .attempt(sys, t0 + t, &y, hs, tol, &mut rep)
             .unwrap_or((y, f64::INFINITY));
-        let mut end = None;
-        let mut kink = None;
+        let mut cut = None;
         if !E::VARYING && err <= 1.0 {
-            let m1 = method
+            let end = method
                 .take_mask()
                 .unwrap_or_else(|| sys.model.taut_mask(&y_new, &sys.drives));
-            if start != Some(m1) {
-                kink = kink_between(sys.model, &sys.drives, &y, &y_new);
-            }
-            end = Some(m1);
+            cut = crossings.cut(sys.model, &sys.drives, (&y, &y_new), end, hs, h);
         }
-        if let Some(theta) = kink {
-            // not an error: the same point, a shorter step that ends at the kink
+        if let Some(shorter) = cut {
+            // not an error: the same point, a shorter step that ends at the crossing
             rep.rejected += 1;
             method.rejected(sys, t0 + t);
-            resume.get_or_insert(h);
-            h = hs * theta;
+            h = shorter;
         } else if err <= 1.0 {
             let mut fac = control.grow(err, err_prev);
             if control.hold_after_reject && rejected_here {
@@ -158,10 +150,7 @@ pub(crate) fn integrate<M: OneStep + Default, E: Excite>(
                 // the step was cut short to land on dt: keep the longer step the controller was on
                 proposal = proposal.max(h);
             }
-            if let Some(r) = resume.take() {
-                proposal = proposal.max(r);
-            }
-            start = end;
+            proposal = crossings.accepted(proposal);
             h = proposal;
         } else {
             let Some(fac) = control.reject_factor(err) else {
@@ -172,8 +161,7 @@ pub(crate) fn integrate<M: OneStep + Default, E: Excite>(
             };
             rep.rejected += 1;
             rejected_here = true;
-            // too long for its error: the step before a kink was cut for is no guide
-            resume = None;
+            crossings.refused();
             method.rejected(sys, t0 + t);
             h = hs * fac;
         }
@@ -190,18 +178,57 @@ const KINK_HIGH: f64 = 0.98;
 /// inside it, near its end, rather than at the start of the next.
 const KINK_PAST: f64 = 1.01;
 
-/// [`kink_fraction`] of the stretches at a step's start `y0` and end `y1`, formed when their
-/// taut tendons differ.
-pub(crate) fn kink_between(
-    model: &Model,
-    drives: &Drives,
-    y0: &StateVector,
-    y1: &StateVector,
-) -> Option<f64> {
-    kink_fraction(
-        &model.stretches_at(y0, drives),
-        &model.stretches_at(y1, drives),
-    )
+/// A held call's slack/taut crossings (the module documentation): which tendons are taut where
+/// the step starts and where its last attempt ended, and the controller's step to resume after
+/// one cut short to end at a crossing. The adaptive loop and `stick_slip` share it.
+#[derive(Default)]
+pub(crate) struct Crossings {
+    start: Option<TautMask>,
+    end: Option<TautMask>,
+    resume: Option<f64>,
+}
+
+impl Crossings {
+    /// The taut tendons where the step starts, formed by `at_start` when not known yet.
+    pub(crate) fn begin(&mut self, at_start: impl FnOnce() -> TautMask) {
+        self.start.get_or_insert_with(at_start);
+    }
+
+    /// The step to take instead of an attempt of length `hs` (the controller on `h`) from `y.0`
+    /// to `y.1`, where the taut tendons are `end`: `None` when none crossed within it, or the
+    /// crossing is at its edge ([`kink_fraction`]). Called after [`Self::begin`].
+    pub(crate) fn cut(
+        &mut self,
+        model: &Model,
+        drives: &Drives,
+        y: (&StateVector, &StateVector),
+        end: TautMask,
+        hs: f64,
+        h: f64,
+    ) -> Option<f64> {
+        self.end = Some(end);
+        if self.start == Some(end) {
+            return None;
+        }
+        let theta = kink_fraction(
+            &model.stretches_at(y.0, drives),
+            &model.stretches_at(y.1, drives),
+        )?;
+        self.resume.get_or_insert(h);
+        Some(hs * theta)
+    }
+
+    /// The attempt was accepted with the controller's `proposal`: the step to go on with, at
+    /// least the one the controller was on before a step was cut for a crossing.
+    pub(crate) fn accepted(&mut self, proposal: f64) -> f64 {
+        self.start = self.end.take();
+        self.resume.take().map_or(proposal, |r| proposal.max(r))
+    }
+
+    /// The attempt was refused for its error: the step before a cut is no guide then.
+    pub(crate) fn refused(&mut self) {
+        self.resume = None;
+    }
 }
 
 /// Where, as a fraction of the step, the first tendon whose stretch changed sign between the

@@ -379,10 +379,8 @@ fn integrate_with<E: Excite>(
             if E::VARYING && err.is_finite() {
                 // inputs that vary add -h df/dt to D_5 - 4 D_3 (its nodes' times: h - 4 h/2), a
                 // first-order term the method does not suffer from: take it out. What a stale L
-                // adds is kept here: under inputs that vary it is error the method makes (the
-                // paper's sine as a smooth command at rtol 1e-3 was 1.7e-5 rad from the
-                // reference with it taken out, docs/integrator-study.md), so a step refused with a
-                // stale L forms it again
+                // adds is kept (error the method makes here, the module documentation), so a
+                // step refused with a stale L forms it again
                 let ft = time_derivative(sys, t0 + t, &y, &fy, &mut rep);
                 let e = &m.matrices()[6];
                 err = error_norm(&apply(e, &comb7(|i| v[i] + h * ft[i])), &y, &yn, tol);

@@ -1,13 +1,12 @@
 //! The integrator with ball-socket dry friction: stick and slip as events, smooth sliding between
 //! them. Used whenever the model's friction is on, whatever [`crate::model::Method`] says.
 
-use super::adaptive::{keep_going, kink_between};
+use super::adaptive::{keep_going, Crossings};
 use super::controller::{DOPRI5_CONTROL, ERR_PREV_MIN, RODAS4_CONTROL};
 use super::dopri5::dopri_step;
 use super::report::StepReport;
 use super::rodas4::rodas_step;
 use super::system::{time_derivative, Eq7, Sliding, System};
-use crate::dynamics::equations::TautMask;
 use crate::dynamics::inputs::Excite;
 use crate::dynamics::jacobian::Jacobian;
 use crate::dynamics::state::StateVector;
@@ -72,10 +71,8 @@ pub(crate) fn integrate<E: Excite>(
     // the first accepted step, when the call's first attempt was rejected
     let mut first: Option<f64> = None;
     let mut attempts = 0u32;
-    // held inputs: the taut tendons at y, and the step to resume after one cut short to end at
-    // a tendon's kink (as in the adaptive loop, `adaptive`)
-    let mut start: Option<TautMask> = None;
-    let mut resume: Option<f64> = None;
+    // held inputs: steps end where a tendon goes slack or taut (as in the adaptive loop)
+    let mut crossings = Crossings::default();
     while t < dt {
         let (k, d0, from_rest) = match k1 {
             Some(k) => k,
@@ -183,24 +180,18 @@ pub(crate) fn integrate<E: Excite>(
         }
         let stiff = point.is_some();
         let g1 = d0.dot(&Vec3::new(y_new[4], y_new[5], y_new[6]));
-        let mut end = None;
         if !E::VARYING && err <= 1.0 && g1 > 0.0 {
             let (model, drives) = (sys.eq.model, &sys.eq.drives);
-            let m0 = *start.get_or_insert_with(|| model.taut_mask(&y, drives));
-            let m1 = mask.unwrap_or_else(|| model.taut_mask(&y_new, drives));
-            let kink = (m0 != m1)
-                .then(|| kink_between(model, drives, &y, &y_new))
-                .flatten();
-            if let Some(theta) = kink {
+            crossings.begin(|| model.taut_mask(&y, drives));
+            let end = mask.unwrap_or_else(|| model.taut_mask(&y_new, drives));
+            if let Some(shorter) = crossings.cut(model, drives, (&y, &y_new), end, hs, h) {
                 // a tendon went slack or taut within the step: end the step there instead
                 rep.rejected += 1;
                 sys.at(t0 + t);
-                resume.get_or_insert(h);
-                h = hs * theta;
+                h = shorter;
                 keep_going(&rep, &tol, t0, t, dt, h)?;
                 continue;
             }
-            end = Some(m1);
         }
         attempts += 1;
         if err <= 1.0 && attempts > 1 && first.is_none() {
@@ -225,10 +216,7 @@ pub(crate) fn integrate<E: Excite>(
             if last && hs < h {
                 proposal = proposal.max(h);
             }
-            if let Some(r) = resume.take() {
-                proposal = proposal.max(r);
-            }
-            start = end;
+            proposal = crossings.accepted(proposal);
             h = proposal;
         } else if err <= 1.0 && !from_rest {
             // the velocity reached zero within the step: locate the stop (Illinois on
@@ -275,13 +263,12 @@ pub(crate) fn integrate<E: Excite>(
             t = if last && b == hs { dt } else { t + b };
             k1 = None;
             point = None;
-            start = None;
-            resume = None;
+            crossings = Crossings::default();
             rep.accepted += 1;
         } else {
             // error too large, or a start from rest that turned back within the step
             rep.rejected += 1;
-            resume = None;
+            crossings.refused();
             sys.at(t0 + t);
             let fac = if err <= 1.0 {
                 // a start from rest that turned back: halve the step

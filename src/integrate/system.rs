@@ -3,7 +3,7 @@
 //! inputs of one call; [`Sliding`] the same while the ball slides in its socket.
 
 use super::report::StepReport;
-use crate::dynamics::equations::{taut_bit, TautMask};
+use crate::dynamics::equations::{MaskBuilder, TautMask};
 use crate::dynamics::inputs::{Drives, Excite};
 use crate::dynamics::jacobian::Jacobian;
 use crate::dynamics::state::StateVector;
@@ -81,14 +81,11 @@ impl<E: Excite> System for Sliding<'_, '_, E> {
     #[inline(always)]
     fn f_mask(&self, y: &StateVector) -> (StateVector, TautMask) {
         let eq = &self.eq;
-        let (mut mask, mut n) = (0, 0);
+        let mut m = MaskBuilder::default();
         let (f, _) = eq
             .model
-            .rhs_friction_each(y, &eq.drives, &eq.tau, &self.d0, |s| {
-                mask |= taut_bit(n, s);
-                n += 1;
-            });
-        (f, mask)
+            .rhs_friction_each(y, &eq.drives, &eq.tau, &self.d0, |s| m.push(s));
+        (f, m.mask)
     }
 }
 
