@@ -10,7 +10,9 @@
 //!   until the next (zero-order hold). A step to t waits up to `rig_timeout` for a sample at or
 //!   after t, so a shadow run is a deterministic function of the stream. It publishes
 //!   `twin/state` at each step's end and `twin/residual` for each `measured/joint` sample, at
-//!   that sample's time (the integration is split there when the sample arrives in time).
+//!   that sample's time (the integration is split there when the sample arrives in time): the
+//!   sample minus the prediction as the tracker sees it, through the registration `reg_base_*`
+//!   and `reg_marker_*` (twin/state stays in the joint's frames F and M).
 //!
 //! The session opens at exitInitializationMode and closes at terminate, reset and
 //! freeInstance: subscribers undeclared, token withdrawn, links closed. Zenoh keeps a global
@@ -479,7 +481,16 @@ mod live {
             Ok(o)
         }
 
-        fn publish_residual(&mut self, j: &JointSample, theta: [f64; 3], q: [f64; 4]) -> FmuResult {
+        /// twin/residual: the sample `j` minus the prediction (`theta`, `q` in F and M) as the
+        /// tracker sees it through `model`'s registration.
+        fn publish_residual(
+            &mut self,
+            model: &Model,
+            j: &JointSample,
+            theta: [f64; 3],
+            q: [f64; 4],
+        ) -> FmuResult {
+            let (theta, q) = model.params().registration.seen_outputs(theta, q);
             let dtheta = std::array::from_fn(|i| j.theta[i] - theta[i]);
             let angle = rotation_angle(j.q, q);
             let t = j.t;
@@ -675,9 +686,9 @@ mod live {
                     let end = step.0 + step.1;
                     let whole = ((at - end).abs() <= TIME_EPS).then_some(step);
                     let o = self.advance(model, sim, inputs, at, whole)?;
-                    self.publish_residual(&j, o.theta, o.q)?;
+                    self.publish_residual(model, &j, o.theta, o.q)?;
                 } else if let Some((theta, q)) = self.prediction_near(at) {
-                    self.publish_residual(&j, theta, q)?;
+                    self.publish_residual(model, &j, theta, q)?;
                 }
             }
             Ok(())

@@ -67,6 +67,10 @@ pub enum Role {
     LRoute,
     /// Parameter `h0_n`: the actuator zero offset of tendon n.
     ActuatorOffset(Tendon),
+    /// Parameter: the tracker's base registration `A` (rotation vector), component.
+    RegistrationBase(Axis),
+    /// Parameter: the tracker's marker registration `B` (rotation vector), component.
+    RegistrationMarker(Axis),
     /// Parameter: entry (i, j) of J_M (i <= j; the matrix is symmetric).
     Inertia(usize, usize),
     /// Parameter `B` component.
@@ -170,6 +174,8 @@ pub mod vr {
     pub const MU_K: u32 = 163;
     pub const MAX_STEPS: u32 = 164;
     pub const H0: u32 = 165; // h0_1..h0_4 = 165..168
+    pub const REG_BASE: u32 = 180; // reg_base_x..z = 180..182
+    pub const REG_MARKER: u32 = 183; // reg_marker_x..z = 183..185
     pub const MEAS_THETA: u32 = 50; // 50..52
     pub const MEAS_H: u32 = 53; // 53..56
     pub const MEAS_AGE: u32 = 57;
@@ -454,6 +460,34 @@ fn parameters(rows: &mut Rows<Role>, p: &tendon_joint::Params) {
                 k + 1
             )),
         );
+    }
+    let registrations = [
+        (
+            "base",
+            vr::REG_BASE,
+            Role::RegistrationBase as fn(usize) -> Role,
+            p.registration.base,
+            "A, the rotation from F to the tracker's base frame",
+        ),
+        (
+            "marker",
+            vr::REG_MARKER,
+            Role::RegistrationMarker,
+            p.registration.marker,
+            "B, the rotation from the tracker's marker frame to M",
+        ),
+    ];
+    for (which, base, role, at, what) in registrations {
+        for a in 0..3 {
+            rows.push(
+                Row::parameter(format!("reg_{which}_{}", AX[a]), base + n(a), role(a), at[a])
+                    .ty(ty::ANGLE)
+                    .doc(format!(
+                        "Tracker registration, {} component of the rotation vector (axis times angle, at most pi) of {what}: the tracker reports A R B for the joint's R. Shadow mode's twin/residual compares measured/joint with A R B; the outputs stay in F and M. tendon-joint calibrate --registration estimates it",
+                        AX[a]
+                    )),
+            );
+        }
     }
     for (e, (i, j, s)) in J_ENTRIES.into_iter().enumerate() {
         rows.push(

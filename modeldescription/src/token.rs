@@ -128,8 +128,9 @@ mod tests {
     fn the_tokens_are_those_of_the_released_fmus() {
         let released = [
             // the plant's changed with its actuator offsets h0_1..h0_4 (vr 165..168), then with
-            // zenoh_protocol and ros_namespace (vr 176, 177)
-            (ModelKind::Plant, "{979e36df-a34b-1d2f-4beb-d8becef04b38}"),
+            // zenoh_protocol and ros_namespace (vr 176, 177), then with the tracker's
+            // registration reg_base_x..reg_marker_z (vr 180..185)
+            (ModelKind::Plant, "{bfe4677a-c860-7359-6753-be3326a09e1a}"),
             (
                 ModelKind::Controller,
                 "{c296ec92-e8c7-bdd3-b06c-068b5574d1e6}",

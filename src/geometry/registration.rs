@@ -3,8 +3,9 @@
 //! registration (F as the tracker's base body sees it) and `B` the marker registration (the
 //! tracker's end-effector body in M).
 
+use crate::geometry::rotation::{angles_from_quaternion, quaternion_wxyz};
 use crate::Vec3;
-use nalgebra::{Matrix3, Rotation3, UnitQuaternion};
+use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion};
 use serde::{Deserialize, Serialize};
 
 /// The rotations between a tracker's frames and the joint's, each a rotation vector (axis times
@@ -45,6 +46,18 @@ impl Registration {
             return *q;
         }
         self.base_rotation() * q * self.marker_rotation()
+    }
+
+    /// A prediction's angles and quaternion (`[w, x, y, z]`, contract section 1) as the tracker
+    /// reports them: those of `A q B` (w >= 0). The identity gives them back unchanged, so a twin
+    /// without a registration compares exactly the joint's outputs.
+    pub fn seen_outputs(&self, theta: [f64; 3], q: [f64; 4]) -> ([f64; 3], [f64; 4]) {
+        if self.is_identity() {
+            return (theta, q);
+        }
+        let joint = UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3]));
+        let seen = self.seen(&joint);
+        (angles_from_quaternion(&seen), quaternion_wxyz(&seen))
     }
 
     /// A registration from the two rotations (their rotation vectors, each of angle <= pi).
@@ -115,6 +128,20 @@ mod tests {
         let b = UnitQuaternion::from_scaled_axis(Vec3::new(-0.04, 0.0, 0.02));
         assert!(reg.seen(&q).angle_to(&(a * q * b)) < 1e-15);
         assert_eq!(Registration::IDENTITY.seen(&q), q);
+        // as outputs: the angles of A q B, and the identity gives its input back bit for bit
+        let wxyz = [q.w, q.i, q.j, q.k];
+        let (theta, seen) = reg.seen_outputs([9.0, 9.0, 9.0], wxyz);
+        let want = crate::geometry::rotation::canonical(a * q * b);
+        assert!(seen[0] >= 0.0);
+        for (s, w) in seen.iter().zip([want.w, want.i, want.j, want.k]) {
+            assert!((s - w).abs() < 1e-15);
+        }
+        let (roll, pitch, yaw) = (a * q * b).euler_angles();
+        for (t, w) in theta.iter().zip([pitch, yaw, roll]) {
+            assert!((t - w).abs() < 1e-14);
+        }
+        let out = Registration::IDENTITY.seen_outputs([9.0, 8.0, 7.0], wxyz);
+        assert_eq!(out, ([9.0, 8.0, 7.0], wxyz));
         let back = Registration::from_rotations(&a, &b);
         for i in 0..3 {
             assert!((back.base[i] - reg.base[i]).abs() < 1e-15);

@@ -261,7 +261,8 @@ def test_input_leaving_no_free_tendon_length_is_rejected(version):
 @pytest.mark.parametrize(
     "name,value,expect",
     [("EA", 0.0, "EA"), ("r", -0.01, "r"), ("O1_y", 0.02, "O1"), ("J_yy", -1.0, "J_yy"), ("rtol", 0.5, "rtol"),
-     ("mu_k", 0.2, "mu_s")],  # mu_k above the default mu_s = 0
+     ("mu_k", 0.2, "mu_s"),  # mu_k above the default mu_s = 0
+     ("reg_base_z", 4.0, "reg_base_x/y/z")],  # a rotation vector beyond pi rad
 )
 def test_refused_parameters_fail_loudly_naming_the_parameter(version, name, value, expect):
     p = Plant(version)

@@ -9,11 +9,13 @@ import json
 import math
 import os
 import random
+import re
 import subprocess
 import sys
 import textwrap
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -296,12 +298,13 @@ def shadow_run(version, port, n_steps, **extra):
                         output=OUTPUTS + ["meas_age", "rig_alive", "meas_h1"])
 
 
-def test_shadow_twin_state_equals_an_offline_simulation_and_residuals_are_right(version):
-    n = 400
+def shadow_against_joints(version, n, **extra):
+    """A shadow run of `n` samples of the paper's sine with measured/joint every 10th sample, an
+    arbitrary orientation and angles (a residual is their difference from the prediction at that
+    sample's time). Returns (samples, joints by sample index, twin/state, twin/residual, the FMU's
+    outputs)."""
     u = sine(n)
     samples = [{"seq": k, "t": 5.0 + k * DT, "h": [float(u[f"h{j}"][k]) for j in range(1, 5)]} for k in range(n)]
-    # measured/joint every 10th sample: an arbitrary orientation and angles (the residual is their
-    # difference from the prediction at that sample's time)
     rng = np.random.default_rng(1)
     joints = {}
     for k in range(10, n, 10):
@@ -315,7 +318,7 @@ def test_shadow_twin_state_equals_an_offline_simulation_and_residuals_are_right(
         residuals = Collector(s, K["residual"])
         player = threading.Thread(target=play, args=(s, samples, joints))
         player.start()
-        shadow = shadow_run(version, port, n - 1)
+        shadow = shadow_run(version, port, n - 1, **extra)
         player.join(10)
         assert states.wait_count(n - 1, 5)
         assert residuals.wait_count(len(joints), 5), len(residuals.items)
@@ -323,11 +326,23 @@ def test_shadow_twin_state_equals_an_offline_simulation_and_residuals_are_right(
         rs = residuals.snapshot()
     finally:
         s.close()
-    # offline: the same FMU, bridge off, fed the same stream as inputs at the same times
+    assert [r["seq"] for r in rs] == list(range(len(joints)))
+    return samples, joints, st, rs, shadow
+
+
+def offline_of(version, samples):
+    """The same FMU, bridge off, fed the stream `samples` as inputs at the same times."""
+    n = len(samples)
     offline_in = np.array([(k * DT, *smp["h"]) for k, smp in enumerate(samples)],
                           dtype=[("time", "f8"), ("h1", "f8"), ("h2", "f8"), ("h3", "f8"), ("h4", "f8")])
-    offline = simulate_fmu(str(fmu_path(version)), fmi_type="CoSimulation", stop_time=(n - 1) * DT, step_size=DT,
-                           output_interval=DT, input=offline_in, output=OUTPUTS)
+    return simulate_fmu(str(fmu_path(version)), fmi_type="CoSimulation", stop_time=(n - 1) * DT, step_size=DT,
+                        output_interval=DT, input=offline_in, output=OUTPUTS)
+
+
+def test_shadow_twin_state_equals_an_offline_simulation_and_residuals_are_right(version):
+    n = 400
+    samples, joints, st, rs, shadow = shadow_against_joints(version, n)
+    offline = offline_of(version, samples)
     assert [x["seq"] for x in st] == list(range(n - 1))
     np.testing.assert_allclose([x["t"] for x in st], 5.0 + DT * np.arange(1, n), atol=1e-9)
     pred = {round(x["t"] - 5.0, 9): x for x in st}
@@ -343,13 +358,59 @@ def test_shadow_twin_state_equals_an_offline_simulation_and_residuals_are_right(
         np.testing.assert_array_equal(np.column_stack([shadow[c][1:] for c in idx]), ref, err_msg=name)
     assert np.abs(np.array([x["theta"] for x in st])).max() > 0.05, "the stream moves the twin"
     # residuals: measured minus the prediction at the joint sample's time
-    assert [r["seq"] for r in rs] == list(range(len(joints)))
     for r, (k, j) in zip(rs, sorted(joints.items())):
         assert r["t"] == j["t"]
         p = pred[round(k * DT, 9)]
         np.testing.assert_allclose(r["dtheta"], np.array(j["theta"]) - np.array(p["theta"]), rtol=0, atol=1e-15)
         dot = abs(float(np.dot(j["q"], p["q"])))
         assert r["angle"] == pytest.approx(2 * math.acos(min(1.0, dot)), abs=1e-7)
+
+
+def quat_mul(a, b):
+    """The Hamilton product of quaternions [w, x, y, z]."""
+    (w1, x1, y1, z1), (w2, x2, y2, z2) = a, b
+    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
+
+
+def quat_of_rotation_vector(v):
+    angle = float(np.linalg.norm(v))
+    return np.concatenate([[math.cos(angle / 2)], math.sin(angle / 2) * np.asarray(v) / angle])
+
+
+def angles_of(q):
+    """theta1..3 of contracts.md section 1 (R = Rz(theta2) Ry(theta1) Rx(theta3)) of a unit q."""
+    w, x, y, z = q
+    r20 = 2 * (x * z - w * y)
+    r21, r22 = 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
+    r10, r00 = 2 * (x * y + w * z), 1 - 2 * (y * y + z * z)
+    return np.array([math.asin(-r20), math.atan2(r10, r00), math.atan2(r21, r22)])
+
+
+def test_shadow_residuals_compare_the_measurements_with_the_prediction_through_the_registration(version):
+    # reg_base_* and reg_marker_* (rotation vectors A and B): the tracker reports A R B, so the
+    # residual is measured/joint minus the prediction's A q B; twin/state and the outputs stay in
+    # F and M, the same as without a registration
+    n = 200
+    base, marker = np.array([0.03, -0.05, 0.02]), np.array([-0.01, 0.04, 0.06])
+    reg = {f"reg_{w}_{a}": float(v[i]) for w, v in (("base", base), ("marker", marker))
+           for i, a in enumerate("xyz")}
+    samples, joints, st, rs, _ = shadow_against_joints(version, n, **reg)
+    offline = offline_of(version, samples)
+    np.testing.assert_array_equal(np.array([x["q"] for x in st]),
+                                  np.column_stack([offline[c][1:] for c in ["q_w", "q_x", "q_y", "q_z"]]))
+    a, b = quat_of_rotation_vector(base), quat_of_rotation_vector(marker)
+    pred = {round(x["t"] - 5.0, 9): x for x in st}
+    worst = 0.0
+    for r, (k, j) in zip(rs, sorted(joints.items())):
+        seen = quat_mul(quat_mul(a, np.array(pred[round(k * DT, 9)]["q"])), b)
+        np.testing.assert_allclose(r["dtheta"], np.array(j["theta"]) - angles_of(seen), rtol=0, atol=1e-12)
+        joint = np.array(j["theta"]) - np.array(pred[round(k * DT, 9)]["theta"])
+        worst = max(worst, float(np.abs(np.array(r["dtheta"]) - joint).max()))
+        dot = abs(float(np.dot(j["q"], seen)))
+        assert r["angle"] == pytest.approx(2 * math.acos(min(1.0, dot)), abs=1e-7)
+    # and it is not the residual in the joint's frames
+    assert worst > 0.02, worst
 
 
 def test_shadow_holds_through_a_gap_and_follows_a_restarted_stream(version):
@@ -708,18 +769,44 @@ def test_the_twin_service_runs_the_fmi3_fmu_as_well():
     assert rms(fmi3) < math.radians(0.2), fmi3
 
 
-def test_the_twin_with_the_rigs_params_file_predicts_it(tmp_path):
-    # the virtual rig runs a hidden truth (points off by up to 1 mm, offsets up to 0.5 mm, EA -30 %,
-    # B x2; no friction); `twin --params` sets the same params file in the FMU
+def hidden_truth(tmp_path, *extra: str) -> Path:
+    """`tendon-joint truth --seed 3` without friction (and `extra`): points off by up to 1 mm,
+    offsets up to 0.5 mm, EA -30 %, B x2."""
     truth = tmp_path / "truth.toml"
-    r = subprocess.run([str(RIG_BIN), "truth", "--seed", "3", "--friction", "0", "0", "--out", str(truth)],
+    r = subprocess.run([str(RIG_BIN), "truth", "--seed", "3", "--friction", "0", "0", *extra, "--out", str(truth)],
                        capture_output=True, text=True, timeout=60, check=False)
     assert r.returncode == 0, r.stderr
-    nominal = twin_against_rig(["--truth", str(truth)])
-    told = twin_against_rig(["--truth", str(truth)], twin_args=("--params", str(truth)))
-    for summary in (nominal, told):
-        assert summary["error"] is None, summary
-        assert summary["fresh_steps"] > 1500, summary
-    rms = lambda s: max(a["rms"] for a in s["residual"])  # noqa: E731
-    assert rms(told) < math.radians(0.2), told
-    assert rms(nominal) > 5 * rms(told), (rms(nominal), rms(told))
+    return truth
+
+
+def twin_rms(truth: Path, params: Path | None) -> float:
+    """The largest per-angle RMS residual of a twin (with `--params params`, or the FMU's own)
+    shadowing a virtual rig that runs `truth`."""
+    summary = twin_against_rig(["--truth", str(truth)], twin_args=("--params", str(params)) if params else ())
+    assert summary["error"] is None, summary
+    assert summary["fresh_steps"] > 1500, summary
+    return max(a["rms"] for a in summary["residual"])
+
+
+def test_the_twin_with_the_rigs_params_file_predicts_it(tmp_path):
+    # `twin --params` sets the rig's hidden truth in the FMU
+    truth = hidden_truth(tmp_path)
+    nominal, told = twin_rms(truth, None), twin_rms(truth, truth)
+    assert told < math.radians(0.2), told
+    assert nominal > 5 * told, (nominal, told)
+
+
+def test_the_twin_compares_through_the_params_files_registration(tmp_path):
+    # the virtual rig's tracker sees the joint through a registration (base and marker each turned
+    # by 4 deg about a random axis): `twin --params` sets it in the FMU (reg_base_*, reg_marker_*),
+    # and both the FMU's twin/residual and the twin's summary compare measured/joint with the
+    # prediction as the tracker sees it
+    truth = hidden_truth(tmp_path, "--registration", "4")
+    # the same rig without the registration: the layout, offsets, EA and B, in the joint's frames
+    unregistered = tmp_path / "unregistered.toml"
+    unregistered.write_text(re.sub(r"(?ms)^\[registration\].*?(?=^\[|\Z)", "", truth.read_text()))
+    assert "registration" in truth.read_text() and "registration" not in unregistered.read_text()
+    told, blind = twin_rms(truth, truth), twin_rms(truth, unregistered)
+    assert told < math.radians(0.2), told
+    # 4 deg at each end: the registration alone is degrees of residual
+    assert blind > math.radians(1.0), blind

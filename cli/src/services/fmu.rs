@@ -66,6 +66,8 @@ fn settable(
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Readings {
     pub theta: [f64; 3],
+    /// The orientation q_w .. q_z (M to F).
+    pub q: [f64; 4],
     pub meas_theta: [f64; 3],
     pub meas_age: f64,
     pub rig_alive: bool,
@@ -88,6 +90,7 @@ enum Instance {
 pub struct ShadowFmu {
     inst: Instance,
     theta: [u32; 3],
+    q: [u32; 4],
     meas_theta: [u32; 3],
     meas_age: u32,
     rig_alive: u32,
@@ -163,6 +166,7 @@ fn lookup3(
 /// The value references the twin uses, looked up in either standard's model description.
 struct Refs {
     theta: [u32; 3],
+    q: [u32; 4],
     meas_theta: [u32; 3],
     meas_age: u32,
     rig_timeout: u32,
@@ -177,6 +181,7 @@ impl Refs {
         let string = |n: &str| lookup(n, Kind::String);
         Ok(Refs {
             theta: [real("theta1")?, real("theta2")?, real("theta3")?],
+            q: [real("q_w")?, real("q_x")?, real("q_y")?, real("q_z")?],
             meas_theta: [
                 real("meas_theta1")?,
                 real("meas_theta2")?,
@@ -318,6 +323,7 @@ impl ShadowFmu {
         Ok(ShadowFmu {
             inst,
             theta: refs.theta,
+            q: refs.q,
             meas_theta: refs.meas_theta,
             meas_age: refs.meas_age,
             rig_alive: refs.rig_alive,
@@ -360,6 +366,7 @@ impl ShadowFmu {
     /// theta1..3, meas_theta1..3, meas_age and rig_alive after the last step.
     pub fn read(&mut self) -> Result<Readings, String> {
         let mut th = [0.0; 3];
+        let mut q = [0.0; 4];
         let mut mt = [0.0; 3];
         let mut age = [0.0];
         let alive = match &mut self.inst {
@@ -367,6 +374,8 @@ impl ShadowFmu {
                 let mut alive = [0];
                 inst.get_real(&self.theta, &mut th)
                     .map_err(|e| fmi_err("reading theta1..3", e))?;
+                inst.get_real(&self.q, &mut q)
+                    .map_err(|e| fmi_err("reading q_w..q_z", e))?;
                 inst.get_real(&self.meas_theta, &mut mt)
                     .map_err(|e| fmi_err("reading meas_theta1..3", e))?;
                 inst.get_real(&[self.meas_age], &mut age)
@@ -379,6 +388,8 @@ impl ShadowFmu {
                 let mut alive = [false];
                 inst.get_float64(&self.theta, &mut th)
                     .map_err(|e| fmi_err("reading theta1..3", e))?;
+                inst.get_float64(&self.q, &mut q)
+                    .map_err(|e| fmi_err("reading q_w..q_z", e))?;
                 inst.get_float64(&self.meas_theta, &mut mt)
                     .map_err(|e| fmi_err("reading meas_theta1..3", e))?;
                 inst.get_float64(&[self.meas_age], &mut age)
@@ -390,6 +401,7 @@ impl ShadowFmu {
         };
         Ok(Readings {
             theta: th,
+            q,
             meas_theta: mt,
             meas_age: age[0],
             rig_alive: alive,

@@ -110,6 +110,8 @@ fn fit_window<R>(
 /// A finished refit: the FMU's parameters to shadow with (their start values), and its summary.
 pub struct Refit {
     pub parameters: Vec<modeldescription::Variable>,
+    /// The tracker's registration among them.
+    pub registration: tendon_joint::geometry::Registration,
     pub summary: RefitSummary,
 }
 
@@ -343,6 +345,7 @@ impl Recalibrator {
         };
         Some(Refit {
             parameters,
+            registration: report.rig.params.registration,
             summary,
         })
     }

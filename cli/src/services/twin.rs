@@ -3,7 +3,7 @@
 //! steps it, reads theta1..3, meas_theta1..3, meas_age and rig_alive after every step, and prints
 //! a summary of the residuals on exit.
 
-use super::fmu::{Readings, ShadowFmu, ShadowSettings};
+use super::fmu::{ShadowFmu, ShadowSettings};
 use super::recalibrate::{RecalibrateOptions, Recalibrator};
 use tendon_joint::calibration::RigParams;
 
@@ -121,10 +121,11 @@ struct Acc {
 }
 
 impl Acc {
-    fn add(&mut self, r: &Readings) {
+    /// One step's measured angles and the prediction's as the tracker sees it.
+    fn add(&mut self, measured: &[f64; 3], predicted: &[f64; 3]) {
         self.n += 1;
         for i in 0..3 {
-            let d = r.meas_theta[i] - r.theta[i];
+            let d = measured[i] - predicted[i];
             self.sum[i] += d;
             self.sq[i] += d * d;
             self.max[i] = self.max[i].max(d.abs());
@@ -149,14 +150,6 @@ impl Acc {
 /// Run the twin; errors before the first step are returned, errors during the run end it and
 /// are reported in the summary.
 pub fn run(args: &TwinArgs, params: Option<&Params>) -> Result<TwinSummary, String> {
-    if let Some(p) = params.filter(|p| !p.registration.is_identity()) {
-        // the FMU's residual takes measured/joint as it comes; a registration would have to be
-        // undone before the FMU reads the stream, which the bridge does not do yet
-        eprintln!(
-            "twin: warning: --params gives a tracker registration (base {:?}, marker {:?} rad); the twin's residual compares measured/joint with the FMU's angles in the joint's frames and does not apply it",
-            p.registration.base, p.registration.marker
-        );
-    }
     if !(args.step.is_finite() && args.step > 0.0) {
         return Err(format!("--step = {}: must be finite and > 0", args.step));
     }
@@ -205,6 +198,8 @@ pub fn run(args: &TwinArgs, params: Option<&Params>) -> Result<TwinSummary, Stri
         ..TwinSummary::default()
     };
     let mut acc = Acc::default();
+    // the tracker's registration the FMU runs with (reg_base_*, reg_marker_*)
+    let mut registration = params.map(|p| p.registration).unwrap_or_default();
     // with --recalibrate: the refits, and the residual since the last one
     let mut recal = match args.recalibrate {
         Some(every) => Some(Recalibrator::open(
@@ -273,15 +268,17 @@ pub fn run(args: &TwinArgs, params: Option<&Params>) -> Result<TwinSummary, Stri
             s.rig_not_alive_steps += 1;
         }
         s.max_meas_age = s.max_meas_age.max(r.meas_age);
+        // the prediction as the tracker sees it (the FMU's twin/residual does the same)
+        let seen = registration.seen_outputs(r.theta, r.q).0;
         if r.meas_age < args.fresh {
-            acc.add(&r);
-            since_refit.add(&r);
+            acc.add(&r.meas_theta, &seen);
+            since_refit.add(&r.meas_theta, &seen);
         }
         #[cfg(feature = "foxglove")]
         if let Some(view) = &live {
             let t = earlier_fmu_time + fmu.time;
             if t >= next_view - 1e-9 {
-                view.log(t, r.meas_theta, r.theta);
+                view.log(t, r.meas_theta, seen);
                 next_view = t + 1.0 / args.foxglove_rate;
             }
         }
@@ -297,6 +294,7 @@ pub fn run(args: &TwinArgs, params: Option<&Params>) -> Result<TwinSummary, Stri
                 break;
             }
             settings.parameters = refit.parameters;
+            registration = refit.registration;
             fmu = match ShadowFmu::open(&args.fmu, &settings) {
                 Ok(f) => f,
                 Err(e) => {

@@ -64,6 +64,20 @@ pub fn pack(s: &State) -> [f64; N_STATES] {
     [s.q.w, s.q.i, s.q.j, s.q.k, s.omega.x, s.omega.y, s.omega.z]
 }
 
+/// The FMU's variables for a registration field the library names (`registration.base[2]` is
+/// `reg_base_z`; a whole rotation, `registration.marker`, is `reg_marker_x/y/z`).
+fn registration_variables(library: &str) -> Option<String> {
+    let rest = library.strip_prefix("registration.")?;
+    let (which, index) = match rest.split_once('[') {
+        Some((w, i)) => (w, i.strip_suffix(']')?.parse::<usize>().ok()),
+        None => (rest, None),
+    };
+    Some(match index {
+        Some(a) => format!("reg_{which}_{}", ["x", "y", "z"].get(a)?),
+        None => format!("reg_{which}_x/y/z"),
+    })
+}
+
 fn at_rest() -> State {
     State {
         q: UnitQuaternion::identity(),
@@ -90,6 +104,10 @@ impl Plant {
         p.ea = v(Role::Ea);
         p.l_route = v(Role::LRoute);
         p.actuator_offsets = (0..N_TENDONS).map(|k| v(Role::ActuatorOffset(k))).collect();
+        p.registration = tendon_joint::geometry::Registration {
+            base: std::array::from_fn(|a| v(Role::RegistrationBase(a))),
+            marker: std::array::from_fn(|a| v(Role::RegistrationMarker(a))),
+        };
         p.inertia = inertia;
         p.damping = axes(Role::Damping);
         p.link_mass = v(Role::LinkMass);
@@ -136,11 +154,11 @@ impl Plant {
             }
         })?;
         Model::new(Plant::params_with(cx, layout)).map_err(|e| {
-            let name = e.parameter();
-            let name = if name == "rtol" && cx.experiment.tolerance.is_some() {
-                "rtol (the importer's tolerance)".to_string()
-            } else {
-                name
+            let name = match e.parameter() {
+                n if n == "rtol" && cx.experiment.tolerance.is_some() => {
+                    "rtol (the importer's tolerance)".to_string()
+                }
+                n => registration_variables(&n).unwrap_or(n),
             };
             FmuError::ParameterRefused {
                 name,
