@@ -61,7 +61,7 @@ pub mod calibration;
 
 pub use dynamics::{HermiteInput, InputSignal, Inputs, Linearisation, Outputs, State, StepError};
 pub use geometry::{Layout, LayoutError};
-pub use integrate::StepReport;
+pub use integrate::{FixedPlan, StepReport};
 pub use model::{Friction, Method, Model, ModelError, Params, Tolerance};
 
 /// A 3-vector of `f64` (m, rad/s, N.m ... as documented at each use).

@@ -512,3 +512,96 @@ fn a_recording_without_roll_reports_what_only_roll_shows() {
     }
     assert!(with >= 10.0 * without, "{with} vs {without}");
 }
+
+/// The change of `rig`'s predictions over `cmds` at `times` when EA grows by the factor
+/// `exp(step)` (a forward difference, per unit of log EA; rad, 3 per frame), integrated as `how`
+/// says (the model's own integrator at `rtol`, atol 1e-6, DOPRI5 or as `method`).
+fn ea_difference(
+    rig: &RigParams,
+    cmds: &[CommandSample],
+    times: &[f64],
+    how: Integration,
+    method: Method,
+    rtol: f64,
+) -> Vec<f64> {
+    let sim = |r: &RigParams| {
+        let mut r = r.clone();
+        r.params.tolerance.method = method;
+        r.params.tolerance.rtol = rtol;
+        r.params.tolerance.atol = 1e-6;
+        predict_seen_with(&r, cmds, times, how).unwrap()
+    };
+    let step = 5e-4; // FitOptions' forward step, 1e-3 prior ranges of log EA
+    let mut plus = rig.clone();
+    plus.params.ea *= f64::exp(step);
+    sim(rig)
+        .iter()
+        .zip(&sim(&plus))
+        .flat_map(|(a, b)| {
+            let d = (a.inverse() * b).scaled_axis() / step;
+            [d.x, d.y, d.z]
+        })
+        .collect()
+}
+
+#[test]
+fn the_fits_integration_is_accurate_and_smooth_in_the_parameters() {
+    // seed 3's truth over 20 s of excite, at the paper's tracker's frames
+    let truth = frictionless(&RigParams::prototype(), 0.0, 1e-3, 3);
+    let cmds = excite(&truth.model().unwrap(), &short(20.0)).unwrap();
+    let times: Vec<f64> = (0..=400).map(|k| k as f64 / 20.0).collect();
+    let tight = |r: &RigParams| {
+        let mut r = r.clone();
+        r.params.tolerance.method = Method::Dopri5;
+        r.params.tolerance.rtol = 1e-10;
+        r.params.tolerance.atol = 1e-12;
+        predict_seen(&r, &cmds, &times).unwrap()
+    };
+    let reference = tight(&truth);
+    let fixed = predict_seen_with(&truth, &cmds, &times, fit::FIT_INTEGRATION).unwrap();
+    let err = fixed
+        .iter()
+        .zip(&reference)
+        .map(|(a, b)| a.angle_to(b))
+        .fold(0.0, f64::max);
+    assert!(
+        err < 1e-7,
+        "the fit's integration is {err:.2e} rad from DOPRI5 at 1e-10"
+    );
+    // a finite difference in EA (the weakest direction, 1e-2 rad per unit of log EA) against
+    // DOPRI5's at rtol 1e-10: the fit's is within 1e-3 of it, the error-controlled exponential
+    // method's (Auto at the default rtol 1e-5) is not
+    let want = ea_difference(
+        &truth,
+        &cmds,
+        &times,
+        Integration::Model,
+        Method::Dopri5,
+        1e-10,
+    );
+    let off = |d: &[f64]| {
+        let e: f64 = d.iter().zip(&want).map(|(a, b)| (a - b).powi(2)).sum();
+        (e / want.iter().map(|b| b * b).sum::<f64>()).sqrt()
+    };
+    let fit = off(&ea_difference(
+        &truth,
+        &cmds,
+        &times,
+        fit::FIT_INTEGRATION,
+        Method::Auto,
+        1e-5,
+    ));
+    let adaptive = off(&ea_difference(
+        &truth,
+        &cmds,
+        &times,
+        Integration::Model,
+        Method::Auto,
+        1e-5,
+    ));
+    eprintln!(
+        "the fit's integration: {err:.2e} rad from DOPRI5 at 1e-10; its EA difference {fit:.2e} off, the adaptive exponential method's {adaptive:.2e}"
+    );
+    assert!(fit < 1e-3, "the fit's difference is {fit:.2e} off");
+    assert!(adaptive > 10.0 * fit, "{adaptive:.2e} against {fit:.2e}");
+}

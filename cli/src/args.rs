@@ -521,8 +521,10 @@ pub struct CalibrateArgs {
     /// held at the identity (docs/calibration.md, "The gauge").
     #[arg(long)]
     pub registration: bool,
-    /// The integrator's relative tolerance during the fit (the standard errors' Jacobian is
-    /// taken at a thousandth of it).
+    /// The residual after the fit, the standard errors and the identifiability analysis run the
+    /// model's own integrator at a thousandth of this relative tolerance. The solver's runs take
+    /// fixed steps instead, which are smooth in the parameters (docs/calibration.md, "The
+    /// method").
     #[arg(long, default_value_t = 1e-4)]
     pub rtol: f64,
     /// A virtual rig's hidden truth (a params file): the report adds each unknown's true value

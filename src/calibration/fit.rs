@@ -18,7 +18,7 @@
 //!   `None`), and the combinations are named in words.
 
 use super::error::CalibrationError;
-use super::recording::{predict_seen, Recording};
+use super::recording::{predict_seen_with, Integration, Recording};
 use super::rig::RigParams;
 use super::unknowns::{apply, gauged, points_rotation, Tracked, Unknown, POINT_SCALE};
 use crate::control::tracker::TrackerSpec;
@@ -49,6 +49,19 @@ const ANALYSIS_STEP: f64 = 1e-2;
 /// (1,866 +/- 171 N, the truth 4,200 N) and an offset 76 standard errors from its truth; at
 /// 1e-4 and 1e-6 both were undetermined, as they are.
 pub const ANALYSIS_RTOL_FACTOR: f64 = 1e-3;
+/// How the solver's simulations integrate by default: exponential steps of at most 1 ms (one a
+/// hold of the rig's 1 ms commands), the linearisation formed every 20 steps. At 10 ms a step
+/// (a 100 Hz rig's holds, one step each) the predictions were 7e-5 rad off and the finite
+/// differences of EA and B 3-4 % off. On the 60 s `excite` of seed 3's truth, its predictions
+/// were within 1.7e-8 rad of DOPRI5's at rtol 1e-10 and its finite differences within 1e-4 of
+/// theirs, for about a quarter of the time DOPRI5 takes at the fit's rtol 1e-4 (stability limits
+/// it to 5 steps a 1 ms hold there); with the error-controlled exponential method (Auto at rtol
+/// 1e-5) the finite differences of EA and B were 40-60 % off, because its steps and
+/// linearisations are chosen by an error estimate that moves with the parameters.
+pub const FIT_INTEGRATION: Integration = Integration::Fixed {
+    every: 20,
+    max_step: 1e-3,
+};
 /// The weight of a gauge row (a component of the points' best-fit rotation, in prior ranges of a
 /// point over the radius): the gauge is a constraint, held a thousand times tighter than the
 /// prior ranges, and its rows stay in the analysis so that the directions it fixes are not
@@ -68,10 +81,12 @@ pub struct FitOptions {
     pub huber: f64,
     /// At most this many evaluations of the residuals (Jacobian columns included).
     pub max_evaluations: usize,
-    /// The simulation's relative tolerance during the fit (the nominal's absolute tolerance and
-    /// method stay, with DOPRI5 for `Auto`); the Jacobian of the standard errors is taken at a
-    /// thousandth of it
-    /// ([`ANALYSIS_RTOL_FACTOR`]).
+    /// How the solver's simulations integrate (default: [`FIT_INTEGRATION`]).
+    pub integration: Integration,
+    /// The relative tolerance of the simulations integrated by the model's own integrator (the
+    /// nominal's absolute tolerance and method stay, with DOPRI5 for `Auto`): the solver's, with
+    /// [`Integration::Model`], and at a thousandth of it ([`ANALYSIS_RTOL_FACTOR`]) always those
+    /// of the residual after the fit and of the Jacobian of the standard errors.
     pub rtol: f64,
     /// The solver stops when an iteration lowers the loss by less than this fraction.
     pub ftol: f64,
@@ -85,6 +100,7 @@ impl FitOptions {
             sigma: TrackerSpec::paper().angle_sigmas(),
             huber: 2.0,
             max_evaluations: 2000,
+            integration: FIT_INTEGRATION,
             rtol: 1e-4,
             ftol: 1e-5,
         }
@@ -212,6 +228,8 @@ struct Problem<'a> {
     times: Vec<f64>,
     sigma: [f64; 3],
     huber: f64,
+    /// How the simulations integrate, and the tolerance of [`Integration::Model`]'s.
+    integration: Integration,
     rtol: f64,
     z: DVector<f64>,
     r: DVector<f64>,
@@ -225,19 +243,19 @@ impl Problem<'_> {
         self.errors(&apply(self.nominal, self.unknowns, z)?)
     }
 
-    /// Measured minus predicted angles (rad) of `rig`, simulated at the fit's tolerance.
+    /// Measured minus predicted angles (rad) of `rig`, simulated as `self.integration` says.
     fn errors(&self, rig: &RigParams) -> Result<Vec<[f64; 3]>, CalibrationError> {
         self.evaluations.fetch_add(1, Relaxed);
         let mut rig = rig.clone();
         rig.params.tolerance.rtol = self.rtol;
         if rig.params.tolerance.method == Method::Auto {
-            // Auto would take the exponential method for the held calls at the fit's rtol; the
-            // fit keeps DOPRI5, as Auto did there before 2026-12-20 (measured: with the
-            // exponential method the four offsets of test_record's known-stiffness fit came
-            // 3.0-3.1 standard errors from their truth, with DOPRI5 2.6-2.7)
+            // Auto would take the exponential method for the held calls at the fit's rtol,
+            // whose steps and linearisations an error estimate chooses, so its predictions are
+            // not smooth in the parameters (FIT_INTEGRATION); DOPRI5's steps are set by its
+            // stability there
             rig.params.tolerance.method = Method::Dopri5;
         }
-        let poses = predict_seen(&rig, &self.rec.commands, &self.times)?;
+        let poses = predict_seen_with(&rig, &self.rec.commands, &self.times, self.integration)?;
         Ok(self
             .rec
             .usable_frames()
@@ -421,6 +439,7 @@ pub fn calibrate(
         times: frames.iter().map(|f| f.t).collect(),
         sigma: opts.sigma,
         huber: opts.huber,
+        integration: opts.integration,
         rtol: opts.rtol,
         z: DVector::from_vec(z0.clone()),
         r: DVector::zeros(0),
@@ -434,12 +453,14 @@ pub fn calibrate(
         .with_ftol(opts.ftol)
         .minimize(problem);
     let z = problem.z.clone();
-    let after = problem.raw(z.as_slice())?;
     let rig = apply(nominal, &opts.unknowns, z.as_slice())?;
 
-    // the Jacobian of the data and the gauge at the optimum (without the prior's rows)
+    // the residual, and the Jacobian of the data and the gauge, at the optimum (without the
+    // prior's rows), by the model's own integrator at a tight tolerance
     let mut problem = problem;
+    problem.integration = Integration::Model;
     problem.rtol = opts.rtol * ANALYSIS_RTOL_FACTOR;
+    let after = problem.raw(z.as_slice())?;
     problem.set_params(&z);
     let jac = problem.differences(ANALYSIS_STEP, true);
     let m_data = 3 * frames.len();

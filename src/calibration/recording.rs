@@ -18,7 +18,7 @@
 use super::error::CalibrationError;
 use crate::control::tracker::{OpticalTracker, TrackerSpec};
 use crate::equilibrium::{static_forward_kinematics, FkOptions};
-use crate::{Inputs, Model, State, Vec3};
+use crate::{FixedPlan, Inputs, Model, State, Vec3};
 use nalgebra::UnitQuaternion;
 use std::path::Path;
 
@@ -290,6 +290,24 @@ impl Recording {
     }
 }
 
+/// How [`predict_with`] integrates eq. 7 between commands.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Integration {
+    /// The model's own integrator, to its tolerance ([`Model::step`]).
+    Model,
+    /// Equal steps of the exponential method of at most `max_step` over each hold, without error
+    /// control, the linearisation formed at least every `every` steps and where a tendon goes
+    /// slack or taut ([`Model::step_fixed`], [`FixedPlan`]). Nothing is chosen by an error
+    /// estimate, so the prediction is a smooth function of the parameters, as finite
+    /// differences need.
+    Fixed {
+        /// Form the linearisation at least every this many steps.
+        every: u32,
+        /// The longest step (s).
+        max_step: f64,
+    },
+}
+
 /// The joint's orientation at each of `frame_times` (s, non-decreasing, within the commands'
 /// span) when the rig holds each of `commands` until the next (the model's actuator offsets
 /// apply): eq. 7 through [`Model::step`], from rest at the static equilibrium of the first command
@@ -298,6 +316,16 @@ pub fn predict(
     model: &Model,
     commands: &[CommandSample],
     frame_times: &[f64],
+) -> Result<Vec<UnitQuaternion<f64>>, CalibrationError> {
+    predict_with(model, commands, frame_times, Integration::Model)
+}
+
+/// [`predict`], integrated as `how` says.
+pub fn predict_with(
+    model: &Model,
+    commands: &[CommandSample],
+    frame_times: &[f64],
+    how: Integration,
 ) -> Result<Vec<UnitQuaternion<f64>>, CalibrationError> {
     let n = model.n_tendons();
     let first = commands
@@ -322,13 +350,19 @@ pub fn predict(
         })?;
     let mut state: State = model.initial_state(eq.theta, Vec3::zeros());
     state.time = first.t;
-    let advance = |state: &mut State, inputs: &Inputs, to: f64| {
+    let mut plan = match how {
+        Integration::Model => None,
+        Integration::Fixed { every, max_step } => Some(FixedPlan::new(every, max_step)),
+    };
+    let mut advance = |state: &mut State, inputs: &Inputs, to: f64| {
         let dt = to - state.time;
         if dt > 1e-12 {
             let time = state.time;
-            model
-                .step(state, dt, inputs)
-                .map_err(|source| CalibrationError::Step { time, source })?;
+            match plan.as_mut() {
+                None => model.step(state, dt, inputs),
+                Some(plan) => model.step_fixed(state, dt, inputs, plan),
+            }
+            .map_err(|source| CalibrationError::Step { time, source })?;
             state.time = to;
         }
         Ok::<(), CalibrationError>(())
@@ -363,8 +397,18 @@ pub fn predict_seen(
     commands: &[CommandSample],
     frame_times: &[f64],
 ) -> Result<Vec<UnitQuaternion<f64>>, CalibrationError> {
+    predict_seen_with(rig, commands, frame_times, Integration::Model)
+}
+
+/// [`predict_seen`], integrated as `how` says.
+pub fn predict_seen_with(
+    rig: &RigParams,
+    commands: &[CommandSample],
+    frame_times: &[f64],
+    how: Integration,
+) -> Result<Vec<UnitQuaternion<f64>>, CalibrationError> {
     let reg = rig.params.registration;
-    Ok(predict(&rig.model()?, commands, frame_times)?
+    Ok(predict_with(&rig.model()?, commands, frame_times, how)?
         .iter()
         .map(|q| reg.seen(q))
         .collect())

@@ -55,8 +55,9 @@ use super::controller::{error_norm, EXPONENTIAL_CONTROL};
 use super::phi::{apply_columns as apply, phi};
 use super::report::StepReport;
 use super::system::{time_derivative, Eq7, System};
+use crate::dynamics::equations::TautMask;
 use crate::dynamics::inputs::Excite;
-use crate::dynamics::state::{comb7, Linearisation, StateVector, PHI_SETS};
+use crate::dynamics::state::{check_state, comb7, Linearisation, StateVector, PHI_SETS};
 use crate::dynamics::StepError;
 use crate::model::Tolerance;
 
@@ -117,25 +118,20 @@ impl Linearisation {
     }
 }
 
-/// One step of size `lin.h` from `y` at absolute time `t` (`f0 = f(y)` there): the new state,
-/// `f` there (inputs at `t + h`), `D5 - 4 D3` (the estimate before its matrix weight) and the
-/// direction `y1 - y - 4 (Y3 - y)` along which a stale `L` changes it.
+/// The stages of one step of size `lin.h` from `y` at absolute time `t` (`f0 = f(y)` there):
+/// the new state `y1`, `Y3` and `D3` (what the estimate needs of them).
 #[inline(always)]
-fn exp_step<S: System>(
+fn exp_stages<S: System>(
     sys: &mut S,
     t: f64,
     y: &StateVector,
     f0: &StateVector,
     lin: &Linearisation,
-) -> (StateVector, StateVector, StateVector, StateVector) {
+) -> (StateVector, StateVector, StateVector) {
     let h = lin.h;
     let [a1, a2, b1, b2, c23, e4, _] = lin.matrices();
     let l = &lin.jac_columns;
-    // D(Y) = f(Y) - f0 - L (Y - y)
-    let change = |fy: &StateVector, yy: &StateVector| {
-        let ly = apply(l, &comb7(|i| yy[i] - y[i]));
-        comb7(|i| fy[i] - f0[i] - ly[i])
-    };
+    let change = |fy: &StateVector, yy: &StateVector| change(l, y, f0, fy, yy);
     let k = apply(a1, f0);
     let y2 = comb7(|i| y[i] + k[i]);
     if S::VARYING {
@@ -154,12 +150,135 @@ fn exp_step<S: System>(
     let d4 = change(&sys.f(&y4), &y4);
     let w = apply(c23, &comb7(|i| d2[i] + d3[i]));
     let z = apply(e4, &d4);
-    let yn = comb7(|i| y[i] + v[i] + w[i] + z[i]);
+    (comb7(|i| y[i] + v[i] + w[i] + z[i]), y3, d3)
+}
+
+/// `D(Y) = f(Y) - f0 - L (Y - y)`, the change of `N` at `Y` (`fy = f(Y)`), with `l` the columns
+/// of `L`.
+#[inline(always)]
+fn change(
+    l: &[[f64; 7]; 7],
+    y: &StateVector,
+    f0: &StateVector,
+    fy: &StateVector,
+    yy: &StateVector,
+) -> StateVector {
+    let ly = apply(l, &comb7(|i| yy[i] - y[i]));
+    comb7(|i| fy[i] - f0[i] - ly[i])
+}
+
+/// One step of size `lin.h` from `y` at absolute time `t` (`f0 = f(y)` there): the new state,
+/// `f` there (inputs at `t + h`), `D5 - 4 D3` (the estimate before its matrix weight) and the
+/// direction `y1 - y - 4 (Y3 - y)` along which a stale `L` changes it.
+#[inline(always)]
+fn exp_step<S: System>(
+    sys: &mut S,
+    t: f64,
+    y: &StateVector,
+    f0: &StateVector,
+    lin: &Linearisation,
+) -> (StateVector, StateVector, StateVector, StateVector) {
+    let (yn, y3, d3) = exp_stages(sys, t, y, f0, lin);
     let fn_ = sys.f(&yn);
-    let d5 = change(&fn_, &yn);
+    let d5 = change(&lin.jac_columns, y, f0, &fn_, &yn);
     let v = comb7(|i| d5[i] - 4.0 * d3[i]);
     let w = comb7(|i| (yn[i] - y[i]) - 4.0 * (y3[i] - y[i]));
     (yn, fn_, v, w)
+}
+
+/// How [`Model::step_fixed`](crate::Model::step_fixed) steps: equal steps of at most `max_step` over each call, and the linearisation
+/// formed again every `every` steps and whenever a step starts with another set of taut tendons
+/// than the step that formed it (the Jacobian of a tendon's `k_n max(0, s_n)` changes at its
+/// kink).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FixedPlan {
+    /// Form the linearisation at least every this many steps (>= 1).
+    pub every: u32,
+    /// The longest step (s).
+    pub max_step: f64,
+    /// Steps since it was formed, and the taut tendons where it was.
+    formed: Option<(u32, TautMask)>,
+}
+
+impl FixedPlan {
+    /// A plan of steps of at most `max_step` (s) that forms the linearisation at the first step
+    /// and then at least every `every` steps (0 is taken as 1).
+    pub fn new(every: u32, max_step: f64) -> FixedPlan {
+        FixedPlan {
+            every: every.max(1),
+            max_step,
+            formed: None,
+        }
+    }
+}
+
+/// ETDRK4-B over the call `dt` from `t0` in equal steps of at most `plan.max_step`, without an
+/// error estimate, with the linearisation `lin` formed where a step starts when `plan` says so
+/// (or when there is none) and kept otherwise. Nothing is chosen by an error estimate, so over a
+/// run the result is a smooth function of the model's parameters, except where a tendon goes
+/// slack or taut. Returns the state and the counts; on error `lin` and `plan` are as they were.
+pub(crate) fn fixed<E: Excite>(
+    sys: &mut Eq7<'_, E>,
+    mut y: StateVector,
+    t0: f64,
+    dt: f64,
+    lin: &mut Option<Linearisation>,
+    plan: &mut FixedPlan,
+) -> Result<(StateVector, StepReport), StepError> {
+    if plan.max_step.is_nan() || plan.max_step <= 0.0 {
+        return Err(StepError::BadStep(plan.max_step));
+    }
+    // a call of max_step that its times' round-off made longer (by 1e-12 relative, at t = 50 s
+    // on a 1 ms grid) is one step, not two
+    let n = (dt / plan.max_step * (1.0 - 1e-9)).ceil().max(1.0);
+    if n > f64::from(u32::MAX) {
+        return Err(StepError::StepTooSmall {
+            time: t0,
+            step: plan.max_step,
+        });
+    }
+    let (n, h) = (n as u32, dt / n);
+    // a linearisation formed in the call replaces `lin` only when the call succeeds
+    let mut formed: Option<Linearisation> = None;
+    let mut counts = plan.formed;
+    let mut evaluations = 0;
+    for k in 0..n {
+        let t = t0 + f64::from(k) * h;
+        sys.at(t);
+        let (fy, mask) = sys.f_mask(&y);
+        evaluations += 4;
+        let have = formed.is_some() || lin.is_some();
+        match counts.as_mut() {
+            Some((steps, was)) if have && *steps < plan.every && *was == mask => *steps += 1,
+            _ => {
+                evaluations += 3;
+                formed = Some(Linearisation::from_jacobian(sys.jacobian(&y, &fy), 0.0));
+                counts = Some((1, mask));
+            }
+        }
+        let m = match formed.as_mut() {
+            Some(f) => f,
+            None => lin.as_mut().expect("kept only when there is one"),
+        };
+        if !m.prepare(h) {
+            // the matrix functions of h L are not finite
+            return Err(StepError::StepTooSmall { time: t, step: h });
+        }
+        y = exp_stages(sys, t, &y, &fy, m).0;
+        check_state(&y)?;
+    }
+    if formed.is_some() {
+        *lin = formed;
+    }
+    plan.formed = counts;
+    Ok((
+        y,
+        StepReport {
+            accepted: n,
+            rejected: 0,
+            evaluations,
+        },
+    ))
 }
 
 /// A call's steps on a grid: the part of the call from `base` (s from its start) to its end cut

@@ -16,7 +16,8 @@
 //!   steps of about 1 ms on the prototype, but its steps are cheaper.
 //! * `exponential`: an exponential Runge-Kutta method of order 4, exact for the linearised
 //!   tendon modes, with a Jacobian kept from call to call in [`State::linearisation`]: one step
-//!   of a held 1 ms input where the others take several.
+//!   of a held 1 ms input where the others take several. [`Model::step_fixed`] takes it in equal
+//!   steps without error control ([`FixedPlan`]), for the calibration's finite differences.
 //!
 //! With dry friction on, `stick_slip` integrates instead (stick and slip as events, each sliding
 //! step by DOPRI5 or, where the friction makes it stiff, by RODAS4).
@@ -56,6 +57,7 @@ use nalgebra::{Quaternion, UnitQuaternion};
 use system::Eq7;
 
 pub use crate::model::MAX_INTERNAL_STEPS;
+pub use exponential::FixedPlan;
 pub use report::StepReport;
 pub use stick_slip::{FRICTION_STIFF, STICK_SCAN};
 
@@ -121,17 +123,21 @@ impl Model {
         dt: f64,
         inputs: &Inputs,
     ) -> Result<StepReport, StepError> {
+        let mut eq = self.held(dt, inputs)?;
+        self.run_integrator(state, dt, &mut eq)
+    }
+
+    /// Eq. 7 with `inputs` held over a call of `dt`, both checked.
+    fn held(&self, dt: f64, inputs: &Inputs) -> Result<Eq7<'_, Held>, StepError> {
         if !(dt.is_finite() && dt > 0.0) {
             return Err(StepError::BadStep(dt));
         }
-        let drives = self.drives(inputs)?;
-        let mut eq = Eq7 {
+        Ok(Eq7 {
             model: self,
             excite: &Held,
-            drives,
+            drives: self.drives(inputs)?,
             tau: inputs.tau_ext,
-        };
-        self.run_integrator(state, dt, &mut eq)
+        })
     }
 
     /// Advances `state` by `dt` (s) with actuator positions and external torque that vary within
@@ -165,6 +171,45 @@ impl Model {
         self.run_integrator(state, dt, &mut eq)
     }
 
+    /// Advances `state` by `dt` (s) with `inputs` held, in equal steps of the exponential method
+    /// without error control, their length and when the linearisation is formed again as `plan`
+    /// says ([`FixedPlan`]). Not to a tolerance: nothing is chosen by an error estimate, so a run's
+    /// result is a smooth function of the parameters, as the calibration's finite differences
+    /// need (`tendon_joint::calibration`, which checks it against the model's own integrator).
+    /// On error the state is unchanged.
+    pub fn step_fixed(
+        &self,
+        state: &mut State,
+        dt: f64,
+        inputs: &Inputs,
+        plan: &mut FixedPlan,
+    ) -> Result<StepReport, StepError> {
+        let mut eq = self.held(dt, inputs)?;
+        let y0 = pack(state);
+        check_state(&y0)?;
+        // on error, exponential::fixed leaves the linearisation and the plan as they were
+        let lin = &mut state.linearisation;
+        let (y, report) = exponential::fixed(&mut eq, y0, state.time, dt, lin, plan)?;
+        self.finish(state, &y, dt, state.step_hint);
+        Ok(report)
+    }
+
+    /// `state` at the end of a call of `dt` that ended at `y`, with `hint` the next call's step.
+    fn finish(
+        &self,
+        state: &mut State,
+        y: &crate::dynamics::state::StateVector,
+        dt: f64,
+        hint: f64,
+    ) {
+        // project back onto unit quaternions (dq/dt = 0.5 (0, omega) q preserves |q| exactly, so
+        // this removes only the integrator's round-off and truncation drift)
+        state.q = UnitQuaternion::new_normalize(Quaternion::new(y[0], y[1], y[2], y[3]));
+        state.omega = Vec3::new(y[4], y[5], y[6]);
+        state.time += dt;
+        state.step_hint = hint;
+    }
+
     fn run_integrator<E: Excite>(
         &self,
         state: &mut State,
@@ -191,12 +236,7 @@ impl Model {
                 exponential::integrate(eq, y0, first, t0, dt, hint, tol, lin)
             }
         }?;
-        // project back onto unit quaternions (dq/dt = 0.5 (0, omega) q preserves |q| exactly, so
-        // this removes only the integrator's round-off and truncation drift)
-        state.q = UnitQuaternion::new_normalize(Quaternion::new(y[0], y[1], y[2], y[3]));
-        state.omega = Vec3::new(y[4], y[5], y[6]);
-        state.time += dt;
-        state.step_hint = hint;
+        self.finish(state, &y, dt, hint);
         Ok(report)
     }
 }

@@ -519,3 +519,38 @@ fn a_call_beyond_its_work_budget_is_refused_and_the_state_kept() {
     let e = Model::new(p).unwrap_err().to_string();
     assert!(e.contains("max_steps"), "{e}");
 }
+
+#[test]
+fn a_fixed_step_forms_its_linearisation_as_planned_and_a_failed_one_changes_nothing() {
+    let m = model(Method::Auto, 1e-5, 1e-6);
+    let (mut s, mut inputs) = slack_case(&m);
+    // taut to start with: tendon 1 taken up again
+    inputs.h[0] += 1e-3;
+    let mut plan = FixedPlan::new(3, 1e-3);
+    let evals = |m: &Model, s: &mut State, inputs: &Inputs, plan: &mut FixedPlan| {
+        m.step_fixed(s, 1e-3, inputs, plan).unwrap().evaluations
+    };
+    // formed at the first call (4 evaluations of the step, 3 of the Jacobian), then every third
+    let got: Vec<u32> = (0..5)
+        .map(|_| evals(&m, &mut s, &inputs, &mut plan))
+        .collect();
+    assert_eq!(got, [7, 4, 4, 7, 4]);
+    // tendon 1 let out by 3 mm: the call that starts with it slack forms the linearisation
+    // again, one call early, and the next keeps it
+    let mut slack = inputs.clone();
+    slack.h[0] -= 3e-3;
+    assert!(m.stretches(&s.q, &slack)[0] < 0.0);
+    assert_eq!(evals(&m, &mut s, &slack, &mut plan), 7);
+    assert!(m.stretches(&s.q, &slack)[0] < 0.0);
+    assert_eq!(evals(&m, &mut s, &slack, &mut plan), 4);
+    // a failed call leaves the state and the plan as they were
+    let (before, plan_before) = (s, plan);
+    let mut bad = slack.clone();
+    bad.h[2] = f64::NAN;
+    assert!(m.step_fixed(&mut s, 1e-3, &bad, &mut plan).is_err());
+    assert_eq!(
+        (s.q, s.omega, s.time, plan),
+        (before.q, before.omega, before.time, plan_before)
+    );
+    assert_eq!(s.linearisation, before.linearisation);
+}

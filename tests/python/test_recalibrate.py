@@ -100,6 +100,7 @@ def test_the_twin_refits_and_publishes_each_refit(session):
     summary, seen, _, _ = session
     assert summary["error"] is None, summary
     refits = summary["refits"]
+    print(f"{len(refits)} refits, fit wall times (s): {[round(r['fit_wall_s'], 1) for r in refits]}")
     assert len(refits) >= REFITS, (refits, summary["stderr_tail"])
     assert len(summary["residual_by_refit"]) == len(refits) + 1
     # one twin/params sample per refit, numbered, with every unknown and the FMU's parameters
@@ -142,6 +143,9 @@ def test_the_twins_error_against_the_truth_falls(session):
     # the RMS over the rig's true poses of the largest angle error: before the first refit (the
     # nominal model), and after the third (the refitted one)
     assert len(error) > REFITS and all(math.isfinite(e) for e in error[:REFITS + 1]), error
+    # shown with pytest -s: the figures of docs/calibration.md's table
+    print(f"the twin's error against the truth per stretch between refits (deg): "
+          f"{[round(math.degrees(e), 3) for e in error]}, fall after refit {REFITS}: {error[0] / error[REFITS]:.1f}x")
     assert error[REFITS] * RECAL_FACTOR < error[0], [math.degrees(e) for e in error]
 
 
