@@ -299,7 +299,8 @@ pub enum Integration {
     /// control, the linearisation formed at least every `every` steps and where a tendon goes
     /// slack or taut ([`Model::step_fixed`], [`FixedPlan`]). Nothing is chosen by an error
     /// estimate, so the prediction is a smooth function of the parameters, as finite
-    /// differences need.
+    /// differences need. With dry friction on, the model's own integrator (stick and slip are
+    /// events).
     Fixed {
         /// Form the linearisation at least every this many steps.
         every: u32,

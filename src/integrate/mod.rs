@@ -176,7 +176,8 @@ impl Model {
     /// says ([`FixedPlan`]). Not to a tolerance: nothing is chosen by an error estimate, so a run's
     /// result is a smooth function of the parameters, as the calibration's finite differences
     /// need (`tendon_joint::calibration`, which checks it against the model's own integrator).
-    /// On error the state is unchanged.
+    /// With dry friction on it is [`Model::step`]: stick and slip are events, which steps of a
+    /// fixed length cannot follow. On error the state is unchanged.
     pub fn step_fixed(
         &self,
         state: &mut State,
@@ -184,6 +185,9 @@ impl Model {
         inputs: &Inputs,
         plan: &mut FixedPlan,
     ) -> Result<StepReport, StepError> {
+        if self.params.friction.is_on() {
+            return self.step(state, dt, inputs);
+        }
         let mut eq = self.held(dt, inputs)?;
         let y0 = pack(state);
         check_state(&y0)?;

@@ -554,3 +554,21 @@ fn a_fixed_step_forms_its_linearisation_as_planned_and_a_failed_one_changes_noth
     );
     assert_eq!(s.linearisation, before.linearisation);
 }
+
+#[test]
+fn with_friction_a_fixed_step_is_the_models_own() {
+    let mut p = Params::prototype();
+    p.friction = Friction {
+        mu_static: 0.3,
+        mu_kinetic: 0.25,
+    };
+    let m = Model::new(p).unwrap();
+    let (s0, inputs) = slack_case(&m);
+    let (mut a, mut b) = (s0, s0);
+    let mut plan = FixedPlan::new(20, 1e-3);
+    for _ in 0..20 {
+        m.step(&mut a, 1e-3, &inputs).unwrap();
+        m.step_fixed(&mut b, 1e-3, &inputs, &mut plan).unwrap();
+    }
+    assert_eq!((a.q, a.omega, a.time), (b.q, b.omega, b.time));
+}
