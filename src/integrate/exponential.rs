@@ -186,10 +186,10 @@ fn exp_step<S: System>(
     (yn, fn_, v, w)
 }
 
-/// How [`Model::step_fixed`](crate::Model::step_fixed) steps: equal steps of at most `max_step` over each call, and the linearisation
-/// formed again every `every` steps and whenever a step starts with another set of taut tendons
-/// than the step that formed it (the Jacobian of a tendon's `k_n max(0, s_n)` changes at its
-/// kink).
+/// How [`Model::step_fixed`](crate::Model::step_fixed) steps: equal steps of at most `max_step`
+/// over each call, and the linearisation formed again every `every` steps and whenever a step
+/// starts with another set of taut tendons than the step that formed it (the Jacobian of a
+/// tendon's `k_n max(0, s_n)` changes at its kink).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FixedPlan {
     /// Form the linearisation at least every this many steps (>= 1).
