@@ -23,7 +23,7 @@ use super::rig::RigParams;
 use super::unknowns::{apply, gauged, points_rotation, Tracked, Unknown, POINT_SCALE};
 use crate::control::tracker::TrackerSpec;
 use crate::geometry::rotation::angles_from_quaternion;
-use crate::Method;
+use crate::{FixedPlan, Method};
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
 use nalgebra::{storage::Owned, DMatrix, DVector, Dyn};
 use serde::Serialize;
@@ -58,10 +58,7 @@ pub const ANALYSIS_RTOL_FACTOR: f64 = 1e-3;
 /// it to 5 steps a 1 ms hold there); with the error-controlled exponential method (Auto at rtol
 /// 1e-5) the finite differences of EA and B were 40-60 % off, because its steps and
 /// linearisations are chosen by an error estimate that moves with the parameters.
-pub const FIT_INTEGRATION: Integration = Integration::Fixed {
-    every: 20,
-    max_step: 1e-3,
-};
+pub const FIT_INTEGRATION: Integration = Integration::Fixed(FixedPlan::new(20, 1e-3));
 /// The weight of a gauge row (a component of the points' best-fit rotation, in prior ranges of a
 /// point over the radius): the gauge is a constraint, held a thousand times tighter than the
 /// prior ranges, and its rows stay in the analysis so that the directions it fixes are not

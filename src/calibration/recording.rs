@@ -295,18 +295,12 @@ impl Recording {
 pub enum Integration {
     /// The model's own integrator, to its tolerance ([`Model::step`]).
     Model,
-    /// Equal steps of the exponential method of at most `max_step` over each hold, without error
-    /// control, the linearisation formed at least every `every` steps and where a tendon goes
-    /// slack or taut ([`Model::step_fixed`], [`FixedPlan`]). Nothing is chosen by an error
-    /// estimate, so the prediction is a smooth function of the parameters, as finite
-    /// differences need. With dry friction on, the model's own integrator (stick and slip are
-    /// events).
-    Fixed {
-        /// Form the linearisation at least every this many steps.
-        every: u32,
-        /// The longest step (s).
-        max_step: f64,
-    },
+    /// Equal steps of the exponential method without error control, as the plan says
+    /// ([`Model::step_fixed`], [`FixedPlan`]; each prediction starts from a copy of it). Nothing
+    /// is chosen by an error estimate, so the prediction is a smooth function of the
+    /// parameters, as finite differences need. With dry friction on, the model's own integrator
+    /// (stick and slip are events).
+    Fixed(FixedPlan),
 }
 
 /// The joint's orientation at each of `frame_times` (s, non-decreasing, within the commands'
@@ -353,7 +347,7 @@ pub fn predict_with(
     state.time = first.t;
     let mut plan = match how {
         Integration::Model => None,
-        Integration::Fixed { every, max_step } => Some(FixedPlan::new(every, max_step)),
+        Integration::Fixed(plan) => Some(plan),
     };
     let mut advance = |state: &mut State, inputs: &Inputs, to: f64| {
         let dt = to - state.time;

@@ -203,9 +203,9 @@ pub struct FixedPlan {
 impl FixedPlan {
     /// A plan of steps of at most `max_step` (s) that forms the linearisation at the first step
     /// and then at least every `every` steps (0 is taken as 1).
-    pub fn new(every: u32, max_step: f64) -> FixedPlan {
+    pub const fn new(every: u32, max_step: f64) -> FixedPlan {
         FixedPlan {
-            every: every.max(1),
+            every: if every == 0 { 1 } else { every },
             max_step,
             formed: None,
         }

@@ -49,7 +49,7 @@ pub(crate) mod tableau;
 mod tests;
 
 use crate::dynamics::inputs::{Excite, Held, Signal};
-use crate::dynamics::state::{check_state, pack};
+use crate::dynamics::state::{check_state, pack, StateVector};
 use crate::dynamics::{InputSignal, Inputs, State, StepError};
 use crate::model::{Method, Model, Params};
 use crate::Vec3;
@@ -194,24 +194,9 @@ impl Model {
         // on error, exponential::fixed leaves the linearisation and the plan as they were
         let lin = &mut state.linearisation;
         let (y, report) = exponential::fixed(&mut eq, y0, state.time, dt, lin, plan)?;
-        self.finish(state, &y, dt, state.step_hint);
+        let hint = state.step_hint;
+        finish(state, &y, dt, hint);
         Ok(report)
-    }
-
-    /// `state` at the end of a call of `dt` that ended at `y`, with `hint` the next call's step.
-    fn finish(
-        &self,
-        state: &mut State,
-        y: &crate::dynamics::state::StateVector,
-        dt: f64,
-        hint: f64,
-    ) {
-        // project back onto unit quaternions (dq/dt = 0.5 (0, omega) q preserves |q| exactly, so
-        // this removes only the integrator's round-off and truncation drift)
-        state.q = UnitQuaternion::new_normalize(Quaternion::new(y[0], y[1], y[2], y[3]));
-        state.omega = Vec3::new(y[4], y[5], y[6]);
-        state.time += dt;
-        state.step_hint = hint;
     }
 
     fn run_integrator<E: Excite>(
@@ -240,7 +225,17 @@ impl Model {
                 exponential::integrate(eq, y0, first, t0, dt, hint, tol, lin)
             }
         }?;
-        self.finish(state, &y, dt, hint);
+        finish(state, &y, dt, hint);
         Ok(report)
     }
+}
+
+/// `state` at the end of a call of `dt` that ended at `y`, with `hint` the next call's step.
+fn finish(state: &mut State, y: &StateVector, dt: f64, hint: f64) {
+    // project back onto unit quaternions (dq/dt = 0.5 (0, omega) q preserves |q| exactly, so
+    // this removes only the integrator's round-off and truncation drift)
+    state.q = UnitQuaternion::new_normalize(Quaternion::new(y[0], y[1], y[2], y[3]));
+    state.omega = Vec3::new(y[4], y[5], y[6]);
+    state.time += dt;
+    state.step_hint = hint;
 }
