@@ -138,54 +138,64 @@ pub fn static_forward_kinematics(
         residual_and_jacobian(model, &q.to_rotation_matrix(), h, tau_ext);
     let mut mu = 1e-6 * (jac.norm() + 1e-12);
     let mut iterations = 0;
-    while f.norm() > opts.torque_tolerance {
-        if iterations >= opts.max_iterations {
-            return Err(StaticsError::NotConverged {
-                iterations,
-                residual: f.norm(),
-            });
-        }
-        iterations += 1;
-        // Levenberg-Marquardt: (J^T J + mu I) delta = -J^T f
-        if !(jac.iter().all(|v| v.is_finite()) && f.iter().all(|v| v.is_finite())) {
-            return Err(StaticsError::NotConverged {
-                iterations,
-                residual: f.norm(),
-            });
-        }
-        let jtj = jac.transpose() * jac;
-        let rhs = -(jac.transpose() * f);
-        let mut accepted = false;
-        for _ in 0..40 {
-            let m = jtj + Mat3::identity() * mu;
-            let Some(mut delta) = m.cholesky().map(|c| c.solve(&rhs)) else {
-                mu *= 10.0;
-                continue;
-            };
-            let dn = delta.norm();
-            if dn > 0.5 {
-                delta *= 0.5 / dn;
+    // an unstable equilibrium (a saddle of the potential, such as two opposed tendons taut and
+    // the others slack) is left along its most unstable direction and settled from, once
+    let mut escaped = false;
+    loop {
+        while f.norm() > opts.torque_tolerance {
+            if iterations >= opts.max_iterations {
+                return Err(StaticsError::NotConverged {
+                    iterations,
+                    residual: f.norm(),
+                });
             }
-            let q_new = UnitQuaternion::from_scaled_axis(delta) * q;
-            let rot_new = q_new.to_rotation_matrix();
-            let (f_new, jac_new, ts_new) = residual_and_jacobian(model, &rot_new, h, tau_ext);
-            if f_new.norm() < f.norm() {
+            iterations += 1;
+            // Levenberg-Marquardt: (J^T J + mu I) delta = -J^T f
+            if !(jac.iter().all(|v| v.is_finite()) && f.iter().all(|v| v.is_finite())) {
+                return Err(StaticsError::NotConverged {
+                    iterations,
+                    residual: f.norm(),
+                });
+            }
+            let jtj = jac.transpose() * jac;
+            let rhs = -(jac.transpose() * f);
+            let step = damped_step(&jtj, &rhs, &mut mu, 0.5, &q, |q_new, _| {
+                let next = residual_and_jacobian(model, &q_new.to_rotation_matrix(), h, tau_ext);
+                (next.0.norm() < f.norm()).then_some(next)
+            });
+            if let Some((q_new, next)) = step {
                 q = q_new;
-                f = f_new;
-                jac = jac_new;
-                ts = ts_new;
-                mu = (mu / 10.0).max(1e-300);
-                accepted = true;
-                break;
+                (f, jac, ts) = next;
+            } else {
+                // no step lowers |residual|: a stationary point of |f|^2 that is not an equilibrium
+                // (a tendon slack where the ball must turn on to take it up). Settle as the rig would:
+                // down the potential energy, then on by Newton steps
+                let settled = settle(model, q, h, tau_ext, opts.max_iterations - iterations);
+                let Some((q_new, used)) = settled else {
+                    return Err(StaticsError::NotConverged {
+                        iterations,
+                        residual: f.norm(),
+                    });
+                };
+                iterations += used;
+                q = q_new;
+                (f, jac, ts) = residual_and_jacobian(model, &q.to_rotation_matrix(), h, tau_ext);
+                mu = 1e-6 * (jac.norm() + 1e-12);
             }
-            mu *= 10.0;
         }
-        if !accepted {
-            return Err(StaticsError::NotConverged {
-                iterations,
-                residual: f.norm(),
-            });
+        if escaped || stable(&-jac) {
+            break;
         }
+        escaped = true;
+        let Some((q_new, used)) =
+            escape(model, q, &jac, h, tau_ext, opts.max_iterations - iterations)
+        else {
+            break;
+        };
+        iterations += used;
+        q = q_new;
+        (f, jac, ts) = residual_and_jacobian(model, &q.to_rotation_matrix(), h, tau_ext);
+        mu = 1e-6 * (jac.norm() + 1e-12);
     }
     // Stability: every eigenvalue of the tangent stiffness K = -df/ddelta has a positive real part.
     // By Routh-Hurwitz on det(lambda I + K) = lambda^3 + c2 lambda^2 + c1 lambda + c0 (exact for 3x3,
@@ -205,6 +215,118 @@ pub fn static_forward_kinematics(
         residual: f.norm(),
         iterations,
     })
+}
+
+/// The first of up to 40 damped steps from `q` that `better` takes (it is given the new
+/// orientation and the step, and says what it found there): `(a + mu I) delta = rhs`, capped at
+/// `cap` rad, `mu` raised tenfold after each refusal (or a failed factorisation) and lowered
+/// tenfold after the step taken. `None` when none was taken.
+fn damped_step<T>(
+    a: &Mat3,
+    rhs: &Vec3,
+    mu: &mut f64,
+    cap: f64,
+    q: &UnitQuaternion<f64>,
+    mut better: impl FnMut(&UnitQuaternion<f64>, &Vec3) -> Option<T>,
+) -> Option<(UnitQuaternion<f64>, T)> {
+    for _ in 0..40 {
+        let m = a + Mat3::identity() * *mu;
+        let Some(mut delta) = m.cholesky().map(|c| c.solve(rhs)) else {
+            *mu *= 10.0;
+            continue;
+        };
+        let dn = delta.norm();
+        if dn > cap {
+            delta *= cap / dn;
+        }
+        let q_new = UnitQuaternion::from_scaled_axis(delta) * q;
+        if let Some(found) = better(&q_new, &delta) {
+            *mu = (*mu / 10.0).max(1e-300);
+            return Some((q_new, found));
+        }
+        *mu *= 10.0;
+    }
+    None
+}
+
+/// The potential energy (J) at `rot` up to a constant, with actuator positions `h`: the tendons'
+/// elastic `sum 0.5 k_n max(0, s_n)^2` and the link's `-m g . (R c)`.
+fn potential(model: &Model, rot: &Rotation3<f64>, h: &[f64]) -> f64 {
+    let p = model.params();
+    let layout = model.layout();
+    let l0 = model.rest_lengths();
+    let elastic: f64 = (0..layout.len())
+        .map(|n| {
+            let k = stiffness(p.ea, p.l_route, l0[n], h[n]);
+            let s = stretch(h[n], l0[n], tendon_geometry(layout, rot, n).arc_length).max(0.0);
+            0.5 * k * s * s
+        })
+        .sum();
+    elastic - (p.gravity * p.link_mass).dot(&(rot * p.com))
+}
+
+/// Steps from `q` down the potential energy, the external torque's work `tau_ext . delta` taken
+/// off (the rig settling with `h` held), with `(K + mu I) delta = f`, `K` the symmetric part of
+/// the tangent stiffness (a large `mu` makes it a short step along the torque), each step taken
+/// only where it lowers the energy, until `|f|` has fallen below a thousandth of where it
+/// stalled with a stable tangent stiffness there (not near a saddle, where Newton's steps would
+/// go on to an unstable equilibrium), or the energy stops falling; at most `budget` steps. Returns the orientation and the
+/// steps taken, or `None` when no step lowered the energy.
+fn settle(
+    model: &Model,
+    mut q: UnitQuaternion<f64>,
+    h: &[f64],
+    tau_ext: &Vec3,
+    budget: usize,
+) -> Option<(UnitQuaternion<f64>, usize)> {
+    let (mut f, mut jac, _) = residual_and_jacobian(model, &q.to_rotation_matrix(), h, tau_ext);
+    let stalled = f.norm();
+    let mut e = potential(model, &q.to_rotation_matrix(), h);
+    let mut mu = jac.norm() + 1e-12;
+    let mut steps = 0;
+    while steps < budget && !(f.norm() <= 1e-3 * stalled && stable(&-jac)) {
+        let k = -(jac + jac.transpose()) * 0.5;
+        let step = damped_step(&k, &f, &mut mu, 0.1, &q, |q_new, delta| {
+            let e_new = potential(model, &q_new.to_rotation_matrix(), h);
+            (e_new - tau_ext.dot(delta) < e).then_some(e_new)
+        });
+        let Some((q_new, e_new)) = step else {
+            break;
+        };
+        q = q_new;
+        e = e_new;
+        (f, jac, _) = residual_and_jacobian(model, &q.to_rotation_matrix(), h, tau_ext);
+        steps += 1;
+    }
+    (steps > 0).then_some((q, steps))
+}
+
+/// From an equilibrium `q` whose tangent stiffness `-jac` is not stable: a small turn (1 mrad)
+/// along the eigenvector of the stiffness's symmetric part with the lowest eigenvalue, the way
+/// the energy falls, then [`settle`]. `None` when neither way lowers the energy.
+fn escape(
+    model: &Model,
+    q: UnitQuaternion<f64>,
+    jac: &Mat3,
+    h: &[f64],
+    tau_ext: &Vec3,
+    budget: usize,
+) -> Option<(UnitQuaternion<f64>, usize)> {
+    let eig = (-(jac + jac.transpose()) * 0.5).symmetric_eigen();
+    let v = eig.eigenvectors.column(eig.eigenvalues.imin()).into_owned();
+    let e0 = potential(model, &q.to_rotation_matrix(), h);
+    let (e, turned) = [1e-3, -1e-3]
+        .iter()
+        .map(|a| {
+            let turned = UnitQuaternion::from_scaled_axis(v * *a) * q;
+            let e = potential(model, &turned.to_rotation_matrix(), h) - tau_ext.dot(&(v * *a));
+            (e, turned)
+        })
+        .min_by(|a, b| a.0.total_cmp(&b.0))?;
+    if e.partial_cmp(&e0) != Some(std::cmp::Ordering::Less) {
+        return None;
+    }
+    settle(model, turned, h, tau_ext, budget.saturating_sub(1)).map(|(q, n)| (q, n + 1))
 }
 
 /// Routh-Hurwitz: every eigenvalue of the 3x3 matrix `k` has a real part > 0 (with a relative margin).

@@ -232,3 +232,62 @@ fn default_layout_covers_the_required_workspace() {
         }
     }
 }
+
+/// Tendons let out so far that they are slack at home (the first command of `excite` on a
+/// rig whose actuator offsets are 0.3-0.5 mm off, as the calibration's hidden truths have them):
+/// Levenberg-Marquardt on the residual stalled here at |f| ~ 1e-5 N.m, a stationary point of
+/// |f|^2 that is no equilibrium (the ball must turn on to take the slack up). The solver settles
+/// down the potential energy from there; the pose it returns is checked independently, by the
+/// torque balance and by the dynamics, which leave it at rest.
+#[test]
+fn fk_settles_where_tendons_start_slack() {
+    let model = Model::prototype();
+    let home = nalgebra::UnitQuaternion::identity();
+    // the last: every tendon let out 4 mm, so that the link (its weight above the ball) falls
+    // over until two tendons hold it
+    let pretensioned: [f64; 4] = open_loop_command(&model, [0.0; 3], 3.0)
+        .unwrap()
+        .try_into()
+        .unwrap();
+    for (out, seed_like) in [
+        ([4.5e-4, 0.0, 2.5e-4, 0.0], "1 and 3"),
+        ([0.0, 3e-4, 0.0, 5e-4], "2 and 4"),
+        (pretensioned.map(|h| h + 4e-3), "all"),
+    ] {
+        let mut h = pretensioned.to_vec();
+        for (v, o) in h.iter_mut().zip(out) {
+            *v -= o;
+        }
+        let inputs = tendon_joint::Inputs {
+            h: h.clone(),
+            tau_ext: Vec3::zeros(),
+        };
+        let at_home = model.stretches(&home, &inputs);
+        assert!(
+            at_home.iter().filter(|s| **s <= 0.0).count() >= 2,
+            "{at_home:?}"
+        );
+        let eq = static_forward_kinematics(&model, &h, &Vec3::zeros(), &FkOptions::default())
+            .unwrap_or_else(|e| panic!("tendons {seed_like} let out: {e}"));
+        let rot = eq.q.to_rotation_matrix();
+        let p = model.params();
+        let t = tendon_joint::mechanics::tensions(model.layout(), &rot, p.ea, p.l_route, &h);
+        let tau_t = tendon_joint::mechanics::torque_from_tensions(model.layout(), &rot, &t);
+        let tau_g = (rot * p.com).cross(&(p.gravity * p.link_mass));
+        assert!(
+            (tau_t + tau_g).norm() < 1e-11,
+            "{:e}",
+            (tau_t + tau_g).norm()
+        );
+        let mut state = model.initial_state(eq.theta, Vec3::zeros());
+        let mut moved: f64 = 0.0;
+        for _ in 0..500 {
+            model.step(&mut state, 1e-3, &inputs).unwrap();
+            moved = moved.max(state.q.angle_to(&eq.q));
+        }
+        assert!(
+            moved < 1e-6,
+            "tendons {seed_like}: the dynamics moved {moved:e} rad from it"
+        );
+    }
+}

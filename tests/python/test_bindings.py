@@ -321,8 +321,11 @@ def test_bad_input_raises_value_error_with_the_librarys_message():
         tj.Layout.load("/nonexistent/nowhere.toml")
     with pytest.raises(ValueError, match="missing field"):
         tj.Layout.from_toml("radius = 0.0125")
+    # every tendon slack and a weightless link: no unique equilibrium (with the link's weight, the
+    # solver settles to where it has fallen until two tendons hold it: tests/statics.rs)
+    weightless = tj.Model(tj.Params(gravity=[0.0, 0.0, 0.0]))
     with pytest.raises(RuntimeError, match="not stable|did not converge"):
-        model.static_forward_kinematics([-0.004, -0.004, -0.004, -0.004])
+        weightless.static_forward_kinematics([-0.004, -0.004, -0.004, -0.004])
 
 
 def test_objects_pickle_to_equal_objects():
