@@ -259,6 +259,9 @@ impl ModelError {
 /// The validated, immutable model. Build it with [`Model::new`].
 #[derive(Debug, Clone)]
 pub struct Model {
+    /// This model's identity (unique among the models `Model::new` made in this process; a clone
+    /// shares it): what the integrator memory kept in a [`crate::State`] is checked against.
+    pub(crate) id: u64,
     pub(crate) params: Params,
     pub(crate) rest_lengths: Vec<f64>,
     pub(crate) inertia_inv: Mat3,
@@ -404,7 +407,9 @@ impl Model {
             ));
         }
         let inertia_inv = chol.inverse();
+        static MODELS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
         Ok(Model {
+            id: MODELS.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
             rest_lengths: rest_lengths(&p.layout)
                 .iter()
                 .enumerate()

@@ -257,15 +257,16 @@ fn one_long_step_equals_many_short_ones_with_friction() {
 /// own rounding, within 4 ulp of atan2's), with the exponential method added, when its steps
 /// moved to a grid (below), and when its estimate under inputs that vary kept the part a stale
 /// linearisation adds (the exponential smooth run moved by 4.2e-10 rad, and is now 1.0e-10 rad
-/// from DOPRI5 at rtol 1e-12 where it was 3.5e-10).
+/// from DOPRI5 at rtol 1e-12 where it was 3.5e-10), and when a held call's last step formed its
+/// estimate's `f` at the state as the call leaves it (`BEFORE_CALL_END`).
 const BASELINE: [(Method, [u64; 4], [u64; 4]); 4] = [
     (
         Method::Auto,
         [
-            4607045503268681425,
-            13748127269144772586,
-            4595426077590169271,
-            4531681863349791446,
+            4607045503268681104,
+            13748127269387562584,
+            4595426077590176565,
+            4531681863884208286,
         ],
         [
             4607045502328688940,
@@ -307,16 +308,41 @@ const BASELINE: [(Method, [u64; 4], [u64; 4]); 4] = [
     (
         Method::Exponential,
         [
-            4607045503268681425,
-            13748127269144772586,
-            4595426077590169271,
-            4531681863349791446,
+            4607045503268681104,
+            13748127269387562584,
+            4595426077590176565,
+            4531681863884208286,
         ],
         [
             4607045502329194137,
             13748189154040802541,
             4595426098896317218,
             4531723269734651768,
+        ],
+    ),
+];
+
+/// The Auto and exponential held runs before a held call's last exponential step formed `f`
+/// for its estimate at the new state as the call leaves it (its orientation normalised), whose
+/// levers the next call's first evaluation reuses: the estimate moved by round-off, and the runs
+/// by 1.9e-12 rad (held, as recorded: the smooth runs are unchanged).
+const BEFORE_CALL_END: [(Method, [u64; 4]); 2] = [
+    (
+        Method::Auto,
+        [
+            4607045503268681425,
+            13748127269144772586,
+            4595426077590169271,
+            4531681863349791446,
+        ],
+    ),
+    (
+        Method::Exponential,
+        [
+            4607045503268681425,
+            13748127269144772586,
+            4595426077590169271,
+            4531681863349791446,
         ],
     ),
 ];
@@ -426,6 +452,10 @@ fn frictionless_default_is_bit_identical_to_before() {
         let (a, b) = run(method);
         assert_eq!(bits(&a), held, "{method:?} held");
         assert_eq!(bits(&b), smooth, "{method:?} smooth");
+    }
+    for (method, held) in BEFORE_CALL_END {
+        let moved = run(method).0.angle_to(&from_bits(held));
+        assert!(moved < 1e-10, "{method:?}: {moved:e} rad");
     }
     // the step grid moved these by less than the tolerance (measured: 2.7e-10 rad held, Auto
     // and exponential; 3.8e-8 rad smooth, exponential; the smooth Auto run, DOPRI5, is unchanged)

@@ -17,8 +17,8 @@ use crate::model::Model;
 use crate::{Mat3, Vec3};
 use nalgebra::UnitQuaternion;
 
-use super::inputs::{Drives, Inputs};
-use super::state::{Outputs, State, StateVector, StepError};
+use super::inputs::{Drive, Drives, Inputs};
+use super::state::{Lever, Levers, Outputs, State, StateVector, StepError, LEVERS};
 
 /// Per-tendon stretches (m), as [`Model::stretches_at`] forms them.
 pub(crate) type Stretches = smallvec::SmallVec<[f64; 8]>;
@@ -44,15 +44,46 @@ impl MaskBuilder {
 }
 
 impl Model {
-    /// Tendon n's lever at rotation matrix `rm` (M to F), from its origin `o` and insertion `i`:
-    /// `w = (R i) x o` (the torque direction times `sin phi`), `|w|`, and its arc length on the
-    /// ball (m, eq. 1).
+    /// Tendon n's lever at rotation matrix `rm` (M to F), from its origin `o` and insertion `i`.
     #[inline(always)]
-    fn lever(&self, rm: &Mat3, o: &Vec3, i: &Vec3) -> (Vec3, f64, f64) {
+    pub(crate) fn lever(&self, rm: &Mat3, o: &Vec3, i: &Vec3) -> Lever {
         let a = rm * i;
         let w = a.cross(o);
         let wn = w.norm();
-        (w, wn, self.params.layout.radius() * arc_angle(wn, a.dot(o)))
+        let l = self.params.layout.radius() * arc_angle(wn, a.dot(o));
+        Lever { w, wn, l }
+    }
+
+    /// Every tendon's lever at rotation matrix `rm`, written to `out`; false (and `out` left as it
+    /// was) for a model of more than [`LEVERS`] tendons.
+    #[inline(always)]
+    pub(crate) fn levers_into(&self, rm: &Mat3, out: &mut Levers) -> bool {
+        let layout = &self.params.layout;
+        let n = layout.origins().len();
+        if n > LEVERS {
+            return false;
+        }
+        for ((lv, o), i) in out
+            .at
+            .iter_mut()
+            .zip(layout.origins())
+            .zip(layout.insertions())
+        {
+            *lv = self.lever(rm, o, i);
+        }
+        out.n = n;
+        true
+    }
+
+    /// Adds tendon n's torque `r t_n u_n` (N.m, F; normalised eq. 3) at lever `lv` to `tau`, `r`
+    /// the ball's radius; `each` is told its stretch `s_n` (m).
+    #[inline(always)]
+    fn pull(r: f64, lv: &Lever, d: &Drive, tau: &mut Vec3, each: &mut impl FnMut(f64)) {
+        let s = stretch(d.h, d.l0, lv.l);
+        each(s);
+        if s > 0.0 && lv.wn > 0.0 {
+            *tau += lv.w * (r * d.k * s / lv.wn);
+        }
     }
 
     /// The tendon torque `A t` (N.m, F) at rotation matrix `rm` (M to F): normalised eq. 3 summed
@@ -68,12 +99,24 @@ impl Model {
         let r = layout.radius();
         let mut tau = Vec3::zeros();
         for ((o, i), d) in layout.origins().iter().zip(layout.insertions()).zip(drives) {
-            let (w, wn, l) = self.lever(rm, o, i);
-            let s = stretch(d.h, d.l0, l);
-            each(s);
-            if s > 0.0 && wn > 0.0 {
-                tau += w * (r * d.k * s / wn);
-            }
+            Self::pull(r, &self.lever(rm, o, i), d, &mut tau, &mut each);
+        }
+        tau
+    }
+
+    /// [`Self::tendon_torque`] from the levers of its rotation: the same arithmetic, so the same
+    /// bits.
+    #[inline(always)]
+    pub(crate) fn tendon_torque_at(
+        &self,
+        levers: &Levers,
+        drives: &Drives,
+        mut each: impl FnMut(f64),
+    ) -> Vec3 {
+        let r = self.params.layout.radius();
+        let mut tau = Vec3::zeros();
+        for (lv, d) in levers.each().iter().zip(drives) {
+            Self::pull(r, lv, d, &mut tau, &mut each);
         }
         tau
     }
@@ -84,7 +127,7 @@ impl Model {
         let rm = rotation_matrix(y);
         let layout = &self.params.layout;
         (layout.origins().iter().zip(layout.insertions()).zip(drives))
-            .map(|((o, i), d)| stretch(d.h, d.l0, self.lever(&rm, o, i).2))
+            .map(|((o, i), d)| stretch(d.h, d.l0, self.lever(&rm, o, i).l))
             .collect()
     }
 
@@ -139,11 +182,34 @@ impl Model {
         tau_ext: &Vec3,
         each: impl FnMut(f64),
     ) -> StateVector {
-        let p = &self.params;
         let rm = rotation_matrix(y);
+        let tendons = self.tendon_torque(&rm, drives, each);
+        self.rhs_from(y, &rm, tendons, tau_ext)
+    }
+
+    /// [`Self::rhs`] at `y`, from the levers of its rotation ([`Self::levers_into`] of
+    /// `rotation_matrix(y)`): the same bits. `each` is told every tendon's stretch.
+    #[inline(always)]
+    pub(crate) fn rhs_at(
+        &self,
+        y: &StateVector,
+        levers: &Levers,
+        drives: &Drives,
+        tau_ext: &Vec3,
+        each: impl FnMut(f64),
+    ) -> StateVector {
+        let rm = rotation_matrix(y);
+        let tendons = self.tendon_torque_at(levers, drives, each);
+        self.rhs_from(y, &rm, tendons, tau_ext)
+    }
+
+    /// Eq. 7 at `y` (rotation matrix `rm`) from the tendon torque `tendons` (N.m, F): damping,
+    /// the external and body torques, and `dy/dt`.
+    #[inline(always)]
+    fn rhs_from(&self, y: &StateVector, rm: &Mat3, tendons: Vec3, tau_ext: &Vec3) -> StateVector {
         let omega = Vec3::new(y[4], y[5], y[6]);
-        let tau = self.tendon_torque(&rm, drives, each) + tau_ext - p.damping.component_mul(&omega);
-        self.derivative(y, &rm, &omega, self.with_body_torques(tau, &rm, &omega))
+        let tau = tendons + tau_ext - self.params.damping.component_mul(&omega);
+        self.derivative(y, rm, &omega, self.with_body_torques(tau, rm, &omega))
     }
 
     /// `tau` plus the link's weight `(R c) x W` and minus the gyroscopic torque

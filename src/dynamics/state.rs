@@ -60,6 +60,87 @@ pub struct Linearisation {
     pub(crate) current: Option<usize>,
     /// The slot the next set formed goes into (the one formed longest ago).
     pub(crate) next: usize,
+    /// The levers where the last call ended, for the next call's first evaluation (derived, and
+    /// never saved: see [`CallEnd`]).
+    pub(crate) end: CallEnd,
+}
+
+/// Tendon n's lever at a rotation matrix `R` (M to F), the part of eq. 7 that the inputs do not
+/// change: `w = R I_n x O_n` (the torque direction times `r^2 sin phi`), `|w|`, and the arc
+/// length on the ball (m, eq. 1).
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Lever {
+    pub(crate) w: Vec3,
+    pub(crate) wn: f64,
+    pub(crate) l: f64,
+}
+
+/// The most tendons a [`Levers`] holds. A model with more evaluates eq. 7 in one pass, without
+/// keeping its levers.
+pub(crate) const LEVERS: usize = 8;
+
+/// Every tendon's [`Lever`] at one orientation (at most [`LEVERS`] tendons): what a second
+/// evaluation of eq. 7 there, with other inputs, can start from.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Levers {
+    pub(crate) n: usize,
+    pub(crate) at: [Lever; LEVERS],
+}
+
+impl Levers {
+    /// None yet (to be written by `Model::levers_into`).
+    pub(crate) const NONE: Levers = Levers {
+        n: 0,
+        at: [Lever {
+            w: Vec3::new(0.0, 0.0, 0.0),
+            wn: 0.0,
+            l: 0.0,
+        }; LEVERS],
+    };
+
+    pub(crate) fn each(&self) -> &[Lever] {
+        &self.at[..self.n]
+    }
+}
+
+/// The tendons' levers at the orientation where a call ended (the part of eq. 7 the inputs do not
+/// change), for the first evaluation of the next call, whose inputs differ. Kept with the model
+/// that formed them and the orientation's bits, and used only where both match: the evaluation
+/// from them gives the bits an evaluation from scratch gives, so a state restored without them
+/// continues bit for bit.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct CallEnd {
+    /// [`Model`]'s identity (its `id`).
+    pub(crate) model: u64,
+    /// The orientation's components' bits, `[q_w, q_x, q_y, q_z]`.
+    pub(crate) q: [u64; 4],
+    pub(crate) levers: Levers,
+}
+
+impl CallEnd {
+    /// None yet (matching no model).
+    pub(crate) const NONE: CallEnd = CallEnd {
+        model: u64::MAX,
+        q: [u64::MAX; 4],
+        levers: Levers::NONE,
+    };
+
+    /// The levers, when they are those of `model` at `y`'s orientation.
+    #[inline(always)]
+    pub(crate) fn levers_at(&self, model: &Model, y: &StateVector) -> Option<&Levers> {
+        (self.model == model.id && self.q == orientation_bits(y)).then_some(&self.levers)
+    }
+}
+
+/// The bits of `y`'s orientation components.
+#[inline(always)]
+pub(crate) fn orientation_bits(y: &StateVector) -> [u64; 4] {
+    [
+        y[0].to_bits(),
+        y[1].to_bits(),
+        y[2].to_bits(),
+        y[3].to_bits(),
+    ]
 }
 
 /// How many step sizes' matrix functions a [`Linearisation`] keeps: a held step cut into 1, 2,
@@ -97,6 +178,7 @@ impl Linearisation {
             }; PHI_SETS],
             current: None,
             next: 0,
+            end: CallEnd::NONE,
         }
     }
 
@@ -221,6 +303,21 @@ impl Model {
 /// The state vector of a state.
 pub(crate) fn pack(s: &State) -> StateVector {
     [s.q.w, s.q.i, s.q.j, s.q.k, s.omega.x, s.omega.y, s.omega.z]
+}
+
+/// `y`'s orientation projected back onto the unit quaternions, as a call leaves it in the state
+/// (dq/dt = 0.5 (0, omega) q preserves |q| exactly, so this removes only the integrator's
+/// round-off and truncation drift).
+#[inline(always)]
+pub(crate) fn unit_orientation(y: &StateVector) -> UnitQuaternion<f64> {
+    UnitQuaternion::new_normalize(nalgebra::Quaternion::new(y[0], y[1], y[2], y[3]))
+}
+
+/// `y` with its orientation as a call leaves it in the state ([`unit_orientation`]).
+#[inline(always)]
+pub(crate) fn as_left(y: &StateVector) -> StateVector {
+    let q = unit_orientation(y);
+    [q.w, q.i, q.j, q.k, y[4], y[5], y[6]]
 }
 
 /// Refuses a state vector with a non-finite component (named) or a zero quaternion.

@@ -49,6 +49,11 @@
 //! nearly every call (measured on the README's held benchmark at rtol 1e-4: forming them took 46 %
 //! of the instructions, and on the grid the run takes half as many; docs/integrator-study.md).
 //! A step grows within a call only when the controller allows twice the current one.
+//!
+//! With held inputs, a call's last step forms `f(y1)` (for `D5`) at `y1` as the call leaves it
+//! in the state (its quaternion normalised) and keeps the tendons' levers there
+//! ([`CallEnd`](crate::dynamics::state::CallEnd)): the next call's first evaluation, at the same
+//! orientation with new inputs, takes its tendon torque from them.
 
 use super::adaptive::keep_going;
 use super::controller::{error_norm, EXPONENTIAL_CONTROL};
@@ -57,7 +62,7 @@ use super::report::StepReport;
 use super::system::{time_derivative, Eq7, System};
 use crate::dynamics::equations::TautMask;
 use crate::dynamics::inputs::Excite;
-use crate::dynamics::state::{check_state, comb7, Linearisation, StateVector, PHI_SETS};
+use crate::dynamics::state::{as_left, check_state, comb7, Linearisation, StateVector, PHI_SETS};
 use crate::dynamics::StepError;
 use crate::model::Tolerance;
 
@@ -169,21 +174,29 @@ fn change(
 
 /// One step of size `lin.h` from `y` at absolute time `t` (`f0 = f(y)` there): the new state,
 /// `f` there (inputs at `t + h`), `D5 - 4 D3` (the estimate before its matrix weight) and the
-/// direction `y1 - y - 4 (Y3 - y)` along which a stale `L` changes it.
+/// direction `y1 - y - 4 (Y3 - y)` along which a stale `L` changes it. A step that `ends` a call
+/// with held inputs forms `f` at the new state as the call will leave it ([`as_left`]), where the
+/// next call starts, and keeps the levers there in `lin` ([`Eq7::f_keeping`]).
 #[inline(always)]
-fn exp_step<S: System>(
-    sys: &mut S,
+fn exp_step<E: Excite>(
+    sys: &mut Eq7<'_, E>,
     t: f64,
     y: &StateVector,
     f0: &StateVector,
-    lin: &Linearisation,
-) -> (StateVector, StateVector, StateVector, StateVector) {
+    lin: &mut Linearisation,
+    ends: bool,
+) -> [StateVector; 4] {
     let (yn, y3, d3) = exp_stages(sys, t, y, f0, lin);
-    let fn_ = sys.f(&yn);
-    let d5 = change(&lin.jac_columns, y, f0, &fn_, &yn);
+    let (at, fn_) = if ends && !E::VARYING {
+        let at = as_left(&yn);
+        (at, sys.f_keeping(&at, &mut lin.end))
+    } else {
+        (yn, sys.f(&yn))
+    };
+    let d5 = change(&lin.jac_columns, y, f0, &fn_, &at);
     let v = comb7(|i| d5[i] - 4.0 * d3[i]);
     let w = comb7(|i| (yn[i] - y[i]) - 4.0 * (y3[i] - y[i]));
-    (yn, fn_, v, w)
+    [yn, fn_, v, w]
 }
 
 /// How [`Model::step_fixed`](crate::Model::step_fixed) steps: equal steps of at most `max_step`
@@ -352,6 +365,11 @@ impl Grid {
         self.k >= self.n
     }
 
+    /// Whether the current step ends the call.
+    fn last(&self) -> bool {
+        self.k + self.m >= self.n
+    }
+
     /// The step done (the steps always fit the rest a whole number of times).
     fn advance(&mut self) {
         self.k += self.m;
@@ -419,7 +437,10 @@ impl Grid {
 /// Integrates `y` from absolute time `t0` over `dt`, starting with the step size `hint` (0: none)
 /// and the linearisation `lin` (updated on success). `first`: `f(y)` at `t0` when the caller has
 /// it (counted here as an evaluation). Returns the state, the step size proposed for the next
-/// call, and the counts.
+/// call, and the counts. For held inputs, the levers where the call ends are kept in `lin` for
+/// the next call's first evaluation ([`CallEnd`](crate::dynamics::state::CallEnd)): a pure
+/// function of the model and the orientation, used only where both match, so that those of a
+/// refused last step do no harm.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn integrate<E: Excite>(
     sys: &mut Eq7<'_, E>,
@@ -491,7 +512,7 @@ fn integrate_with<E: Excite>(
         };
         // the error norm of the step, and that of the part a stale L added to the raw estimate
         let (y_new, f_new, err, stale) = if m.prepare(h) {
-            let (yn, fnew, v, w) = exp_step(sys, t0 + t, &y, &fy, m);
+            let [yn, fnew, v, w] = exp_step(sys, t0 + t, &y, &fy, m, grid.last());
             rep.evaluations += 4;
             let mut err = error_norm(&apply(&m.matrices()[6], &v), &y, &yn, tol);
             let mut stale = 0.0;

@@ -49,11 +49,10 @@ pub(crate) mod tableau;
 mod tests;
 
 use crate::dynamics::inputs::{Excite, Held, Signal};
-use crate::dynamics::state::{check_state, pack, StateVector};
+use crate::dynamics::state::{check_state, pack, unit_orientation, StateVector};
 use crate::dynamics::{InputSignal, Inputs, State, StepError};
 use crate::model::{Method, Model, Params};
 use crate::Vec3;
-use nalgebra::{Quaternion, UnitQuaternion};
 use system::Eq7;
 
 pub use crate::model::MAX_INTERNAL_STEPS;
@@ -211,8 +210,9 @@ impl Model {
         // the taut check is the call's first evaluation, which the exponential method then starts
         // from (asked only for held inputs, whose drives are those of the call's start)
         let mut first = None;
+        let end = state.linearisation.as_ref().map(|l| &l.end);
         let choice = choose(&self.params, E::VARYING, || {
-            let (f, taut) = self.rhs_taut(&y0, &eq.drives, &eq.tau);
+            let (f, taut) = eq.start(&y0, end);
             first = Some(f);
             taut
         });
@@ -232,9 +232,7 @@ impl Model {
 
 /// `state` at the end of a call of `dt` that ended at `y`, with `hint` the next call's step.
 fn finish(state: &mut State, y: &StateVector, dt: f64, hint: f64) {
-    // project back onto unit quaternions (dq/dt = 0.5 (0, omega) q preserves |q| exactly, so
-    // this removes only the integrator's round-off and truncation drift)
-    state.q = UnitQuaternion::new_normalize(Quaternion::new(y[0], y[1], y[2], y[3]));
+    state.q = unit_orientation(y);
     state.omega = Vec3::new(y[4], y[5], y[6]);
     state.time += dt;
     state.step_hint = hint;

@@ -3,10 +3,10 @@
 //! inputs of one call; [`Sliding`] the same while the ball slides in its socket.
 
 use super::report::StepReport;
-use crate::dynamics::equations::{MaskBuilder, TautMask};
+use crate::dynamics::equations::{rotation_matrix, MaskBuilder, TautMask};
 use crate::dynamics::inputs::{Drives, Excite};
 use crate::dynamics::jacobian::Jacobian;
-use crate::dynamics::state::StateVector;
+use crate::dynamics::state::{orientation_bits, CallEnd, StateVector};
 use crate::model::Model;
 use crate::Vec3;
 
@@ -52,6 +52,36 @@ impl<E: Excite> System for Eq7<'_, E> {
 }
 
 impl<E: Excite> Eq7<'_, E> {
+    /// [`System::f`] at `y`, keeping the tendons' levers there in `end` for the next call's
+    /// first evaluation ([`CallEnd`]; for held inputs and at most `LEVERS` tendons, and
+    /// [`CallEnd::NONE`] otherwise).
+    #[inline(always)]
+    pub fn f_keeping(&self, y: &StateVector, end: &mut CallEnd) -> StateVector {
+        if !E::VARYING && self.model.levers_into(&rotation_matrix(y), &mut end.levers) {
+            (end.model, end.q) = (self.model.id, orientation_bits(y));
+            return self
+                .model
+                .rhs_at(y, &end.levers, &self.drives, &self.tau, |_| {});
+        }
+        (end.model, end.q) = (CallEnd::NONE.model, CallEnd::NONE.q);
+        self.f(y)
+    }
+
+    /// A call's first evaluation, with inputs held: `f(y)` and whether every tendon is taut
+    /// there, from the levers the last call kept (`end`) when they are this model's at `y`'s
+    /// orientation (the same bits as from scratch).
+    #[inline(always)]
+    pub fn start(&self, y: &StateVector, end: Option<&CallEnd>) -> (StateVector, bool) {
+        let Some(lv) = end.and_then(|e| e.levers_at(self.model, y)) else {
+            return self.model.rhs_taut(y, &self.drives, &self.tau);
+        };
+        let mut taut = true;
+        let f = self
+            .model
+            .rhs_at(y, lv, &self.drives, &self.tau, |s| taut &= s > 0.0);
+        (f, taut)
+    }
+
     /// The Jacobian `df/dy` at `y` (`f0 = f(y)`).
     #[inline(always)]
     pub fn jacobian(&self, y: &StateVector, f0: &StateVector) -> Jacobian {

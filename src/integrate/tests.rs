@@ -9,6 +9,7 @@ use crate::dynamics::state::pack;
 use crate::dynamics::state::{comb7, StateVector};
 use crate::model::{Friction, Tolerance};
 use crate::scenario::open_loop_command;
+use nalgebra::{Quaternion, UnitQuaternion};
 
 fn model(method: Method, rtol: f64, atol: f64) -> Model {
     Model::new(Params::prototype().with_tolerance(method, rtol, atol)).unwrap()
@@ -571,4 +572,104 @@ fn with_friction_a_fixed_step_is_the_models_own() {
         m.step_fixed(&mut b, 1e-3, &inputs, &mut plan).unwrap();
     }
     assert_eq!((a.q, a.omega, a.time), (b.q, b.omega, b.time));
+}
+
+/// States around the slack case's (a non-unit q among them) with tendon 1 slack, and drives.
+fn lever_cases(m: &Model) -> (Vec<StateVector>, crate::dynamics::inputs::Drives, Vec3) {
+    let (s, inputs) = slack_case(m);
+    let y0 = pack(&s);
+    let ys = (0..20)
+        .map(|k| {
+            let k = f64::from(k);
+            comb7(|i| {
+                let wobble = (1.7 * k + 0.9 * i as f64).sin();
+                if i < 4 {
+                    (y0[i] + 0.01 * wobble) * (1.0 + 0.01 * k)
+                } else {
+                    y0[i] + wobble
+                }
+            })
+        })
+        .collect();
+    (ys, m.drives(&inputs).unwrap(), inputs.tau_ext)
+}
+
+#[test]
+fn eq7_from_the_levers_gives_the_bits_of_one_pass() {
+    let m = model(Method::Auto, 1e-5, 1e-6);
+    let (ys, slack_drives, tau) = lever_cases(&m);
+    let (_, mut inputs) = slack_case(&m);
+    inputs.h[0] += 1e-3; // all taut
+    let taut_drives = m.drives(&inputs).unwrap();
+    let mut slack = 0;
+    for (k, y) in ys.iter().enumerate() {
+        let drives = if k % 2 == 0 {
+            &slack_drives
+        } else {
+            &taut_drives
+        };
+        let mut lv = crate::dynamics::state::Levers::NONE;
+        assert!(m.levers_into(&crate::dynamics::equations::rotation_matrix(y), &mut lv));
+        let mut taut = Vec::new();
+        let f = m.rhs_at(y, &lv, drives, &tau, |s| taut.push(s > 0.0));
+        assert_eq!(
+            f.map(f64::to_bits),
+            m.rhs(y, drives, &tau).map(f64::to_bits)
+        );
+        let (_, all) = m.rhs_taut(y, drives, &tau);
+        assert_eq!(all, taut.iter().all(|t| *t));
+        slack += usize::from(!all);
+    }
+    // both kinds of state were seen
+    assert!(slack > 0 && slack < ys.len(), "{slack} of {}", ys.len());
+}
+
+#[test]
+fn the_levers_a_call_keeps_serve_only_their_model_and_orientation() {
+    let a = model(Method::Exponential, 1e-3, 1e-5);
+    let sc = crate::scenario::Scenario::paper_sine();
+    let cmds = crate::scenario::commands(&a, &sc).unwrap();
+    let mut s = a.initial_state(sc.reference.theta(0.0), Vec3::zeros());
+    let mut inputs = Inputs::zeros(a.n_tendons());
+    let forget = |s: &State| {
+        let mut s = *s;
+        s.linearisation = s.linearisation.map(|mut l| {
+            l.end = crate::dynamics::state::CallEnd::NONE;
+            l
+        });
+        s
+    };
+    // another layout (its levers differ), and the same model's clone
+    let mut p = a.params().clone();
+    let l = &p.layout;
+    let mut origins = l.origins().to_vec();
+    origins[0] = nalgebra::Rotation3::new(Vec3::new(0.0, 0.0, 0.02)) * origins[0];
+    p.layout = crate::Layout::new(l.radius(), origins, l.insertions().to_vec()).unwrap();
+    let b = Model::new(p).unwrap();
+    for (k, h) in cmds.iter().take(300).enumerate() {
+        inputs.h.copy_from_slice(h);
+        let kept = s
+            .linearisation
+            .is_some_and(|l| l.end.levers_at(&a, &pack(&s)).is_some());
+        assert_eq!(kept, k > 0, "call {k}");
+        // a step from `x` as it is and with its kept levers forgotten give the same bits
+        let same = |m: &Model, x: State| {
+            let (mut x, mut y) = (x, forget(&x));
+            m.step(&mut x, sc.dt, &inputs).unwrap();
+            m.step(&mut y, sc.dt, &inputs).unwrap();
+            assert_eq!(
+                pack(&x).map(f64::to_bits),
+                pack(&y).map(f64::to_bits),
+                "call {k}"
+            );
+        };
+        for m in [&a, &a.clone(), &b] {
+            same(m, s);
+        }
+        // an orientation set by hand
+        let mut x = s;
+        x.q = UnitQuaternion::from_euler_angles(0.1, 0.0, 0.0) * s.q;
+        same(&a, x);
+        a.step(&mut s, sc.dt, &inputs).unwrap();
+    }
 }
