@@ -170,7 +170,8 @@ pub fn static_forward_kinematics(
                 // no step lowers |residual|: a stationary point of |f|^2 that is not an equilibrium
                 // (a tendon slack where the ball must turn on to take it up). Settle as the rig would:
                 // down the potential energy, then on by Newton steps
-                let settled = settle(model, q, h, tau_ext, opts.max_iterations - iterations);
+                let budget = opts.max_iterations.saturating_sub(iterations);
+                let settled = settle(model, q, h, tau_ext, budget);
                 let Some((q_new, used)) = settled else {
                     return Err(StaticsError::NotConverged {
                         iterations,
@@ -187,9 +188,14 @@ pub fn static_forward_kinematics(
             break;
         }
         escaped = true;
-        let Some((q_new, used)) =
-            escape(model, q, &jac, h, tau_ext, opts.max_iterations - iterations)
-        else {
+        let Some((q_new, used)) = escape(
+            model,
+            q,
+            &jac,
+            h,
+            tau_ext,
+            opts.max_iterations.saturating_sub(iterations),
+        ) else {
             break;
         };
         iterations += used;
@@ -270,8 +276,8 @@ fn potential(model: &Model, rot: &Rotation3<f64>, h: &[f64]) -> f64 {
 /// the tangent stiffness (a large `mu` makes it a short step along the torque), each step taken
 /// only where it lowers the energy, until `|f|` has fallen below a thousandth of where it
 /// stalled with a stable tangent stiffness there (not near a saddle, where Newton's steps would
-/// go on to an unstable equilibrium), or the energy stops falling; at most `budget` steps. Returns the orientation and the
-/// steps taken, or `None` when no step lowered the energy.
+/// go on to an unstable equilibrium), or the energy stops falling; at most `budget` steps.
+/// Returns the orientation and the steps taken, or `None` when no step lowered the energy.
 fn settle(
     model: &Model,
     mut q: UnitQuaternion<f64>,
