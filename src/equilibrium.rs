@@ -256,8 +256,9 @@ fn damped_step<T>(
 }
 
 /// The potential energy (J) at `rot` up to a constant, with actuator positions `h`: the tendons'
-/// elastic `sum 0.5 k_n max(0, s_n)^2` and the link's `-m g . (R c)`.
-fn potential(model: &Model, rot: &Rotation3<f64>, h: &[f64]) -> f64 {
+/// elastic `sum 0.5 k_n max(0, s_n)^2` and the link's `-m g . (R c)` (the part of
+/// [`Model::energy`] that does not move).
+pub(crate) fn potential(model: &Model, rot: &Rotation3<f64>, h: &[f64]) -> f64 {
     let p = model.params();
     let layout = model.layout();
     let l0 = model.rest_lengths();

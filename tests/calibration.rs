@@ -1,6 +1,7 @@
 //! Calibration (feature `calibration`): recordings and their CSV layout, params files, the
 //! excitation, and the fit against virtual rigs whose truth it is not told.
 
+use nalgebra::UnitQuaternion;
 use tendon_joint::calibration::fit::UNDETERMINED;
 use tendon_joint::calibration::*;
 use tendon_joint::control::tracker::TrackerSpec;
@@ -48,6 +49,14 @@ fn at_the_floor(
         );
     }
     after
+}
+
+/// The largest angle (rad) between two runs' orientations, frame by frame.
+fn largest_angle(a: &[UnitQuaternion<f64>], b: &[UnitQuaternion<f64>]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| x.angle_to(y))
+        .fold(0.0, f64::max)
 }
 
 /// The geometry and the offsets: the unknowns of the known-stiffness fits.
@@ -250,11 +259,7 @@ fn a_rig_in_the_registration_gauge_shows_the_tracker_the_same_motion() {
     let times: Vec<f64> = (0..120).map(|k| 0.05 * k as f64).collect();
     let a = predict_seen(&truth, &cmds, &times).unwrap();
     let b = predict_seen(&gauged, &cmds, &times).unwrap();
-    let worst = a
-        .iter()
-        .zip(&b)
-        .map(|(x, y)| x.angle_to(y))
-        .fold(0.0, f64::max);
+    let worst = largest_angle(&a, &b);
     assert!(
         worst < 1e-6,
         "the gauge moved what the tracker sees by {worst} rad"
@@ -559,11 +564,7 @@ fn the_fits_integration_is_accurate_and_smooth_in_the_parameters() {
     };
     let reference = tight(&truth);
     let fixed = predict_seen_with(&truth, &cmds, &times, fit::FIT_INTEGRATION).unwrap();
-    let err = fixed
-        .iter()
-        .zip(&reference)
-        .map(|(a, b)| a.angle_to(b))
-        .fold(0.0, f64::max);
+    let err = largest_angle(&fixed, &reference);
     assert!(
         err < 1e-7,
         "the fit's integration is {err:.2e} rad from DOPRI5 at 1e-10"

@@ -10,6 +10,7 @@
 //! state: outputs, stretches, energy. `Model::rhs` is the frictionless right-hand side every
 //! integrator evaluates; the friction torque `tau_f` is [`super::friction`].
 
+use crate::equilibrium::potential;
 use crate::geometry::kinematics::{arc_angle, tendon_geometry};
 use crate::geometry::rotation::{angles_from_quaternion, quaternion_wxyz};
 use crate::mechanics::{stiffness, stretch, tension};
@@ -293,18 +294,11 @@ impl Model {
     /// `sum 0.5 k_n max(0, s_n)^2`, and gravitational `-m g . (R c)`. Conserved with B = 0, gamma = 1,
     /// no external torque and the inputs held.
     pub fn energy(&self, state: &State, inputs: &Inputs) -> Result<f64, StepError> {
-        let drives = self.drives(inputs)?;
-        let p = &self.params;
+        self.check_inputs(inputs)?;
         let rot = state.q.to_rotation_matrix();
         let rm = rot.matrix();
-        let jf_w = rm * (p.inertia * (rm.transpose() * state.omega));
-        let mut e = 0.5 * state.omega.dot(&jf_w) - self.weight.dot(&(rm * p.com));
-        for (n, d) in drives.iter().enumerate() {
-            let g = tendon_geometry(self.layout(), &rot, n);
-            let s = stretch(d.h, d.l0, g.arc_length).max(0.0);
-            e += 0.5 * d.k * s * s;
-        }
-        Ok(e)
+        let jf_w = rm * (self.params.inertia * (rm.transpose() * state.omega));
+        Ok(0.5 * state.omega.dot(&jf_w) + potential(self, &rot, &inputs.h))
     }
 }
 

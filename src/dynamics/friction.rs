@@ -14,7 +14,7 @@ use nalgebra::UnitQuaternion;
 use super::equations::rotation_matrix;
 use super::inputs::{Drives, Inputs};
 use super::jacobian::Jacobian;
-use super::state::{StateVector, StepError};
+use super::state::{Lever, StateVector, StepError};
 
 /// Bisection steps for the breakaway direction with an anisotropic inertia.
 const BREAKAWAY_ITERATIONS: usize = 60;
@@ -37,10 +37,7 @@ impl Model {
         let mut tau = Vec3::zeros();
         let mut force = Vec3::zeros();
         for ((o, i), d) in layout.origins().iter().zip(layout.insertions()).zip(drives) {
-            let a = rm * i;
-            let w = a.cross(o);
-            let wn = w.norm();
-            let l = r * arc_angle(wn, a.dot(o));
+            let Lever { w, wn, l } = self.lever(rm, o, i);
             let s = stretch(d.h, d.l0, l);
             each(s);
             if s > 0.0 && wn > 0.0 {

@@ -68,7 +68,7 @@ pub struct Linearisation {
 /// Tendon n's lever at a rotation matrix `R` (M to F), the part of eq. 7 that the inputs do not
 /// change: `w = R I_n x O_n` (the torque direction times `r^2 sin phi`), `|w|`, and the arc
 /// length on the ball (m, eq. 1).
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy)]
 pub(crate) struct Lever {
     pub(crate) w: Vec3,
     pub(crate) wn: f64,
