@@ -149,7 +149,8 @@ def test_the_twins_error_against_the_truth_falls(session):
     assert error[REFITS] * RECAL_FACTOR < error[0], [math.degrees(e) for e in error]
 
 
-#: how much the twin's error against the truth must fall within 3 refits. The issue aims at 5x, which
-#: is not met reliably: 7.2x and 9.8x in two runs on 2026-12-20, but 4.6x in a CI run (1.514 ->
-#: 0.330 deg) the same evening (docs/calibration.md). This bound guards the feature, not the aim.
-RECAL_FACTOR = 3.0
+#: how much the twin's error against the truth must fall within 3 refits: the issue's 5x. Until
+#: 2026-12-24 the twin started each refit's FMU instance at rest, and the transient that followed
+#: (up to 1.9 deg, for about 0.5 s) kept the fall between 4.4x and 11.1x over nine runs, so this was
+#: 3x; started where the last instance was, eight runs fell 9.4x to 13.6x (docs/calibration.md).
+RECAL_FACTOR = 5.0

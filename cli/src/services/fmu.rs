@@ -32,6 +32,15 @@ pub struct ShadowSettings {
     pub parameters: Vec<modeldescription::Variable>,
 }
 
+/// A shadow FMU's initial state (`theta1_0` .. `theta3_0`, `omega_x_0` .. `omega_z_0`): the
+/// angles theta1..3 (rad) and omega in F (rad/s), as the FMU reads them out ([`Readings`]). A
+/// twin that reopens its FMU with refitted parameters starts it where the last instance was.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StartState {
+    pub theta: [f64; 3],
+    pub omega: [f64; 3],
+}
+
 /// The value references and values of `vars`, looked up by name and type with `lookup`:
 /// (Real refs, Real values, Boolean refs, Boolean values).
 type Settable = (Vec<u32>, Vec<f64>, Vec<u32>, Vec<bool>);
@@ -66,6 +75,8 @@ fn settable(
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Readings {
     pub theta: [f64; 3],
+    /// omega_x .. omega_z (rad/s, in F).
+    pub omega: [f64; 3],
     /// The orientation q_w .. q_z (M to F).
     pub q: [f64; 4],
     pub meas_theta: [f64; 3],
@@ -90,6 +101,7 @@ enum Instance {
 pub struct ShadowFmu {
     inst: Instance,
     theta: [u32; 3],
+    omega: [u32; 3],
     q: [u32; 4],
     meas_theta: [u32; 3],
     meas_age: u32,
@@ -166,6 +178,9 @@ fn lookup3(
 /// The value references the twin uses, looked up in either standard's model description.
 struct Refs {
     theta: [u32; 3],
+    omega: [u32; 3],
+    /// theta1_0 .. theta3_0, then omega_x_0 .. omega_z_0
+    start: [u32; 6],
     q: [u32; 4],
     meas_theta: [u32; 3],
     meas_age: u32,
@@ -181,6 +196,15 @@ impl Refs {
         let string = |n: &str| lookup(n, Kind::String);
         Ok(Refs {
             theta: [real("theta1")?, real("theta2")?, real("theta3")?],
+            omega: [real("omega_x")?, real("omega_y")?, real("omega_z")?],
+            start: [
+                real("theta1_0")?,
+                real("theta2_0")?,
+                real("theta3_0")?,
+                real("omega_x_0")?,
+                real("omega_y_0")?,
+                real("omega_z_0")?,
+            ],
             q: [real("q_w")?, real("q_x")?, real("q_y")?, real("q_z")?],
             meas_theta: [
                 real("meas_theta1")?,
@@ -202,14 +226,83 @@ impl Refs {
     }
 }
 
+/// What setting [`ShadowSettings::start`] is called in an error.
+const START_SET: &str = "setting the start state theta1_0..theta3_0, omega_x_0..omega_z_0";
+
+impl PreparedFmu {
+    /// Sets the state the instance starts from (`None`: the FMU's own start values) and
+    /// initializes it at time 0, which opens its zenoh session (about 5 ms on loopback): from
+    /// then on it follows the rig's stream from the first measured/tendon sample it receives.
+    pub fn start(self, start: Option<StartState>) -> Result<ShadowFmu, String> {
+        let PreparedFmu {
+            mut inst,
+            refs,
+            exit,
+        } = self;
+        let values = start.map(|st| {
+            let ([t1, t2, t3], [w1, w2, w3]) = (st.theta, st.omega);
+            [t1, t2, t3, w1, w2, w3]
+        });
+        match &mut inst {
+            Instance::V2 { inst, .. } => {
+                if let Some(v) = values {
+                    inst.set_real(&refs.start, &v)
+                        .map_err(|e| fmi_err(START_SET, e))?;
+                }
+                inst.enter_initialization_mode()
+                    .map_err(|e| fmi_err("fmi2EnterInitializationMode", e))?;
+                inst.exit_initialization_mode()
+                    .map_err(|e| fmi_err(&format!("fmi2{exit}"), e))?;
+            }
+            Instance::V3 { inst, .. } => {
+                if let Some(v) = values {
+                    inst.set_float64(&refs.start, &v)
+                        .map_err(|e| fmi_err(START_SET, e))?;
+                }
+                inst.enter_initialization_mode(None, 0.0, None)
+                    .map_err(|e| fmi_err("fmi3EnterInitializationMode", e))?;
+                inst.exit_initialization_mode()
+                    .map_err(|e| fmi_err(&format!("fmi3{exit}"), e))?;
+            }
+        }
+        Ok(ShadowFmu {
+            inst,
+            theta: refs.theta,
+            omega: refs.omega,
+            q: refs.q,
+            meas_theta: refs.meas_theta,
+            meas_age: refs.meas_age,
+            rig_alive: refs.rig_alive,
+            terminated: false,
+            time: 0.0,
+        })
+    }
+}
+
 fn fmi_err(what: &str, e: impl std::fmt::Display) -> String {
     format!("{what} failed: {e} (the FMU's own message goes to its logger)")
 }
 
+/// An FMU loaded, instantiated and given its parameters, not yet initialized
+/// ([`ShadowFmu::prepare`]): what takes long in opening one (unpacking and loading it, about
+/// 70 ms), so that a twin can do it while the instance it replaces still runs.
+pub struct PreparedFmu {
+    inst: Instance,
+    refs: Refs,
+    /// What ExitInitializationMode is called in an error.
+    exit: String,
+}
+
 impl ShadowFmu {
     /// Load the FMU at `path` (FMI 2.0 or 3.0, co-simulation), set the bridge parameters,
-    /// initialize (which opens its zenoh session) at time 0.
+    /// initialize (which opens its zenoh session) at time 0, at rest (the FMU's start values).
     pub fn open(path: &Path, s: &ShadowSettings) -> Result<ShadowFmu, String> {
+        Self::prepare(path, s)?.start(None)
+    }
+
+    /// [`ShadowFmu::open`] up to its initialization: load, instantiate, set the bridge
+    /// parameters and `s.parameters`.
+    pub fn prepare(path: &Path, s: &ShadowSettings) -> Result<PreparedFmu, String> {
         let shown = path.display();
         let min = fmi::import::peek_descr_path(path)
             .map_err(|e| format!("--fmu {shown}: not a readable FMU: {e}"))?;
@@ -271,10 +364,6 @@ impl ShadowFmu {
             let bval: Vec<i32> = bval.iter().map(|&b| b as i32).collect();
             inst.set_boolean(&bvr, &bval)
                 .map_err(|e| fmi_err(params_set, e))?;
-            inst.enter_initialization_mode()
-                .map_err(|e| fmi_err("fmi2EnterInitializationMode", e))?;
-            inst.exit_initialization_mode()
-                .map_err(|e| fmi_err(&format!("fmi2{exit}"), e))?;
             (
                 Instance::V2 {
                     inst: Box::new(inst),
@@ -304,10 +393,6 @@ impl ShadowFmu {
                 .map_err(|e| fmi_err(params_set, e))?;
             inst.set_boolean(&bvr, &bval)
                 .map_err(|e| fmi_err(params_set, e))?;
-            inst.enter_initialization_mode(None, 0.0, None)
-                .map_err(|e| fmi_err("fmi3EnterInitializationMode", e))?;
-            inst.exit_initialization_mode()
-                .map_err(|e| fmi_err(&format!("fmi3{exit}"), e))?;
             (
                 Instance::V3 {
                     inst: Box::new(inst),
@@ -320,16 +405,7 @@ impl ShadowFmu {
                 "--fmu {shown}: FMI {version} is not supported by the twin (FMI 2.0 and 3.0 are)"
             ));
         };
-        Ok(ShadowFmu {
-            inst,
-            theta: refs.theta,
-            q: refs.q,
-            meas_theta: refs.meas_theta,
-            meas_age: refs.meas_age,
-            rig_alive: refs.rig_alive,
-            terminated: false,
-            time: 0.0,
-        })
+        Ok(PreparedFmu { inst, refs, exit })
     }
 
     /// One doStep of `dt` from the current time.
@@ -363,9 +439,10 @@ impl ShadowFmu {
         Ok(())
     }
 
-    /// theta1..3, meas_theta1..3, meas_age and rig_alive after the last step.
+    /// theta1..3, omega_x..z, q, meas_theta1..3, meas_age and rig_alive after the last step.
     pub fn read(&mut self) -> Result<Readings, String> {
         let mut th = [0.0; 3];
+        let mut om = [0.0; 3];
         let mut q = [0.0; 4];
         let mut mt = [0.0; 3];
         let mut age = [0.0];
@@ -374,6 +451,8 @@ impl ShadowFmu {
                 let mut alive = [0];
                 inst.get_real(&self.theta, &mut th)
                     .map_err(|e| fmi_err("reading theta1..3", e))?;
+                inst.get_real(&self.omega, &mut om)
+                    .map_err(|e| fmi_err("reading omega_x..omega_z", e))?;
                 inst.get_real(&self.q, &mut q)
                     .map_err(|e| fmi_err("reading q_w..q_z", e))?;
                 inst.get_real(&self.meas_theta, &mut mt)
@@ -388,6 +467,8 @@ impl ShadowFmu {
                 let mut alive = [false];
                 inst.get_float64(&self.theta, &mut th)
                     .map_err(|e| fmi_err("reading theta1..3", e))?;
+                inst.get_float64(&self.omega, &mut om)
+                    .map_err(|e| fmi_err("reading omega_x..omega_z", e))?;
                 inst.get_float64(&self.q, &mut q)
                     .map_err(|e| fmi_err("reading q_w..q_z", e))?;
                 inst.get_float64(&self.meas_theta, &mut mt)
@@ -401,6 +482,7 @@ impl ShadowFmu {
         };
         Ok(Readings {
             theta: th,
+            omega: om,
             q,
             meas_theta: mt,
             meas_age: age[0],

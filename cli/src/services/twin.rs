@@ -3,9 +3,18 @@
 //! steps it, reads theta1..3, meas_theta1..3, meas_age and rig_alive after every step, and prints
 //! a summary of the residuals on exit.
 
-use super::fmu::{ShadowFmu, ShadowSettings};
+use super::fmu::{PreparedFmu, ShadowFmu, ShadowSettings, StartState};
 use super::recalibrate::{RecalibrateOptions, Recalibrator};
 use tendon_joint::calibration::RigParams;
+
+/// A refit's parameters on their way into the twin: the new instance, loaded
+/// ([`ShadowFmu::prepare`]), and the steps the running one takes before it hands over.
+struct Switch {
+    fmu: PreparedFmu,
+    summary: super::recalibrate::RefitSummary,
+    registration: tendon_joint::geometry::Registration,
+    steps_left: u64,
+}
 
 /// Frames of a refit's window closer than this to its first command are left out (s): the fit
 /// starts the model at rest there, and the joint's transients settle within a few tens of ms.
@@ -218,6 +227,8 @@ pub fn run(args: &TwinArgs, params: Option<&Params>) -> Result<TwinSummary, Stri
     };
     let mut since_refit = Acc::default();
     let mut earlier_fmu_time = 0.0;
+    // a refit's FMU, loaded, while this one catches up with the rig
+    let mut switching: Option<Switch> = None;
     #[cfg(feature = "foxglove")]
     let live = match &args.foxglove {
         Some(addr) => {
@@ -282,20 +293,42 @@ pub fn run(args: &TwinArgs, params: Option<&Params>) -> Result<TwinSummary, Stri
                 next_view = t + 1.0 / args.foxglove_rate;
             }
         }
-        if let Some(refit) = recal.as_mut().and_then(|rc| rc.poll()) {
+        if let Some(p) = switching.as_mut().filter(|p| p.steps_left > 0) {
+            p.steps_left -= 1;
+        } else if let Some(p) = switching.take() {
             // shadow with the new parameters: a new instance of the FMU (parameters are fixed
-            // once it is initialized); twin/state then restarts its seq
+            // once it is initialized); twin/state then restarts its seq. It starts where this
+            // one is, not at rest: from rest mid-motion its shadowing began with a transient of
+            // up to 1.9 deg that took about 0.5 s to die out (docs/calibration.md, "The twin
+            // recalibrates itself")
             s.residual_by_refit
                 .push(std::mem::take(&mut since_refit).stats());
-            s.refits.push(refit.summary);
+            s.refits.push(p.summary);
+            let start = StartState {
+                theta: r.theta,
+                omega: r.omega,
+            };
+            let new = match p.fmu.start(Some(start)) {
+                Ok(f) => f,
+                Err(e) => {
+                    s.error = Some(format!("starting the FMU with the refit's parameters: {e}"));
+                    break;
+                }
+            };
             earlier_fmu_time += fmu.time;
-            if let Err(e) = fmu.terminate() {
+            let mut old = std::mem::replace(&mut fmu, new);
+            if let Err(e) = old.terminate() {
                 s.error = Some(e);
                 break;
             }
+            registration = p.registration;
+        } else if let Some(refit) = recal.as_mut().and_then(|rc| rc.poll()) {
+            // load the new instance while this one runs, then step this one on over the time
+            // that took (its samples wait in its inbox), so that the new one starts from the
+            // state at the rig's present, not at the time the refit arrived
             settings.parameters = refit.parameters;
-            registration = refit.registration;
-            fmu = match ShadowFmu::open(&args.fmu, &settings) {
+            let loading = Instant::now();
+            let prepared = match ShadowFmu::prepare(&args.fmu, &settings) {
                 Ok(f) => f,
                 Err(e) => {
                     s.error = Some(format!(
@@ -304,7 +337,21 @@ pub fn run(args: &TwinArgs, params: Option<&Params>) -> Result<TwinSummary, Stri
                     break;
                 }
             };
+            let took = loading.elapsed().as_secs_f64();
+            switching = Some(Switch {
+                fmu: prepared,
+                summary: refit.summary,
+                registration: refit.registration,
+                steps_left: (took / args.step).ceil() as u64,
+            });
         }
+    }
+    if let Some(p) = switching.take() {
+        // the run ended while a refit's instance was loaded: the refit was published, and
+        // counts, with nothing shadowed after it
+        s.residual_by_refit
+            .push(std::mem::take(&mut since_refit).stats());
+        s.refits.push(p.summary);
     }
     if let Some(rc) = recal {
         s.residual_by_refit.push(since_refit.stats());
