@@ -68,7 +68,12 @@ pub(crate) fn integrate<E: Excite>(
     let mut point: Option<(Jacobian, StateVector, Mat3)> = None;
     // mu_k r N at the call's first evaluation (N changes little within a call)
     let mut fk_call: Option<f64> = None;
-    // the first accepted step, when the call's first attempt was rejected
+    // the first accepted attempt after the call's first one (whether that was accepted or not):
+    // after a jump of held inputs the controller has by then shrunk the step to the transient's
+    // scale. Taking it only when the first attempt was refused (starting the next call from the
+    // last step's proposal otherwise) cost more refusals and was less accurate on the friction
+    // bench (254,350 evaluations and 2.8e-8 rad against 248,063 and 1.9e-8 at mu 0.6/0.5; README,
+    // "Not reached")
     let mut first: Option<f64> = None;
     let mut attempts = 0u32;
     // held inputs: steps end where a tendon goes slack or taut (as in the adaptive loop)
@@ -284,8 +289,8 @@ pub(crate) fn integrate<E: Excite>(
         }
         keep_going(&rep, &tol, t0, t, dt, h)?;
     }
-    // the next call starts where this one's first step was accepted: with held inputs it begins
-    // with the same kind of jump
+    // the next call starts at no more than twice that step: with held inputs it begins with the
+    // same kind of jump
     let proposal = first.map_or(proposal, |f| proposal.min(2.0 * f));
     Ok((y, proposal, rep))
 }

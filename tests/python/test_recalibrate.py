@@ -20,10 +20,6 @@ from zenoh_util import RIG_BIN, Service, calibration_session, cli, client_sessio
 
 K = keys()
 TRUTH_KEY = "tendonjoint/rig0/truth/joint"
-#: EA and m c stay at the nominal values (EA 43 % above the truth's): orientation alone sees only
-#: their ratio (docs/calibration.md), and with them free one of two live runs found EA
-#: "determined" at 15,381 N (truth 4,200 N), its error falling 4.7x only
-TWIN_FIX = ["--fix", "EA", "--fix", "mc"]
 PARAMS_KEY = "tendonjoint/rig0/twin/params"
 EVERY = 10.0  # s between the starts of refits (a refit takes longer: the next starts when it ends)
 REFITS = 3
@@ -69,7 +65,7 @@ def session(tmp_path_factory):
         subs = [s.declare_subscriber(PARAMS_KEY, on_params), s.declare_subscriber(K["fault"], on_fault),
                 s.declare_subscriber(K["state"], on_state), s.declare_subscriber(TRUTH_KEY, on_truth)]
         twin = subprocess.Popen([str(RIG_BIN), "twin", "--fmu", str(fmu_path("2.0")), "--connect", ep, "--config",
-                                 str(client), "--recalibrate", str(EVERY), *TWIN_FIX, "--duration", str(DRIVE), "--json"],
+                                 str(client), "--recalibrate", str(EVERY), "--duration", str(DRIVE), "--json"],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         drive = cli("drive", str(cmd), "--connect", ep, "--config", str(client), timeout=DRIVE + 60)
         out, err = twin.communicate(timeout=120)
@@ -152,5 +148,6 @@ def test_the_twins_error_against_the_truth_falls(session):
 #: how much the twin's error against the truth must fall within 3 refits: the issue's 5x. Until
 #: 2026-12-24 the twin started each refit's FMU instance at rest, and the transient that followed
 #: (up to 1.9 deg, for about 0.5 s) kept the fall between 4.4x and 11.1x over nine runs, so this was
-#: 3x; started where the last instance was, eight runs fell 9.4x to 13.6x (docs/calibration.md).
+#: 3x, with EA and m c fixed. Started where the last instance was, with every unknown free as
+#: here, five runs fell 9.8x to 12.1x (docs/calibration.md).
 RECAL_FACTOR = 5.0
