@@ -2,10 +2,11 @@
 //! to +/-0.5 mm, EA -30 %, B x2; friction off), seeds 1 to SEEDS (default 30), on the default
 //! 60 s `excite`: whether the virtual rig starts (the static equilibrium of the first command,
 //! as `record_virtual` and every fit's prediction solve it), and what share of the 1 ms commands
-//! ends with a tendon slack. The same for the offsets alone and the points alone.
+//! ends with a tendon slack. The same for the offsets alone and the points alone. `LO HI` (N)
+//! replaces the excitation's pretension sweep (`excite --pretension LO HI`; default 3 8).
 //!
 //! ```text
-//! cargo run --release --features calibration --example acceptance_truths [-- SEEDS]
+//! cargo run --release --features calibration --example acceptance_truths [-- SEEDS [LO HI]]
 //! ```
 
 use tendon_joint::calibration::{excite, Departure, ExciteOptions, RigParams};
@@ -14,8 +15,19 @@ use tendon_joint::{Friction, Inputs, Vec3};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let seeds: u64 = std::env::args().nth(1).map_or(Ok(30), |s| s.parse())?;
+    let mut opts = ExciteOptions::default();
+    if let Some(lo) = std::env::args().nth(2) {
+        let hi = std::env::args()
+            .nth(3)
+            .ok_or("the pretension sweep takes two values, LO HI (N)")?;
+        opts.pretension = [lo.parse()?, hi.parse()?];
+    }
+    println!(
+        "excitation: pretension {} to {} N",
+        opts.pretension[0], opts.pretension[1]
+    );
     let nominal = RigParams::prototype();
-    let cmds = excite(&nominal.model()?, &ExciteOptions::default())?;
+    let cmds = excite(&nominal.model()?, &opts)?;
     let acceptance = Departure {
         friction: Friction::OFF,
         ..Default::default()
