@@ -8,12 +8,16 @@ use super::recalibrate::{RecalibrateOptions, Recalibrator};
 use tendon_joint::calibration::RigParams;
 
 /// A refit's parameters on their way into the twin: the new instance, loaded
-/// ([`ShadowFmu::prepare`]), and the steps the running one takes before it hands over.
+/// ([`ShadowFmu::prepare`]), and the steps the running one takes before it hands over (over
+/// the time the loading took), or until `deadline`, whichever comes first: from the samples that
+/// waited in its inbox those steps take a few milliseconds, but with the rig silent each would
+/// wait for rig_timeout.
 struct Switch {
     fmu: PreparedFmu,
     summary: super::recalibrate::RefitSummary,
     registration: tendon_joint::geometry::Registration,
     steps_left: u64,
+    deadline: Instant,
 }
 
 /// Frames of a refit's window closer than this to its first command are left out (s): the fit
@@ -293,7 +297,10 @@ pub fn run(args: &TwinArgs, params: Option<&Params>) -> Result<TwinSummary, Stri
                 next_view = t + 1.0 / args.foxglove_rate;
             }
         }
-        if let Some(p) = switching.as_mut().filter(|p| p.steps_left > 0) {
+        if let Some(p) = switching
+            .as_mut()
+            .filter(|p| p.steps_left > 0 && Instant::now() < p.deadline)
+        {
             p.steps_left -= 1;
         } else if let Some(p) = switching.take() {
             // shadow with the new parameters: a new instance of the FMU (parameters are fixed
@@ -337,12 +344,13 @@ pub fn run(args: &TwinArgs, params: Option<&Params>) -> Result<TwinSummary, Stri
                     break;
                 }
             };
-            let took = loading.elapsed().as_secs_f64();
+            let took = loading.elapsed();
             switching = Some(Switch {
                 fmu: prepared,
                 summary: refit.summary,
                 registration: refit.registration,
-                steps_left: (took / args.step).ceil() as u64,
+                steps_left: (took.as_secs_f64() / args.step).ceil() as u64,
+                deadline: Instant::now() + 2 * took,
             });
         }
     }
