@@ -75,8 +75,6 @@ fn settable(
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Readings {
     pub theta: [f64; 3],
-    /// omega_x .. omega_z (rad/s, in F).
-    pub omega: [f64; 3],
     /// The orientation q_w .. q_z (M to F).
     pub q: [f64; 4],
     pub meas_theta: [f64; 3],
@@ -226,7 +224,7 @@ impl Refs {
     }
 }
 
-/// What setting [`ShadowSettings::start`] is called in an error.
+/// What setting a [`StartState`] is called in an error.
 const START_SET: &str = "setting the start state theta1_0..theta3_0, omega_x_0..omega_z_0";
 
 impl PreparedFmu {
@@ -439,10 +437,29 @@ impl ShadowFmu {
         Ok(())
     }
 
-    /// theta1..3, omega_x..z, q, meas_theta1..3, meas_age and rig_alive after the last step.
+    /// theta1..3 and omega_x..z after the last step: where an instance that replaces this one
+    /// starts ([`PreparedFmu::start`]). Read only then, not with every step's [`Self::read`].
+    pub fn start_state(&mut self) -> Result<StartState, String> {
+        let mut st = StartState::default();
+        let read = match &mut self.inst {
+            Instance::V2 { inst, .. } => inst
+                .get_real(&self.theta, &mut st.theta)
+                .and_then(|_| inst.get_real(&self.omega, &mut st.omega))
+                .map(|_| ())
+                .map_err(|e| e.to_string()),
+            Instance::V3 { inst, .. } => inst
+                .get_float64(&self.theta, &mut st.theta)
+                .and_then(|_| inst.get_float64(&self.omega, &mut st.omega))
+                .map(|_| ())
+                .map_err(|e| e.to_string()),
+        };
+        read.map_err(|e| fmi_err("reading theta1..3 and omega_x..omega_z", e))?;
+        Ok(st)
+    }
+
+    /// theta1..3, q, meas_theta1..3, meas_age and rig_alive after the last step.
     pub fn read(&mut self) -> Result<Readings, String> {
         let mut th = [0.0; 3];
-        let mut om = [0.0; 3];
         let mut q = [0.0; 4];
         let mut mt = [0.0; 3];
         let mut age = [0.0];
@@ -451,8 +468,6 @@ impl ShadowFmu {
                 let mut alive = [0];
                 inst.get_real(&self.theta, &mut th)
                     .map_err(|e| fmi_err("reading theta1..3", e))?;
-                inst.get_real(&self.omega, &mut om)
-                    .map_err(|e| fmi_err("reading omega_x..omega_z", e))?;
                 inst.get_real(&self.q, &mut q)
                     .map_err(|e| fmi_err("reading q_w..q_z", e))?;
                 inst.get_real(&self.meas_theta, &mut mt)
@@ -467,8 +482,6 @@ impl ShadowFmu {
                 let mut alive = [false];
                 inst.get_float64(&self.theta, &mut th)
                     .map_err(|e| fmi_err("reading theta1..3", e))?;
-                inst.get_float64(&self.omega, &mut om)
-                    .map_err(|e| fmi_err("reading omega_x..omega_z", e))?;
                 inst.get_float64(&self.q, &mut q)
                     .map_err(|e| fmi_err("reading q_w..q_z", e))?;
                 inst.get_float64(&self.meas_theta, &mut mt)
@@ -482,7 +495,6 @@ impl ShadowFmu {
         };
         Ok(Readings {
             theta: th,
-            omega: om,
             q,
             meas_theta: mt,
             meas_age: age[0],

@@ -3,7 +3,7 @@
 //! steps it, reads theta1..3, meas_theta1..3, meas_age and rig_alive after every step, and prints
 //! a summary of the residuals on exit.
 
-use super::fmu::{PreparedFmu, ShadowFmu, ShadowSettings, StartState};
+use super::fmu::{PreparedFmu, ShadowFmu, ShadowSettings};
 use super::recalibrate::{RecalibrateOptions, Recalibrator};
 use tendon_joint::calibration::RigParams;
 
@@ -311,11 +311,7 @@ pub fn run(args: &TwinArgs, params: Option<&Params>) -> Result<TwinSummary, Stri
             s.residual_by_refit
                 .push(std::mem::take(&mut since_refit).stats());
             s.refits.push(p.summary);
-            let start = StartState {
-                theta: r.theta,
-                omega: r.omega,
-            };
-            let new = match p.fmu.start(Some(start)) {
+            let new = match fmu.start_state().and_then(|st| p.fmu.start(Some(st))) {
                 Ok(f) => f,
                 Err(e) => {
                     s.error = Some(format!("starting the FMU with the refit's parameters: {e}"));
