@@ -10,12 +10,16 @@
 //! * **Prior.** Each fit coordinate `z` (see [`super::unknowns`]) also has the residual
 //!   `z / PRIOR_SIGMA`: a weak prior (3 prior ranges) that holds what the data cannot see near the
 //!   nominal value instead of letting it drift, and leaves what the data sees alone.
-//! * **Standard errors** from the data's Jacobian at the optimum, `cov = s^2 (J^T J)^+`, `s^2` the
-//!   residual variance per degree of freedom, through the singular value decomposition of J.
+//! * **Standard errors** from the data's Jacobian at the optimum and the prior, the posterior's
+//!   `cov = (J^T J / s^2 + I / PRIOR_SIGMA^2)^-1` (in prior ranges), `s^2` the residual variance
+//!   per degree of freedom, through the singular value decomposition of J. The data alone's,
+//!   `s^2 (J^T J)^+`, is reported beside it ([`Estimate::data_relative_error`]): an estimate that
+//!   moves by a thousandth of a combination the data leave free (EA with `m c`, say) has a huge
+//!   one, although the prior holds that combination within a few prior ranges.
 //! * **Identifiability.** Each right singular vector is a combination of unknowns whose standard
-//!   error is `s / sigma_k` (in prior ranges). A combination is undetermined when that exceeds
-//!   [`UNDETERMINED`]; each unknown whose own standard error does is reported undetermined (value
-//!   `None`), and the combinations are named in words.
+//!   error by the data alone is `s / sigma_k` (in prior ranges). A combination is undetermined
+//!   when that exceeds [`UNDETERMINED`], and is named in words; each unknown whose own
+//!   (posterior) standard error exceeds it is reported undetermined (value `None`).
 
 use super::error::CalibrationError;
 use super::recording::{predict_seen_with, Integration, Recording};
@@ -137,8 +141,13 @@ pub struct Estimate {
     pub value: Option<f64>,
     /// Its standard error; `None` with `value`.
     pub standard_error: Option<f64>,
-    /// The standard error in prior ranges (what [`UNDETERMINED`] bounds).
+    /// The standard error in prior ranges (what [`UNDETERMINED`] bounds): the posterior's, of
+    /// the data and the prior together, so that it counts how far the unknowns the data leave
+    /// free may plausibly lie (the prior's 3 prior ranges), not how far they could go unbounded.
     pub relative_error: f64,
+    /// The standard error of the data alone, in prior ranges: infinite (in practice, tens to
+    /// hundreds) when the estimate moves with a combination the data do not determine.
+    pub data_relative_error: f64,
 }
 
 /// A combination of unknowns the recording does not determine.
@@ -229,6 +238,8 @@ struct Problem<'a> {
     integration: Integration,
     rtol: f64,
     z: DVector<f64>,
+    /// The rows at `z` before Huber's loss ([`Problem::rows_at`]).
+    raw: Option<DVector<f64>>,
     r: DVector<f64>,
     refused: AtomicUsize,
     evaluations: AtomicUsize,
@@ -287,33 +298,44 @@ impl Problem<'_> {
             .collect()
     }
 
-    /// The solver's residuals: whitened, through Huber's loss; the gauge; and the prior.
-    fn residuals_at(&self, z: &[f64]) -> DVector<f64> {
-        let m = self.constrained_rows() + z.len();
+    /// The rows before Huber's loss: the whitened data, the gauge and the prior (`None` when
+    /// the model refuses `z`).
+    fn rows_at(&self, z: &[f64]) -> Option<DVector<f64>> {
         let rows = apply(self.nominal, self.unknowns, z)
             .and_then(|rig| Ok((self.errors(&rig)?, self.gauge_rows(&rig))));
-        match rows {
-            Ok((d, g)) => {
-                let mut r = DVector::zeros(m);
-                for (j, dj) in d.iter().enumerate() {
-                    for i in 0..3 {
-                        r[3 * j + i] = huber(dj[i] / self.sigma[i], self.huber);
-                    }
-                }
-                let data = 3 * self.times.len();
-                for (k, gk) in g.iter().enumerate() {
-                    r[data + k] = *gk;
-                }
-                for (k, zk) in z.iter().enumerate() {
-                    r[self.constrained_rows() + k] = zk / PRIOR_SIGMA;
-                }
-                r
-            }
-            Err(_) => {
-                self.refused.fetch_add(1, Relaxed);
-                DVector::from_element(m, REFUSED)
+        let Ok((d, g)) = rows else {
+            self.refused.fetch_add(1, Relaxed);
+            return None;
+        };
+        let mut r = DVector::zeros(self.constrained_rows() + z.len());
+        for (j, dj) in d.iter().enumerate() {
+            for i in 0..3 {
+                r[3 * j + i] = dj[i] / self.sigma[i];
             }
         }
+        let data = 3 * self.times.len();
+        for (k, gk) in g.iter().enumerate() {
+            r[data + k] = *gk;
+        }
+        for (k, zk) in z.iter().enumerate() {
+            r[self.constrained_rows() + k] = zk / PRIOR_SIGMA;
+        }
+        Some(r)
+    }
+
+    /// The solver's residuals of the rows `raw` ([`Problem::rows_at`]): the data's through
+    /// Huber's loss; a refused trial's all [`REFUSED`].
+    fn residuals_of(&self, raw: Option<&DVector<f64>>) -> DVector<f64> {
+        let m = self.constrained_rows() + self.z.len();
+        let Some(raw) = raw else {
+            return DVector::from_element(m, REFUSED);
+        };
+        let data = 3 * self.times.len();
+        let mut r = raw.clone();
+        for x in r.rows_mut(0, data).iter_mut() {
+            *x = huber(*x, self.huber);
+        }
+        r
     }
 }
 
@@ -326,6 +348,15 @@ fn huber(r: f64, k: f64) -> f64 {
     }
 }
 
+/// The derivative of [`huber`] in `r`.
+fn huber_slope(r: f64, k: f64) -> f64 {
+    if r.abs() <= k {
+        1.0
+    } else {
+        k / (2.0 * k * r.abs() - k * k).sqrt()
+    }
+}
+
 impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
     type ResidualStorage = Owned<f64, Dyn>;
     type JacobianStorage = Owned<f64, Dyn, Dyn>;
@@ -333,7 +364,8 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
 
     fn set_params(&mut self, z: &DVector<f64>) {
         self.z.copy_from(z);
-        self.r = self.residuals_at(z.as_slice());
+        self.raw = self.rows_at(z.as_slice());
+        self.r = self.residuals_of(self.raw.as_ref());
     }
     fn params(&self) -> DVector<f64> {
         self.z.clone()
@@ -347,18 +379,32 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
 }
 
 impl Problem<'_> {
-    /// The Jacobian of the residuals by forward (or central) differences of `step`.
+    /// The Jacobian of the residuals by forward (or central) differences of `step`: of the
+    /// rows before Huber's loss, times the loss's slope at `z` (the chain rule). Differences of
+    /// the rows after the loss would carry its curvature: forward ones of 1e-3 prior ranges,
+    /// through the residuals beyond the threshold, turned the gradient's component towards a
+    /// recording's truth from -50 to +62, and the solver stopped 42 (in half the squared
+    /// residuals) above the truth's minimum (docs/calibration.md, "Where the solver stopped").
     fn differences(&self, step: f64, central: bool) -> DMatrix<f64> {
         let n = self.z.len();
+        let m = self.constrained_rows() + n;
+        let Some(raw) = &self.raw else {
+            return DMatrix::zeros(m, n);
+        };
         let column = |k: usize| {
             let mut z = self.z.clone();
             z[k] += step;
-            let plus = self.residuals_at(z.as_slice());
+            let Some(plus) = self.rows_at(z.as_slice()) else {
+                return DVector::from_element(m, REFUSED / step);
+            };
             if central {
                 z[k] -= 2.0 * step;
-                (plus - self.residuals_at(z.as_slice())) / (2.0 * step)
+                match self.rows_at(z.as_slice()) {
+                    Some(minus) => (plus - minus) / (2.0 * step),
+                    None => DVector::from_element(m, REFUSED / step),
+                }
             } else {
-                (plus - &self.r) / step
+                (plus - raw) / step
             }
         };
         #[cfg(feature = "parallel")]
@@ -368,7 +414,12 @@ impl Problem<'_> {
         };
         #[cfg(not(feature = "parallel"))]
         let cols: Vec<DVector<f64>> = (0..n).map(column).collect();
-        DMatrix::from_columns(&cols)
+        let mut j = DMatrix::from_columns(&cols);
+        for i in 0..3 * self.times.len() {
+            let slope = huber_slope(raw[i], self.huber);
+            j.row_mut(i).scale_mut(slope);
+        }
+        j
     }
 }
 
@@ -439,6 +490,7 @@ pub fn calibrate(
         integration: opts.integration,
         rtol: opts.rtol,
         z: DVector::from_vec(z0.clone()),
+        raw: None,
         r: DVector::zeros(0),
         refused: AtomicUsize::new(0),
         evaluations: AtomicUsize::new(0),
@@ -470,12 +522,17 @@ pub fn calibrate(
     let mut order: Vec<usize> = (0..n).collect();
     order.sort_by(|a, b| svd.singular_values[*b].total_cmp(&svd.singular_values[*a]));
     let mut rel_var = vec![0.0; n];
+    let mut data_var = vec![0.0; n];
     let mut undetermined = Vec::new();
     for &k in &order {
         let sk = svd.singular_values[k];
         let se = if sk > 0.0 { s / sk } else { f64::INFINITY };
-        for (i, v) in rel_var.iter_mut().enumerate() {
-            *v += (v_t[(k, i)] * se).powi(2);
+        // the posterior's variance along this combination: the data's information and the
+        // prior's, which bounds what the data leave free to its 3 prior ranges
+        let post = 1.0 / (1.0 / (se * se) + 1.0 / (PRIOR_SIGMA * PRIOR_SIGMA));
+        for i in 0..n {
+            rel_var[i] += v_t[(k, i)].powi(2) * post;
+            data_var[i] += (v_t[(k, i)] * se).powi(2);
         }
         if se > UNDETERMINED {
             let mut terms: Vec<(String, f64)> = (0..n)
@@ -512,6 +569,7 @@ pub fn calibrate(
                 value: known.then(|| u.value(&rig, nominal)),
                 standard_error: known.then_some(se),
                 relative_error: rel,
+                data_relative_error: data_var[i].sqrt(),
             }
         })
         .collect();
@@ -536,4 +594,89 @@ pub fn calibrate(
         termination: format!("{:?}", report.termination),
         gauge: gauge_words(&opts.unknowns, &problem.gauge),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::calibration::{excite, record_virtual, Departure, ExciteOptions};
+    use crate::Friction;
+
+    /// The gradient the solver sees (`J^T r`, its forward-difference Jacobian) is the loss's
+    /// own, by central differences of the loss, at the truth, where a tracker at 200 Hz puts
+    /// many residuals beyond Huber's threshold: the Gauss-Newton step they make differs by at
+    /// most 0.05 standard errors. (Forward differences of the residuals after the loss, the
+    /// solver's Jacobian until 2026-12-24, failed this.)
+    #[test]
+    fn the_solvers_gradient_is_the_losss() {
+        let nominal = RigParams::prototype();
+        let opts = ExciteOptions {
+            duration: 6.0,
+            ..Default::default()
+        };
+        let cmds = excite(&nominal.model().unwrap(), &opts).unwrap();
+        let departure = Departure {
+            friction: Friction::OFF,
+            ..Default::default()
+        };
+        let truth = nominal.perturbed(&departure, 3).unwrap();
+        let mut spec = TrackerSpec::paper();
+        spec.rate = 200.0;
+        let rec = record_virtual(&truth, &cmds, &spec, 1003).unwrap();
+        let mut fit = FitOptions::for_rig(&nominal);
+        fit.fix(&["EA".into(), "B".into(), "mc".into()]).unwrap();
+        let unknowns = fit.unknowns.clone();
+        let z: Vec<f64> = unknowns.iter().map(|u| u.z_of(&truth, &nominal)).collect();
+        let mut problem = Problem {
+            rec: &rec,
+            nominal: &nominal,
+            unknowns: &unknowns,
+            gauge: gauged(&unknowns, 4),
+            times: rec.usable_frames().iter().map(|f| f.t).collect(),
+            sigma: fit.sigma,
+            huber: fit.huber,
+            integration: fit.integration,
+            rtol: fit.rtol,
+            z: DVector::from_vec(z.clone()),
+            raw: None,
+            r: DVector::zeros(0),
+            refused: AtomicUsize::new(0),
+            evaluations: AtomicUsize::new(0),
+        };
+        problem.set_params(&DVector::from_vec(z.clone()));
+        let beyond = problem
+            .raw
+            .as_ref()
+            .unwrap()
+            .rows(0, 3 * problem.times.len());
+        let beyond = beyond.iter().filter(|x| x.abs() > fit.huber).count();
+        assert!(beyond > 100, "{beyond} residuals beyond the threshold");
+        let g = problem.differences(FD_STEP, false).transpose() * &problem.r;
+        let loss = |z: &[f64]| {
+            0.5 * problem
+                .residuals_of(problem.rows_at(z).as_ref())
+                .norm_squared()
+        };
+        let h = 1e-4;
+        let central: Vec<f64> = (0..z.len())
+            .map(|k| {
+                let (mut p, mut m) = (z.clone(), z.clone());
+                p[k] += h;
+                m[k] -= h;
+                (loss(&p) - loss(&m)) / (2.0 * h)
+            })
+            .collect();
+        let central = DVector::from_vec(central);
+        // the error of the Gauss-Newton step it makes, in standard errors: |J^-T (g - central)|
+        let j = problem.differences(h, true);
+        let info = (j.transpose() * &j)
+            .cholesky()
+            .expect("J^T J (with the prior) is definite");
+        let e = &g - &central;
+        let in_se = e.dot(&info.solve(&e)).sqrt();
+        assert!(
+            in_se <= 0.05,
+            "the step errs by {in_se} standard errors: J^T r = {g}, central differences of the loss {central}"
+        );
+    }
 }

@@ -429,6 +429,7 @@ mod tests {
             value,
             standard_error: se,
             relative_error: 0.1,
+            data_relative_error: 0.1,
         }
     }
 
