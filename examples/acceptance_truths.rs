@@ -3,7 +3,7 @@
 //! 60 s `excite`: whether the virtual rig starts (the static equilibrium of the first command,
 //! as `record_virtual` and every fit's prediction solve it), and what share of the 1 ms commands
 //! ends with a tendon slack. The same for the offsets alone and the points alone. `LO HI` (N)
-//! replaces the excitation's pretension sweep (`excite --pretension LO HI`; default 3 8).
+//! replaces the excitation's pretension sweep (`excite --pretension LO HI`; default 12 20).
 //!
 //! ```text
 //! cargo run --release --features calibration --example acceptance_truths [-- SEEDS [LO HI]]

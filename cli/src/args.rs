@@ -480,8 +480,9 @@ pub struct ExciteArgs {
     /// Amplitude of theta3 (deg).
     #[arg(long, default_value_t = 10.0, value_name = "DEG")]
     pub roll: f64,
-    /// The minimum tension swept between these two levels (N).
-    #[arg(long, num_args = 2, default_values_t = [3.0, 8.0], value_names = ["LOW", "HIGH"])]
+    /// The minimum tension swept between these two levels (N). The default keeps every tendon
+    /// of a rig whose actuator offsets are within +/-0.5 mm taut (docs/calibration.md).
+    #[arg(long, num_args = 2, default_values_t = tendon_joint::calibration::ExciteOptions::default().pretension, value_names = ["LOW", "HIGH"])]
     pub pretension: Vec<f64>,
     /// Fade in and out (s).
     #[arg(long, default_value_t = 2.0, value_name = "S")]

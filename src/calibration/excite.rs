@@ -52,15 +52,18 @@ pub struct ExciteOptions {
 }
 
 impl Default for ExciteOptions {
-    /// 60 s at 1 ms, 15 deg of tilt, 10 deg of roll, 3 to 8 N of pretension, 2 s ramps, the
-    /// virtual rig's default limits (10 mm, 50 mm/s).
+    /// 60 s at 1 ms, 15 deg of tilt, 10 deg of roll, 12 to 20 N of pretension, 2 s ramps, the
+    /// virtual rig's default limits (10 mm, 50 mm/s). The pretension keeps every tendon of the
+    /// calibration's acceptance truths (offsets up to +/-0.5 mm, which are worth several newtons)
+    /// taut: at 3 to 8 N, the default until 2026-12-24, 14 of 30 of them went slack
+    /// (docs/calibration.md, "The excitation").
     fn default() -> Self {
         ExciteOptions {
             duration: 60.0,
             dt: 1e-3,
             tilt: 15f64.to_radians(),
             roll: 10f64.to_radians(),
-            pretension: [3.0, 8.0],
+            pretension: [12.0, 20.0],
             ramp: 2.0,
             pos_limit: 0.01,
             rate_limit: 0.05,
