@@ -3,10 +3,11 @@
 //! 60 s `excite`: whether the virtual rig starts (the static equilibrium of the first command,
 //! as `record_virtual` and every fit's prediction solve it), and what share of the 1 ms commands
 //! ends with a tendon slack. The same for the offsets alone and the points alone. `LO HI` (N)
-//! replaces the excitation's pretension sweep (`excite --pretension LO HI`; default 12 20).
+//! replaces the excitation's pretension sweep (`excite --pretension LO HI`; default 15 25), and
+//! `TILT ROLL` (deg) its amplitudes (`excite --tilt TILT --roll ROLL`).
 //!
 //! ```text
-//! cargo run --release --features calibration --example acceptance_truths [-- SEEDS [LO HI]]
+//! cargo run --release --features calibration --example acceptance_truths [-- SEEDS [LO HI [TILT ROLL]]]
 //! ```
 
 use tendon_joint::calibration::{excite, Departure, ExciteOptions, RigParams};
@@ -22,9 +23,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .ok_or("the pretension sweep takes two values, LO HI (N)")?;
         opts.pretension = [lo.parse()?, hi.parse()?];
     }
+    if let Some(tilt) = std::env::args().nth(4) {
+        let roll = std::env::args()
+            .nth(5)
+            .ok_or("the amplitudes take two values, TILT ROLL (deg)")?;
+        opts.tilt = tilt.parse::<f64>()?.to_radians();
+        opts.roll = roll.parse::<f64>()?.to_radians();
+    }
     println!(
-        "excitation: pretension {} to {} N",
-        opts.pretension[0], opts.pretension[1]
+        "excitation: pretension {} to {} N, tilt {:.1} deg, roll {:.1} deg",
+        opts.pretension[0],
+        opts.pretension[1],
+        opts.tilt.to_degrees(),
+        opts.roll.to_degrees()
     );
     let nominal = RigParams::prototype();
     let cmds = excite(&nominal.model()?, &opts)?;

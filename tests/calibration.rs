@@ -255,7 +255,10 @@ fn stiffness_and_gravity_moment_are_reported_undetermined() {
 /// inertia and gravity) show the tracker the same orientations, although every point moved.
 #[test]
 fn a_rig_in_the_registration_gauge_shows_the_tracker_the_same_motion() {
-    let (nominal, cmds, truth) = registered_rig(6.0, Departure::default().point, 3);
+    let (nominal, cmds, mut truth) = registered_rig(6.0, Departure::default().point, 3);
+    // tight, so that the integrator's error (1.4e-6 rad at its default rtol 1e-4 on the
+    // excitation's 30 deg; 2e-15 rad at 1e-9) does not hide a broken symmetry
+    truth.params.tolerance.rtol = 1e-9;
     let mut unknowns = Unknown::all(4, false);
     unknowns.extend(Unknown::registration());
     let gauged = in_gauge(&truth, &nominal, &unknowns).unwrap();
@@ -264,7 +267,7 @@ fn a_rig_in_the_registration_gauge_shows_the_tracker_the_same_motion() {
     let b = predict_seen(&gauged, &cmds, &times).unwrap();
     let worst = largest_angle(&a, &b);
     assert!(
-        worst < 1e-6,
+        worst < 1e-9,
         "the gauge moved what the tracker sees by {worst} rad"
     );
     // and the points did move: the gauge is not the identity here

@@ -475,10 +475,10 @@ pub struct ExciteArgs {
     #[arg(long, default_value_t = 1e-3, value_name = "S")]
     pub dt: f64,
     /// Amplitude of theta1 and theta2 (deg).
-    #[arg(long, default_value_t = 15.0, value_name = "DEG")]
+    #[arg(long, default_value_t = tendon_joint::calibration::excite::DEFAULT_TILT_DEG, value_name = "DEG")]
     pub tilt: f64,
     /// Amplitude of theta3 (deg).
-    #[arg(long, default_value_t = 10.0, value_name = "DEG")]
+    #[arg(long, default_value_t = tendon_joint::calibration::excite::DEFAULT_ROLL_DEG, value_name = "DEG")]
     pub roll: f64,
     /// The minimum tension swept between these two levels (N). The default keeps every tendon
     /// of a rig whose actuator offsets are within +/-0.5 mm taut (docs/calibration.md).

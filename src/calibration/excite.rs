@@ -28,6 +28,12 @@ const WEIGHTS: [f64; 3] = [0.5, 0.3, 0.2];
 /// The pretension sweep's frequency (Hz).
 const PRETENSION_FREQUENCY: f64 = 0.037;
 
+/// The default amplitude of theta1 and theta2 (deg): with [`DEFAULT_ROLL_DEG`] and 15 to 25 N,
+/// the largest h stays 12 % inside the virtual rig's 10 mm limit (8.8 mm).
+pub const DEFAULT_TILT_DEG: f64 = 30.0;
+/// The default amplitude of theta3 (deg).
+pub const DEFAULT_ROLL_DEG: f64 = 20.0;
+
 /// Options of [`excite`] (SI units).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ExciteOptions {
@@ -52,18 +58,19 @@ pub struct ExciteOptions {
 }
 
 impl Default for ExciteOptions {
-    /// 60 s at 1 ms, 15 deg of tilt, 10 deg of roll, 12 to 20 N of pretension, 2 s ramps, the
+    /// 60 s at 1 ms, 30 deg of tilt, 20 deg of roll, 15 to 25 N of pretension, 2 s ramps, the
     /// virtual rig's default limits (10 mm, 50 mm/s). The pretension keeps every tendon of the
     /// calibration's acceptance truths (offsets up to +/-0.5 mm, which are worth several newtons)
-    /// taut: at 3 to 8 N, the default until 2026-12-24, 14 of 30 of them went slack
+    /// taut: at 3 to 8 N, 14 of 30 of them went slack. The amplitudes (15 and 10 deg until
+    /// 2026-12-24) bring the points within 0.1 mm RMS at the paper's 20 Hz tracker
     /// (docs/calibration.md, "The excitation").
     fn default() -> Self {
         ExciteOptions {
             duration: 60.0,
             dt: 1e-3,
-            tilt: 15f64.to_radians(),
-            roll: 10f64.to_radians(),
-            pretension: [12.0, 20.0],
+            tilt: DEFAULT_TILT_DEG.to_radians(),
+            roll: DEFAULT_ROLL_DEG.to_radians(),
+            pretension: [15.0, 25.0],
             ramp: 2.0,
             pos_limit: 0.01,
             rate_limit: 0.05,
