@@ -165,12 +165,14 @@ def test_calibrate_reads_the_mcap_and_fits_the_truth(recording):
     assert 0.5 * joints < rep["frames"] <= joints and rep["skipped"] == 0
     for before, after in zip(rep["residual_before_deg"], rep["residual_after_deg"]):
         assert after < before
-    # the gravity moment is not seen by this recording: reported, not invented. (EA is reported
-    # undetermined on most runs, but on some, with measured/tendon samples dropped, it came out
-    # "determined" at 1,772 N against the truth's 4,200: an open problem of issue 12, see
-    # docs/calibration.md; it is not asserted here until it is understood.)
+    # the gravity moment is not seen by this recording: reported, not invented
     mc = next(e for e in rep["estimates"] if e["name"] == "mc_x")
     assert mc["value"] is None and mc["standard_error"] is None
+    # EA is reported undetermined, or near its truth. (Until 2026-12-24 it once came out
+    # "determined" at 1,772 N against the truth's 4,200, before the solver's Jacobian through
+    # Huber's loss was mended: docs/calibration.md, "Where the solver stopped".)
+    ea = next(e for e in rep["estimates"] if e["name"] == "EA")
+    assert ea["value"] is None or abs(ea["deviation_in_standard_errors"]) <= 3.0, ea
     assert (d / "rig.toml").read_text().startswith("# calibrated by `tendon-joint calibrate")
 
 
