@@ -278,7 +278,33 @@ impl PreparedFmu {
 }
 
 fn fmi_err(what: &str, e: impl std::fmt::Display) -> String {
-    format!("{what} failed: {e} (the FMU's own message goes to its logger)")
+    format!("{what} failed: {e} (the FMU's message, if it logged one, is on stderr above)")
+}
+
+/// The FMU's logger calls: the `fmi` importer hands them to the `log` facade (target: the
+/// instance name, module path `logger`). Warnings and errors go to stderr, so that a failed
+/// call says why; the rest (and other crates' `log` records) are dropped.
+struct FmuLog;
+
+impl log::Log for FmuLog {
+    fn enabled(&self, m: &log::Metadata) -> bool {
+        m.level() <= log::Level::Warn
+    }
+    fn log(&self, r: &log::Record) {
+        if self.enabled(r.metadata()) && r.module_path() == Some("logger") {
+            eprintln!("FMU {} ({}): {}", r.target(), r.level(), r.args());
+        }
+    }
+    fn flush(&self) {}
+}
+
+/// Installs [`FmuLog`] once per process (a second call, or another logger already set, keeps
+/// the one there).
+fn install_fmu_log() {
+    static LOG: FmuLog = FmuLog;
+    if log::set_logger(&LOG).is_ok() {
+        log::set_max_level(log::LevelFilter::Warn);
+    }
 }
 
 /// An FMU loaded, instantiated and given its parameters, not yet initialized
@@ -301,6 +327,7 @@ impl ShadowFmu {
     /// [`ShadowFmu::open`] up to its initialization: load, instantiate, set the bridge
     /// parameters and `s.parameters`.
     pub fn prepare(path: &Path, s: &ShadowSettings) -> Result<PreparedFmu, String> {
+        install_fmu_log();
         let shown = path.display();
         let min = fmi::import::peek_descr_path(path)
             .map_err(|e| format!("--fmu {shown}: not a readable FMU: {e}"))?;
