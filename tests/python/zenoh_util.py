@@ -206,16 +206,17 @@ def cli(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
     return subprocess.run([str(RIG_BIN), *args], capture_output=True, text=True, timeout=timeout, check=False)
 
 
-def calibration_session(d: Path, seconds: float) -> tuple[Path, Path, str, Path]:
+def calibration_session(d: Path, seconds: float, *excite: str) -> tuple[Path, Path, str, Path]:
     """What a calibration session over zenoh needs, in `d`: a hidden truth (seed 3, no friction),
     an excitation of `seconds`, a free loopback endpoint for a router, and a client configuration
     (zenoh routers do not route between peers whose gossip is off, so every session is a client
-    of the router, as in the soak). Returns (truth, commands, endpoint, client config)."""
+    of the router, as in the soak); `excite` adds options to `tendon-joint excite`. Returns
+    (truth, commands, endpoint, client config)."""
     truth = d / "truth.toml"
     r = cli("truth", "--seed", "3", "--friction", "0", "0", "--out", str(truth))
     assert r.returncode == 0, r.stderr
     cmd = d / "cmd.csv"
-    r = cli("excite", "--duration", str(seconds), "--out", str(cmd))
+    r = cli("excite", "--duration", str(seconds), *excite, "--out", str(cmd))
     assert r.returncode == 0, r.stderr
     client = d / "client.json5"
     client.write_text('{ mode: "client" }\n')
