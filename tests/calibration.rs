@@ -217,8 +217,8 @@ fn recovers_points_and_offsets_when_the_stiffness_is_known() {
         assert!(determined > 4, "seed {seed}: {determined} of 20 determined");
         let after = at_the_floor(&rec, &truth, &rep.rig, opts.sigma, &format!("seed {seed}"));
         let before = whitened_rms(&rec, &start, opts.sigma);
-        // over the three angles: with the excitation's 12-20 N, the start's roll alone is
-        // already near the floor for seed 5 (1.16 against 1.02, whitened)
+        // over the three angles: with a pretension of 12 N or more, the start's roll alone is
+        // already near the floor for seed 5 (1.16 against 1.02, whitened, at 12-20 N)
         let total = |x: [f64; 3]| x.iter().map(|v| v * v).sum::<f64>().sqrt();
         assert!(
             total(before) > 1.5 * total(after),

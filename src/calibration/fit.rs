@@ -245,7 +245,34 @@ struct Problem<'a> {
     evaluations: AtomicUsize,
 }
 
-impl Problem<'_> {
+impl<'a> Problem<'a> {
+    /// The problem of fitting `opts.unknowns` of `nominal` to `rec`, at the fit coordinates `z`.
+    fn new(
+        rec: &'a Recording,
+        nominal: &'a RigParams,
+        opts: &'a FitOptions,
+        z: &[f64],
+    ) -> Problem<'a> {
+        let mut problem = Problem {
+            rec,
+            nominal,
+            unknowns: &opts.unknowns,
+            gauge: gauged(&opts.unknowns, nominal.params.layout.len()),
+            times: rec.usable_frames().iter().map(|f| f.t).collect(),
+            sigma: opts.sigma,
+            huber: opts.huber,
+            integration: opts.integration,
+            rtol: opts.rtol,
+            z: DVector::zeros(z.len()),
+            raw: None,
+            r: DVector::zeros(0),
+            refused: AtomicUsize::new(0),
+            evaluations: AtomicUsize::new(0),
+        };
+        problem.set_params(&DVector::from_column_slice(z));
+        problem
+    }
+
     /// Measured minus predicted angles (rad) with the fit coordinates `z`.
     fn raw(&self, z: &[f64]) -> Result<Vec<[f64; 3]>, CalibrationError> {
         self.errors(&apply(self.nominal, self.unknowns, z)?)
@@ -479,24 +506,8 @@ pub fn calibrate(
         .iter()
         .map(|u| u.z_of(nominal, nominal))
         .collect();
-    let mut problem = Problem {
-        rec,
-        nominal,
-        unknowns: &opts.unknowns,
-        gauge: gauged(&opts.unknowns, nominal.params.layout.len()),
-        times: frames.iter().map(|f| f.t).collect(),
-        sigma: opts.sigma,
-        huber: opts.huber,
-        integration: opts.integration,
-        rtol: opts.rtol,
-        z: DVector::from_vec(z0.clone()),
-        raw: None,
-        r: DVector::zeros(0),
-        refused: AtomicUsize::new(0),
-        evaluations: AtomicUsize::new(0),
-    };
+    let problem = Problem::new(rec, nominal, opts, &z0);
     let before = problem.raw(&z0)?;
-    problem.set_params(&DVector::from_vec(z0));
     let (problem, report) = LevenbergMarquardt::new()
         .with_patience(opts.max_evaluations.div_ceil(n + 1).max(1))
         .with_ftol(opts.ftol)
@@ -625,25 +636,12 @@ mod tests {
         let rec = record_virtual(&truth, &cmds, &spec, 1003).unwrap();
         let mut fit = FitOptions::for_rig(&nominal);
         fit.fix(&["EA".into(), "B".into(), "mc".into()]).unwrap();
-        let unknowns = fit.unknowns.clone();
-        let z: Vec<f64> = unknowns.iter().map(|u| u.z_of(&truth, &nominal)).collect();
-        let mut problem = Problem {
-            rec: &rec,
-            nominal: &nominal,
-            unknowns: &unknowns,
-            gauge: gauged(&unknowns, 4),
-            times: rec.usable_frames().iter().map(|f| f.t).collect(),
-            sigma: fit.sigma,
-            huber: fit.huber,
-            integration: fit.integration,
-            rtol: fit.rtol,
-            z: DVector::from_vec(z.clone()),
-            raw: None,
-            r: DVector::zeros(0),
-            refused: AtomicUsize::new(0),
-            evaluations: AtomicUsize::new(0),
-        };
-        problem.set_params(&DVector::from_vec(z.clone()));
+        let z: Vec<f64> = fit
+            .unknowns
+            .iter()
+            .map(|u| u.z_of(&truth, &nominal))
+            .collect();
+        let problem = Problem::new(&rec, &nominal, &fit, &z);
         let beyond = problem
             .raw
             .as_ref()

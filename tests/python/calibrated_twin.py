@@ -10,50 +10,19 @@ script, not a test:
 
 from __future__ import annotations
 
-import json
 import math
-import subprocess
 import sys
-import time
 
-import zenoh
-
-from conftest import fmu_path
-from test_zenoh import DT, endpoint, pace, session, sine
-from zenoh_util import RIG_BIN, Rig, free_port, keys, put
-
-K = keys()
-
-
-def shadow(rig_args: list[str], twin_args: list[str], seconds: float = 4.0) -> dict:
-    """The twin's summary after shadowing `seconds` of the paper's sine on a rig with `rig_args`."""
-    port = free_port()
-    u = sine(int(seconds * 1000))
-    with Rig("--listen", endpoint(port), "--rate", "1000", "--mu-s", "0", "--mu-k", "0", *rig_args, duration=40):
-        twin = subprocess.Popen([str(RIG_BIN), "twin", "--fmu", str(fmu_path("2.0")), "--connect", endpoint(port),
-                                 "--duration", str(seconds + 1.5), "--json", *twin_args],
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        s = session(connect=[endpoint(port)])
-        try:
-            time.sleep(1.0)  # the twin's session opens
-            pub = s.declare_publisher(K["cmd"], congestion_control=zenoh.CongestionControl.BLOCK)
-            pace(len(u), DT,
-                 lambda k: put(pub, {"seq": k, "t": k * DT, "h": [float(u[f"h{j}"][k]) for j in range(1, 5)]}))
-            out, err = twin.communicate(timeout=40)
-        finally:
-            s.close()
-    if twin.returncode != 0:
-        raise SystemExit(f"twin failed: {err[-2000:]}")
-    return json.loads(out)
+from test_zenoh import twin_against_rig
 
 
 def main() -> None:
     truth, rig = sys.argv[1], sys.argv[2]
-    for noise in ([], ["--no-tracker-noise"]):
-        for label, params in (("nominal", []), ("calibrated", ["--params", rig]), ("truth", ["--params", truth])):
-            summary = shadow(["--truth", truth, "--seed", "3", *noise], params)
+    for noise in (True, False):
+        for label, params in (("nominal", ()), ("calibrated", ("--params", rig)), ("truth", ("--params", truth))):
+            summary = twin_against_rig(["--truth", truth, "--seed", "3"], seconds=4.0, twin_args=params, noise=noise)
             rms = [round(math.degrees(a["rms"]), 3) for a in summary["residual"]]
-            print(f"{'no noise' if noise else 'noise'} {label}: {rms} deg RMS", flush=True)
+            print(f"{'noise' if noise else 'no noise'} {label}: {rms} deg RMS", flush=True)
 
 
 if __name__ == "__main__":

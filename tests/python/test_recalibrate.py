@@ -152,6 +152,7 @@ def test_the_twins_error_against_the_truth_falls(session):
 #: how much the twin's error against the truth must fall within 3 refits: the issue's 5x. Until
 #: 2026-12-24 the twin started each refit's FMU instance at rest, and the transient that followed
 #: (up to 1.9 deg, for about 0.5 s) kept the fall between 4.6x and 11.1x in five runs with EA and
-#: m c fixed (4.4x to 11.8x in seven more with a 30 s window), so this was 3x. Started where the last instance was, with every unknown free as
-#: here, six runs fell 9.8x to 12.1x (docs/calibration.md).
+#: m c fixed (4.4x to 11.8x in seven more with a 30 s window), so this was 3x. Started where the
+#: last instance was, with every unknown free as here, six runs fell 9.8x to 12.1x
+#: (docs/calibration.md).
 RECAL_FACTOR = 5.0

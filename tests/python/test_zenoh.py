@@ -716,12 +716,13 @@ def test_acl_lets_only_the_driver_put_on_cmd_tendon(version, tmp_path):
 
 
 def twin_against_rig(rig_args: list[str], seconds: float = 2.0, version: str = "2.0",
-                     twin_args: tuple[str, ...] = ()) -> dict:
+                     twin_args: tuple[str, ...] = (), noise: bool = False) -> dict:
     """`tendon-joint twin` (with the FMI `version` FMU, and `twin_args`) shadows a virtual rig that
-    a Python driver steers with the paper's sine."""
+    a Python driver steers with the paper's sine; the rig's tracker noise only with `noise`."""
     port = free_port()
     u = sine(int(seconds * 1000))
-    with Rig("--listen", endpoint(port), "--rate", "1000", "--no-tracker-noise", "--mu-s", "0", "--mu-k", "0",
+    quiet = [] if noise else ["--no-tracker-noise"]
+    with Rig("--listen", endpoint(port), "--rate", "1000", *quiet, "--mu-s", "0", "--mu-k", "0",
              *rig_args, duration=30):
         twin = subprocess.Popen([str(RIG_BIN), "twin", "--fmu", str(fmu_path(version)), "--connect", endpoint(port),
                                  "--duration", str(seconds + 1.5), "--json", *twin_args],
