@@ -5,7 +5,7 @@
 use crate::status::{FmiVersion, Interface, Mode, Status};
 use modeldescription::VarType;
 use tendon_joint::control::ControlError;
-use tendon_joint::{LayoutError, ModelError, StepError};
+use tendon_joint::{Inputs, LayoutError, ModelError, State, StepError};
 
 /// Result of the crate's calls.
 pub type FmuResult<T = ()> = Result<T, FmuError>;
@@ -19,6 +19,44 @@ pub enum Refusal {
     Model(#[from] ModelError),
     #[error(transparent)]
     Control(#[from] ControlError),
+}
+
+/// Where a step of the model failed: the state it started from and the inputs it held, printed
+/// to the last bit (Rust's shortest round-trip form), so that the failure can be repeated offline
+/// with the library's `Model::step` (the exponential method's linearisation, which its steps also
+/// reuse, is in the FMU state, `fmi2GetFMUstate`). Found the 2026-12-24 soak's failure.
+#[derive(Debug)]
+pub struct StepSite {
+    q: [f64; 4],
+    omega: [f64; 3],
+    step_hint: f64,
+    h: Vec<f64>,
+    tau_ext: [f64; 3],
+}
+
+impl StepSite {
+    /// The site of a step from `sim` with `inputs` (the library leaves the state of a failed step
+    /// as it was).
+    pub fn new(sim: &State, inputs: &Inputs) -> Box<StepSite> {
+        let (q, w, t) = (&sim.q, &sim.omega, &inputs.tau_ext);
+        Box::new(StepSite {
+            q: [q.w, q.i, q.j, q.k],
+            omega: [w.x, w.y, w.z],
+            step_hint: sim.step_hint,
+            h: inputs.h.clone(),
+            tau_ext: [t.x, t.y, t.z],
+        })
+    }
+}
+
+impl std::fmt::Display for StepSite {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "q = {:?}, omega = {:?} rad/s, step hint {:?} s, with h = {:?} m and tau_ext = {:?} N.m",
+            self.q, self.omega, self.step_hint, self.h, self.tau_ext
+        )
+    }
 }
 
 /// A call that failed, and why.
@@ -176,12 +214,13 @@ pub enum FmuError {
     ZeroQuaternionStates,
     #[error("the quaternion states x_q_w..x_q_z have zero or non-finite norm")]
     BadQuaternionStates,
-    #[error("the step from t = {t} s by {dt} s failed: {source}")]
+    #[error("the step from t = {t} s by {dt} s failed: {source} (it started from {site})")]
     StepFailed {
         t: f64,
         dt: f64,
         #[source]
         source: StepError,
+        site: Box<StepSite>,
     },
 
     // ---- the rig bridge
@@ -318,11 +357,14 @@ pub enum BridgeError {
     #[cfg(feature = "zenoh")]
     #[error(transparent)]
     Zenoh(#[from] tendon_joint_bridge::BridgeError),
-    #[error("the shadow step from t = {from} s to {to} s failed: {source}")]
+    #[error(
+        "the shadow step from t = {from} s to {to} s failed: {source} (it started from {site})"
+    )]
     ShadowStep {
         from: f64,
         to: f64,
         #[source]
         source: StepError,
+        site: Box<StepSite>,
     },
 }

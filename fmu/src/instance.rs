@@ -681,6 +681,14 @@ mod tests {
         // each of 1 ms (the default tolerance; measured)
         let e = i.do_step(0.0, 0.1).unwrap_err().to_string();
         assert!(e.contains("max_steps = 40"), "{e}");
+        // with the state it started from and the inputs, to the last bit, to repeat it offline
+        assert!(
+            e.contains("it started from q = [1.0, 0.0, 0.0, 0.0], omega = [0.0, 0.0, 0.0] rad/s")
+                && e.contains(
+                    "with h = [0.001, 0.0, 0.0, 0.0] m and tau_ext = [0.0, 0.0, 0.0] N.m"
+                ),
+            "{e}"
+        );
         assert_eq!(i.snapshot_bytes().unwrap(), before);
         assert_eq!(i.time(), 0.0);
         // the same 0.1 s in steps within the budget

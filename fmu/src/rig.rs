@@ -123,7 +123,7 @@ mod live {
 #[cfg(feature = "zenoh")]
 mod live {
     use super::*;
-    use crate::error::FmuError;
+    use crate::error::{FmuError, StepSite};
     use std::collections::VecDeque;
     use std::time::{Duration, Instant};
     use tendon_joint::Outputs;
@@ -416,7 +416,12 @@ mod live {
                         .map_err(bridge_err)?;
                     model
                         .step(sim, dt, inputs)
-                        .map_err(|source| FmuError::StepFailed { t, dt, source })?;
+                        .map_err(|source| FmuError::StepFailed {
+                            t,
+                            dt,
+                            source,
+                            site: StepSite::new(sim, inputs),
+                        })?;
                 }
                 ZenohMode::Shadow => self.shadow_step(model, sim, inputs, t, dt)?,
                 ZenohMode::Off => unreachable!("no link is opened in mode off"),
@@ -470,7 +475,12 @@ mod live {
             if d > TIME_EPS {
                 let from = sim.time;
                 model.step(sim, d, inputs).map_err(|source| {
-                    FmuError::Bridge(BridgeError::ShadowStep { from, to, source })
+                    FmuError::Bridge(BridgeError::ShadowStep {
+                        from,
+                        to,
+                        source,
+                        site: StepSite::new(sim, inputs),
+                    })
                 })?;
             }
             let o = model.outputs(sim, inputs);

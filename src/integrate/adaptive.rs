@@ -18,8 +18,8 @@
 use super::controller::{StepController, ERR_PREV_MIN};
 use super::report::StepReport;
 use super::system::Eq7;
-use crate::dynamics::equations::TautMask;
-use crate::dynamics::inputs::{Drives, Excite};
+use crate::dynamics::equations::{Stretches, TautMask};
+use crate::dynamics::inputs::{Drive, Drives, Excite};
 use crate::dynamics::state::StateVector;
 use crate::dynamics::StepError;
 use crate::model::{Model, Tolerance};
@@ -210,9 +210,11 @@ impl Crossings {
         if self.start == Some(end) {
             return None;
         }
+        let floor: Stretches = drives.iter().map(stretch_roundoff).collect();
         let theta = kink_fraction(
             &model.stretches_at(y.0, drives),
             &model.stretches_at(y.1, drives),
+            &floor,
         )?;
         self.resume.get_or_insert(h);
         Some(hs * theta)
@@ -231,16 +233,32 @@ impl Crossings {
     }
 }
 
+/// How far a stretch may move (m) and still be round-off: [`STRETCH_ULPS`] units in the last
+/// place of the terms it is formed from (`s_n = h_n - (L0_n - l_n)`, with the arc `l_n` about as
+/// long as `L0_n`).
+fn stretch_roundoff(d: &Drive) -> f64 {
+    STRETCH_ULPS * f64::EPSILON * (d.l0.abs() + d.h.abs())
+}
+
+/// A stretch's round-off in ulps of its terms, for [`stretch_roundoff`]. Measured: a joint at
+/// rest on its kinks (every tendon at zero stretch, the virtual rig at its start) has stretches
+/// of +/-2e-16 m, about 60 ulps of `L0_n` (16 mm), whose signs change from evaluation to evaluation.
+/// The crossings they made each cut the step again from the same point, down to 6e-15 s, where
+/// the loop gave up (the 60 s soak's restarted twin, 2026-12-24). A tension of `k_n` times this
+/// floor (8e-11 N on the prototype) is far below anything the tolerance sees.
+const STRETCH_ULPS: f64 = 1024.0;
+
 /// Where, as a fraction of the step, the first tendon whose stretch changed sign between the
 /// step's start `s0` and end `s1` crossed zero (by linear interpolation), times [`KINK_PAST`]:
-/// the step to take instead. `None` when no tendon changed, or the crossing is within
-/// [`KINK_LOW`] of the start or beyond [`KINK_HIGH`].
-fn kink_fraction(s0: &[f64], s1: &[f64]) -> Option<f64> {
+/// the step to take instead. `None` when no tendon changed by more than its round-off `floor`,
+/// or the crossing is within [`KINK_LOW`] of the start or beyond [`KINK_HIGH`].
+fn kink_fraction(s0: &[f64], s1: &[f64], floor: &[f64]) -> Option<f64> {
     let first = s0
         .iter()
         .zip(s1)
-        .filter(|(a, b)| (**a > 0.0) != (**b > 0.0))
-        .map(|(a, b)| a / (a - b))
+        .zip(floor)
+        .filter(|((a, b), f)| (**a > 0.0) != (**b > 0.0) && (*a - *b).abs() > **f)
+        .map(|((a, b), _)| a / (a - b))
         .fold(f64::INFINITY, f64::min);
     (first > KINK_LOW && first < KINK_HIGH).then_some(first * KINK_PAST)
 }
@@ -251,17 +269,37 @@ mod tests {
 
     #[test]
     fn a_step_is_cut_just_past_the_first_crossing_and_never_to_a_sliver() {
+        let f = [1e-9; 3];
         // tendon 2 crosses at 1/4 of the step, tendon 1 at 1/2: the first one counts
-        let cut = kink_fraction(&[1.0, 1.0, -2.0], &[-1.0, -3.0, -1.0]).unwrap();
+        let cut = kink_fraction(&[1.0, 1.0, -2.0], &[-1.0, -3.0, -1.0], &f).unwrap();
         assert!((cut - 0.25 * KINK_PAST).abs() < 1e-15, "{cut}");
         // slack to taut counts as well
-        let cut = kink_fraction(&[-1.0, 5.0], &[3.0, 4.0]).unwrap();
+        let cut = kink_fraction(&[-1.0, 5.0], &[3.0, 4.0], &f).unwrap();
         assert!((cut - 0.25 * KINK_PAST).abs() < 1e-15, "{cut}");
         // no sign changed
-        assert_eq!(kink_fraction(&[1.0, -1.0], &[2.0, -0.5]), None);
+        assert_eq!(kink_fraction(&[1.0, -1.0], &[2.0, -0.5], &f), None);
         // a crossing at the very start (a tendon on its kink) or end is left inside the step
-        assert_eq!(kink_fraction(&[0.0, 1.0], &[1.0, 1.0]), None);
-        assert_eq!(kink_fraction(&[1e-5, 1.0], &[-1.0, 1.0]), None);
-        assert_eq!(kink_fraction(&[0.99, 1.0], &[-0.01, 1.0]), None);
+        assert_eq!(kink_fraction(&[0.0, 1.0], &[1.0, 1.0], &f), None);
+        assert_eq!(kink_fraction(&[1e-5, 1.0], &[-1.0, 1.0], &f), None);
+        assert_eq!(kink_fraction(&[0.99, 1.0], &[-0.01, 1.0], &f), None);
+    }
+
+    #[test]
+    fn a_change_of_sign_within_round_off_is_no_crossing() {
+        // the stretches of a joint at rest on its kinks (the soak's restarted twin, 2026-12-24)
+        let s0 = [2.787394466136201e-17, -1.4236569407583128e-16];
+        let s1 = [-2.069831266598859e-17, -1.7465603805501165e-17];
+        let d = Drive {
+            h: 0.0,
+            k: 2.4e4,
+            l0: 0.0159,
+        };
+        let floor = [stretch_roundoff(&d); 2];
+        assert!(floor[0] > 1e-15 && floor[0] < 1e-14, "{floor:?}");
+        assert_eq!(kink_fraction(&s0, &s1, &floor), None);
+        // the same crossing, a thousand times larger (4e-14 m), is cut
+        let (a, b) = (s0[0] * 1e3, s1[0] * 1e3);
+        let cut = kink_fraction(&[a], &[b], &floor[..1]).unwrap();
+        assert!((cut - a / (a - b) * KINK_PAST).abs() < 1e-12, "{cut}");
     }
 }

@@ -673,3 +673,71 @@ fn the_levers_a_call_keeps_serve_only_their_model_and_orientation() {
         a.step(&mut s, sc.dt, &inputs).unwrap();
     }
 }
+
+/// The 60 s soak's restarted twin (2026-12-24): the virtual rig had restarted at rest, every
+/// tendon on its kink (h = +/-1.5e-13 m), and its stretches were round-off (+/-2e-16 m) whose
+/// signs changed from evaluation to evaluation. Each change cut the step again from the same point,
+/// down to 6e-15 s, where DOPRI5 and RODAS4 gave up ("could not meet its tolerance"). Every
+/// method now steps it, with and without friction, and the joint stays at rest.
+#[test]
+fn a_joint_at_rest_on_its_kinks_steps_on() {
+    let q = [
+        1.0,
+        -5.197053743078181e-15,
+        -6.564626189071785e-13,
+        -7.0778122609914615e-12,
+    ];
+    let omega = Vec3::new(
+        3.046016783506665e-12,
+        1.02912836285294e-11,
+        1.0496576580650118e-11,
+    );
+    let h = 1.5437986265203424e-13;
+    let inputs = Inputs {
+        h: vec![-h, 0.0, h, -0.0],
+        tau_ext: Vec3::zeros(),
+    };
+    let friction = Params {
+        friction: Friction {
+            mu_static: 0.3,
+            mu_kinetic: 0.25,
+        },
+        ..Params::prototype()
+    };
+    for (params, method) in [
+        (Params::prototype(), Method::Auto),
+        (Params::prototype(), Method::Dopri5),
+        (Params::prototype(), Method::Rodas4),
+        (Params::prototype(), Method::Exponential),
+        (friction, Method::Auto),
+    ] {
+        let m = Model::new(params.with_tolerance(
+            method,
+            crate::model::DEFAULT_RTOL,
+            crate::model::DEFAULT_ATOL,
+        ))
+        .unwrap();
+        let mut s = State {
+            q: UnitQuaternion::new_unchecked(Quaternion::new(q[0], q[1], q[2], q[3])),
+            omega,
+            time: 6.03400000000035,
+            step_hint: 0.005,
+            linearisation: None,
+        };
+        for k in 0..20 {
+            let r = m.step(&mut s, 1e-3, &inputs);
+            let r = r.unwrap_or_else(|e| {
+                panic!(
+                    "{method:?}, friction {}, step {k}: {e}",
+                    m.params().friction.is_on()
+                )
+            });
+            assert!(r.accepted + r.rejected < 50, "{method:?} step {k}: {r:?}");
+        }
+        let theta = m.outputs(&s, &inputs).theta;
+        assert!(
+            theta.iter().all(|t| t.abs() < 1e-9),
+            "{method:?}: {theta:?}"
+        );
+    }
+}
