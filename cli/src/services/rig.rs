@@ -2,9 +2,10 @@
 //!
 //! It subscribes to `cmd/tendon`, holds the last accepted command on its actuators and runs the
 //! prototype model (with friction, tracker noise and, optionally, layout errors) in a fixed-step
-//! loop paced by the wall clock. It publishes `measured/tendon` (the h it held over the step that
-//! ended at t) and `measured/joint` (the tracker's q and theta of the simulated joint at t) at
-//! `--rate` (measured/joint at `--tracker-rate` when given), after each step, and faults on
+//! loop paced by the wall clock; the commands that came during a step are taken at its end. It
+//! publishes `measured/tendon` (the h it holds from t on) and `measured/joint` (the tracker's q
+//! and theta of the simulated joint at t) at `--rate` (measured/joint at `--tracker-rate` when
+//! given), after each step, and faults on
 //! `fault`: watchdog, position and rate limits, malformed payloads, lost commands.
 //!
 //! With `--lockstep` the model is not paced by the wall clock: each command advances it to the
@@ -739,10 +740,11 @@ pub fn run(
                     rig.lockstep_command(c);
                 }
             } else {
-                for c in rig.cmd.drain() {
-                    rig.command(c);
-                }
-                // fixed steps up to the wall clock
+                // fixed steps up to the wall clock. The commands that came are taken at each
+                // step's end, before publishing: measured/tendon at t is then what the actuators
+                // hold from t on, as in lockstep and as `calibrate` and the twin read it (taken
+                // before the step, they were held over the step that ended at the t published,
+                // one step early, which the fit read as dynamics)
                 let now = rig.rig_time();
                 let mut steps = 0;
                 while rig.state.time + args.step <= now + 1e-12 {
@@ -753,8 +755,10 @@ pub fn run(
                     }
                     rig.advance(args.step);
                     steps += 1;
-                    // published after the step: the pose at t and the positions held over the
-                    // step that ended at t (lockstep publishes the positions held from t on)
+                    for c in rig.cmd.drain() {
+                        rig.command(c);
+                    }
+                    // published after the step: the pose at t and the positions held from t on
                     if rig.state.time >= next_pub - 1e-9 {
                         let t = rig.state.time;
                         rig.publish(t);
@@ -764,11 +768,11 @@ pub fn run(
                         }
                     }
                 }
-                // wait for the next step (a command wakes the loop early)
+                // wait for the next step (the commands wait for its end)
                 let due = rig.started + Duration::from_secs_f64(rig.state.time + args.step);
                 let wait = due.saturating_duration_since(Instant::now());
                 if !wait.is_zero() {
-                    rig.cmd.wait_for(wait, |q| !q.is_empty());
+                    std::thread::sleep(wait);
                 }
             }
             rig.report_malformed(false);
