@@ -719,30 +719,45 @@ def twin_against_rig(rig_args: list[str], seconds: float = 2.0, version: str = "
                      twin_args: tuple[str, ...] = (), noise: bool = False) -> dict:
     """`tendon-joint twin` (with the FMI `version` FMU, and `twin_args`) shadows a virtual rig that
     a Python driver steers with the paper's sine; the rig's tracker noise only with `noise`."""
+    return twins_against_rig(rig_args, [twin_args], seconds, version, noise)[0]
+
+
+def twins_against_rig(rig_args: list[str], twin_arg_sets: list[tuple[str, ...]], seconds: float = 2.0,
+                      version: str = "2.0", noise: bool = False) -> list[dict]:
+    """[`twin_against_rig`] with one twin per entry of `twin_arg_sets`, all shadowing the same rig
+    session side by side (the same commands, the same samples and tracker noise, the same span):
+    their summaries, in that order."""
     port = free_port()
     u = sine(int(seconds * 1000))
     quiet = [] if noise else ["--no-tracker-noise"]
     with Rig("--listen", endpoint(port), "--rate", "1000", *quiet, "--mu-s", "0", "--mu-k", "0",
              *rig_args, duration=30):
-        twin = subprocess.Popen([str(RIG_BIN), "twin", "--fmu", str(fmu_path(version)), "--connect", endpoint(port),
-                                 "--duration", str(seconds + 1.5), "--json", *twin_args],
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        twins = [subprocess.Popen([str(RIG_BIN), "twin", "--fmu", str(fmu_path(version)), "--connect", endpoint(port),
+                                   "--duration", str(seconds + 1.5), "--json", *args],
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                 for args in twin_arg_sets]
         s = session(connect=[endpoint(port)])
+        ends = []
         try:
-            # peers do not forward between other peers, so the twin's token is not visible here
-            # (both talk to the rig only): give the twin time to open its session
+            # peers do not forward between other peers, so the twins' tokens are not visible here
+            # (each talks to the rig only): give the twins time to open their sessions
             time.sleep(1.0)
-            assert twin.poll() is None, twin.stderr.read()
+            for twin in twins:
+                assert twin.poll() is None, twin.stderr.read()
             pub = s.declare_publisher(K["cmd"], congestion_control=zenoh.CongestionControl.BLOCK)
             pace(len(u), DT,
                  lambda k: put(pub, {"seq": k, "t": k * DT, "h": [float(u[f"h{j}"][k]) for j in range(1, 5)]}))
-            out, err = twin.communicate(timeout=30)
+            ends = [twin.communicate(timeout=30) for twin in twins]
         finally:
             s.close()
-            if twin.poll() is None:
-                twin.kill()
-    assert twin.returncode == 0, err[-2000:]
-    return json.loads(out)
+            for twin in twins:
+                if twin.poll() is None:
+                    twin.kill()
+    summaries = []
+    for twin, (out, err) in zip(twins, ends):
+        assert twin.returncode == 0, err[-2000:]
+        summaries.append(json.loads(out))
+    return summaries
 
 
 def test_the_twin_service_follows_the_rig_and_sees_its_layout_error():
