@@ -36,10 +36,7 @@ fn main() {
         let wall = std::time::Instant::now();
         for (k, c) in commands.iter().enumerate() {
             inputs.h.copy_from_slice(&c.h);
-            let r = m.step(&mut s, opts.dt, &inputs).expect("a step");
-            report.accepted += r.accepted;
-            report.rejected += r.rejected;
-            report.evaluations += r.evaluations;
+            report += m.step(&mut s, opts.dt, &inputs).expect("a step");
             if (k + 1) % 50 == 0 {
                 frames.push(m.outputs(&s, &inputs).theta);
             }

@@ -23,12 +23,6 @@ fn model_with(params: Params, method: Method, rtol: f64, atol: f64) -> Model {
     Model::new(params.with_tolerance(method, rtol, atol)).unwrap()
 }
 
-fn add(a: &mut StepReport, b: StepReport) {
-    a.accepted += b.accepted;
-    a.rejected += b.rejected;
-    a.evaluations += b.evaluations;
-}
-
 fn smooth(m: &Model, sc: &Scenario, cmd: &HermiteInput) -> Run {
     let t0 = std::time::Instant::now();
     let mut state = m.initial_state(sc.reference.theta(0.0), Vec3::zeros());
@@ -36,7 +30,7 @@ fn smooth(m: &Model, sc: &Scenario, cmd: &HermiteInput) -> Run {
     let mut q = Vec::with_capacity(n);
     let mut report = StepReport::default();
     for _ in 0..n {
-        add(&mut report, m.advance(&mut state, 0.01, cmd).unwrap());
+        report += m.advance(&mut state, 0.01, cmd).unwrap();
         q.push(state.q);
     }
     Run {
@@ -54,7 +48,7 @@ fn held(m: &Model, sc: &Scenario, cmds: &[Vec<f64>]) -> Run {
     let mut report = StepReport::default();
     for h in cmds {
         inputs.h.copy_from_slice(h);
-        add(&mut report, m.step(&mut state, sc.dt, &inputs).unwrap());
+        report += m.step(&mut state, sc.dt, &inputs).unwrap();
         q.push(state.q);
     }
     Run {

@@ -49,6 +49,25 @@ impl StepSite {
     }
 }
 
+impl FmuError {
+    /// What a failed [`Model::step`](tendon_joint::Model::step) of `dt` from FMU time `t`
+    /// becomes, with the state `sim` and `inputs` it started from (for `map_err`, after the step:
+    /// the library leaves a failed step's state as it was).
+    pub fn step_failed<'a>(
+        t: f64,
+        dt: f64,
+        sim: &'a State,
+        inputs: &'a Inputs,
+    ) -> impl FnOnce(StepError) -> FmuError + 'a {
+        move |source| FmuError::StepFailed {
+            t,
+            dt,
+            source,
+            site: StepSite::new(sim, inputs),
+        }
+    }
+}
+
 impl std::fmt::Display for StepSite {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(

@@ -416,12 +416,7 @@ mod live {
                         .map_err(bridge_err)?;
                     model
                         .step(sim, dt, inputs)
-                        .map_err(|source| FmuError::StepFailed {
-                            t,
-                            dt,
-                            source,
-                            site: StepSite::new(sim, inputs),
-                        })?;
+                        .map_err(FmuError::step_failed(t, dt, sim, inputs))?;
                 }
                 ZenohMode::Shadow => self.shadow_step(model, sim, inputs, t, dt)?,
                 ZenohMode::Off => unreachable!("no link is opened in mode off"),

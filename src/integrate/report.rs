@@ -10,3 +10,12 @@ pub struct StepReport {
     /// Right-hand-side evaluations.
     pub evaluations: u32,
 }
+
+/// The counts of several calls together.
+impl std::ops::AddAssign for StepReport {
+    fn add_assign(&mut self, other: StepReport) {
+        self.accepted += other.accepted;
+        self.rejected += other.rejected;
+        self.evaluations += other.evaluations;
+    }
+}

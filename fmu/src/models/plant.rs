@@ -1,7 +1,7 @@
 //! The plant `TendonJoint`: the library's [`Model`] with its integrator state, in co-simulation
 //! and model exchange, with FMU state; in co-simulation the rig bridge may run beside it.
 
-use crate::error::{FmuError, FmuResult, Refusal, StateError, StepSite};
+use crate::error::{FmuError, FmuResult, Refusal, StateError};
 use crate::log::category;
 use crate::model::{Context, FmuModel};
 use crate::rig::{self, Measured, WireProtocol, ZenohMode};
@@ -449,12 +449,7 @@ impl FmuModel for Plant {
         }
         model
             .step(&mut self.sim, dt, &self.inputs)
-            .map_err(|source| FmuError::StepFailed {
-                t,
-                dt,
-                source,
-                site: StepSite::new(&self.sim, &self.inputs),
-            })?;
+            .map_err(FmuError::step_failed(t, dt, &self.sim, &self.inputs))?;
         Ok(())
     }
 
