@@ -15,7 +15,6 @@
 
 use tendon_joint::calibration::*;
 use tendon_joint::control::tracker::TrackerSpec;
-use tendon_joint::geometry::rotation::angles_from_quaternion;
 use tendon_joint::Friction;
 
 /// `fit`'s whitened residual RMS on `rec` over `truth`'s, per angle.
@@ -25,20 +24,11 @@ fn over_the_floor(
     fit: &RigParams,
     sigma: [f64; 3],
 ) -> Result<[f64; 3], CalibrationError> {
-    let frames = rec.usable_frames();
-    let times: Vec<f64> = frames.iter().map(|f| f.t).collect();
-    let squares = |rig: &RigParams| -> Result<[f64; 3], CalibrationError> {
-        let mut s = [0.0; 3];
-        for (f, q) in frames.iter().zip(predict_seen(rig, &rec.commands, &times)?) {
-            let th = angles_from_quaternion(&q);
-            for i in 0..3 {
-                s[i] += ((f.theta[i] - th[i]) / sigma[i]).powi(2);
-            }
-        }
-        Ok(s)
-    };
-    let (a, b) = (squares(fit)?, squares(truth)?);
-    Ok([0, 1, 2].map(|i| (a[i] / b[i]).sqrt()))
+    let (a, b) = (
+        whitened_rms(rec, fit, sigma)?,
+        whitened_rms(rec, truth, sigma)?,
+    );
+    Ok([0, 1, 2].map(|i| a[i] / b[i]))
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

@@ -15,22 +15,6 @@ fn short(duration: f64) -> ExciteOptions {
     }
 }
 
-/// Sum over frames and angles of the squared whitened residual of `rig` (the fit's loss without
-/// Huber and the prior): the floor a fit is measured against when `rig` is the truth.
-fn whitened_rms(rec: &Recording, rig: &RigParams, sigma: [f64; 3]) -> [f64; 3] {
-    let frames = rec.usable_frames();
-    let times: Vec<f64> = frames.iter().map(|f| f.t).collect();
-    let q = predict_seen(rig, &rec.commands, &times).unwrap();
-    let mut s = [0.0; 3];
-    for (f, q) in frames.iter().zip(&q) {
-        let th = angles_from_quaternion(q);
-        for i in 0..3 {
-            s[i] += ((f.theta[i] - th[i]) / sigma[i]).powi(2);
-        }
-    }
-    s.map(|x| (x / frames.len() as f64).sqrt())
-}
-
 /// Asserts that `fitted`'s whitened residual on `rec` is within 1.05x of `truth`'s on every
 /// angle (`what` names the case); returns it.
 fn at_the_floor(
@@ -40,8 +24,8 @@ fn at_the_floor(
     sigma: [f64; 3],
     what: &str,
 ) -> [f64; 3] {
-    let floor = whitened_rms(rec, truth, sigma);
-    let after = whitened_rms(rec, fitted, sigma);
+    let floor = whitened_rms(rec, truth, sigma).unwrap();
+    let after = whitened_rms(rec, fitted, sigma).unwrap();
     for i in 0..3 {
         assert!(
             after[i] <= 1.05 * floor[i],
@@ -216,7 +200,7 @@ fn recovers_points_and_offsets_when_the_stiffness_is_known() {
         );
         assert!(determined > 4, "seed {seed}: {determined} of 20 determined");
         let after = at_the_floor(&rec, &truth, &rep.rig, opts.sigma, &format!("seed {seed}"));
-        let before = whitened_rms(&rec, &start, opts.sigma);
+        let before = whitened_rms(&rec, &start, opts.sigma).unwrap();
         // over the three angles: with a pretension of 12 N or more, the start's roll alone is
         // already near the floor for seed 5 (1.16 against 1.02, whitened, at 12-20 N)
         let total = |x: [f64; 3]| x.iter().map(|v| v * v).sum::<f64>().sqrt();

@@ -22,11 +22,10 @@
 //!   (posterior) standard error exceeds it is reported undetermined (value `None`).
 
 use super::error::CalibrationError;
-use super::recording::{predict_seen_with, Integration, Recording};
+use super::recording::{angle_errors, predict_seen_with, Integration, Recording};
 use super::rig::RigParams;
 use super::unknowns::{apply, gauged, points_rotation, Tracked, Unknown, POINT_SCALE};
 use crate::control::tracker::TrackerSpec;
-use crate::geometry::rotation::angles_from_quaternion;
 use crate::{FixedPlan, Method};
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
 use nalgebra::{storage::Owned, DMatrix, DVector, Dyn};
@@ -291,21 +290,7 @@ impl<'a> Problem<'a> {
             rig.params.tolerance.method = Method::Dopri5;
         }
         let poses = predict_seen_with(&rig, &self.rec.commands, &self.times, self.integration)?;
-        Ok(self
-            .rec
-            .usable_frames()
-            .iter()
-            .zip(&poses)
-            .map(|(f, q)| {
-                let th = angles_from_quaternion(q);
-                let mut d = [0.0; 3];
-                for i in 0..3 {
-                    let e = f.theta[i] - th[i];
-                    d[i] = e.sin().atan2(e.cos()); // wrapped to (-pi, pi]
-                }
-                d
-            })
-            .collect())
+        Ok(angle_errors(self.rec.usable_frames(), &poses))
     }
 
     /// Rows of the data and the gauge (those the analysis keeps; the prior's follow).

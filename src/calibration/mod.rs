@@ -38,8 +38,8 @@ pub use error::CalibrationError;
 pub use excite::{excite, ExciteOptions};
 pub use fit::{calibrate, CalibrationReport, Estimate, FitOptions};
 pub use recording::{
-    predict, predict_seen, predict_seen_with, predict_with, record_virtual, CommandSample, Frame,
-    Integration, Recording,
+    predict, predict_seen, predict_seen_with, predict_with, record_virtual, whitened_rms,
+    CommandSample, Frame, Integration, Recording,
 };
 pub use rig::{Departure, RigParams};
 pub use unknowns::{in_gauge, Tracked, Unknown};

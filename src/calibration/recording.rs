@@ -18,6 +18,7 @@
 use super::error::CalibrationError;
 use crate::control::tracker::{OpticalTracker, TrackerSpec};
 use crate::equilibrium::{static_forward_kinematics, FkOptions};
+use crate::geometry::rotation::angles_from_quaternion;
 use crate::{FixedPlan, Inputs, Model, State, Vec3};
 use nalgebra::UnitQuaternion;
 use std::path::Path;
@@ -407,6 +408,39 @@ pub fn predict_seen_with(
         .iter()
         .map(|q| reg.seen(q))
         .collect())
+}
+
+/// Measured minus predicted angles (rad, each wrapped to (-pi, pi]), frame by frame: `frames`
+/// against `seen`, the tracker's view of the prediction at their times ([`predict_seen`]).
+pub(crate) fn angle_errors(frames: &[Frame], seen: &[UnitQuaternion<f64>]) -> Vec<[f64; 3]> {
+    frames
+        .iter()
+        .zip(seen)
+        .map(|(f, q)| {
+            let th = angles_from_quaternion(q);
+            std::array::from_fn(|i| {
+                let e = f.theta[i] - th[i];
+                e.sin().atan2(e.cos())
+            })
+        })
+        .collect()
+}
+
+/// `rig`'s residual on `rec`, whitened: per angle, the RMS over the usable frames of the
+/// measured minus predicted angle over the tracker's noise `sigma` (rad), so that 1 is the
+/// noise. The residual of the truth is the floor a fit can reach.
+pub fn whitened_rms(
+    rec: &Recording,
+    rig: &RigParams,
+    sigma: [f64; 3],
+) -> Result<[f64; 3], CalibrationError> {
+    let frames = rec.usable_frames();
+    let times: Vec<f64> = frames.iter().map(|f| f.t).collect();
+    let errors = angle_errors(frames, &predict_seen(rig, &rec.commands, &times)?);
+    Ok(std::array::from_fn(|i| {
+        let s: f64 = errors.iter().map(|e| (e[i] / sigma[i]).powi(2)).sum();
+        (s / errors.len().max(1) as f64).sqrt()
+    }))
 }
 
 /// A virtual rig's recording: `truth` driven by `commands`, seen through its registration by a seeded tracker with `spec`
