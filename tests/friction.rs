@@ -541,3 +541,80 @@ fn advance_sticks_until_the_ramp_reaches_the_threshold() {
     m.advance(&mut s, 0.002, &sig).unwrap(); // to 0.054
     assert!(s.omega.norm() > 0.0 && s.omega.normalize().dot(&sig.dir) > 0.5);
 }
+
+/// Plain Coulomb friction, `mu_s = mu_k` (which the FMU's `mu_k <= mu_s` allows), and nearly
+/// equal coefficients, at the FMU's default tolerance, under a slow tilt held over 1 ms calls:
+/// at breakaway the torque beyond the static bound is one call's increment of the ramp, a tiny
+/// fraction of `mu_k r N`. A step from rest that let the friction follow omega amplified the
+/// round-off across the breakaway direction (its components there relax at `mu_k r N / (J
+/// |omega|)`, without bound at rest), every step from rest turned back, and the call failed
+/// with the step size at 1e-14 s (or, at 0.3 / 0.299, used up its ten million steps). Each run
+/// must break away, and agree with a run at rtol 1e-10.
+#[test]
+fn equal_coefficients_break_away_and_slide_at_the_default_tolerance() {
+    for (mu_s, mu_k) in [(0.3, 0.3), (0.6, 0.6), (0.3, 0.2999)] {
+        let run = |tolerance: Tolerance| {
+            let m = Model::new(Params {
+                friction: Friction {
+                    mu_static: mu_s,
+                    mu_kinetic: mu_k,
+                },
+                tolerance,
+                ..Params::prototype()
+            })
+            .unwrap();
+            let mut s = m.initial_state([0.0; 3], Vec3::zeros());
+            let mut path = Vec::new();
+            for k in 1..=600 {
+                let t = k as f64 * 1e-3;
+                let inputs = pretensioned(&m, [0.6 * t, 0.2 * t, 0.0]);
+                m.step(&mut s, 1e-3, &inputs).unwrap_or_else(|e| {
+                    panic!("mu {mu_s} / {mu_k}, rtol {}: call {k}: {e}", tolerance.rtol)
+                });
+                path.push(s.q);
+            }
+            path
+        };
+        let loose = run(Tolerance::default());
+        let tight = run(Tolerance {
+            rtol: 1e-10,
+            atol: 1e-12,
+            ..Default::default()
+        });
+        let moved = loose.last().unwrap().angle();
+        assert!(moved > 0.1, "mu {mu_s} / {mu_k}: broke away ({moved} rad)");
+        let err = loose
+            .iter()
+            .zip(&tight)
+            .map(|(a, b)| a.angle_to(b))
+            .fold(0.0, f64::max);
+        println!("mu {mu_s} / {mu_k}: moved {moved:.3} rad, {err:.2e} rad from rtol 1e-10");
+        assert!(
+            err < 1e-5,
+            "mu {mu_s} / {mu_k}: {err:.2e} rad from rtol 1e-10"
+        );
+    }
+    // The call of the default `excite` at 0.554 s (its first breakaway) with mu 0.3 / 0.3, from
+    // rest at home: it failed at the default tolerance, 8 us into the call.
+    let m = Model::new(Params {
+        friction: Friction {
+            mu_static: 0.3,
+            mu_kinetic: 0.3,
+        },
+        ..Params::prototype()
+    })
+    .unwrap();
+    let mut s = m.initial_state([0.0; 3], Vec3::zeros());
+    let inputs = Inputs {
+        h: vec![
+            0.00043027811184494073,
+            0.0011588618024028744,
+            0.0011321280640132119,
+            0.0004104771885714807,
+        ],
+        tau_ext: Vec3::zeros(),
+    };
+    let report = m.step(&mut s, 1e-3, &inputs).unwrap();
+    assert!(s.omega.norm() > 0.0, "broke away");
+    assert!(report.accepted < 100, "{report:?}");
+}

@@ -169,10 +169,12 @@ impl Model {
         tau_ext: &Vec3,
         d0: &Vec3,
     ) -> (StateVector, f64) {
-        self.rhs_friction_each(y, drives, tau_ext, d0, |_| {})
+        self.rhs_friction_each(y, drives, tau_ext, d0, true, |_| {})
     }
 
-    /// [`Model::rhs_friction_fk`], each tendon's stretch told to `each`.
+    /// [`Model::rhs_friction_fk`], each tendon's stretch told to `each`; with `follow` false the
+    /// friction torque stays along `d0` whatever omega does (a step from rest, see
+    /// [`crate::integrate`]'s stick-slip integrator).
     #[inline(always)]
     pub(crate) fn rhs_friction_each(
         &self,
@@ -180,6 +182,7 @@ impl Model {
         drives: &Drives,
         tau_ext: &Vec3,
         d0: &Vec3,
+        follow: bool,
         each: impl FnMut(f64),
     ) -> (StateVector, f64) {
         let p = &self.params;
@@ -189,7 +192,7 @@ impl Model {
         let mut tau =
             self.with_body_torques(tt + tau_ext - p.damping.component_mul(&omega), &rm, &omega);
         let on = omega.norm();
-        let dir = if on > 0.0 && omega.dot(d0) > 0.0 {
+        let dir = if follow && on > 0.0 && omega.dot(d0) > 0.0 {
             omega / on
         } else {
             *d0

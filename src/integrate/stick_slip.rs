@@ -2,7 +2,7 @@
 //! them. Used whenever the model's friction is on, whatever [`crate::model::Method`] says.
 
 use super::adaptive::{keep_going, Crossings};
-use super::controller::{DOPRI5_CONTROL, ERR_PREV_MIN, RODAS4_CONTROL};
+use super::controller::{error_norm, DOPRI5_CONTROL, ERR_PREV_MIN, RODAS4_CONTROL};
 use super::dopri5::dopri_step;
 use super::report::StepReport;
 use super::rodas4::rodas_step;
@@ -32,7 +32,12 @@ pub const FRICTION_STIFF: f64 = 1.0;
 /// stay exactly as they are as long as `|tau_o| <= mu_s r N` (`tau_o = A t + tau_ext + tau_g`,
 /// the torque of everything but friction at rest); with held inputs that holds for the whole
 /// call, with a signal the condition is checked every [`STICK_SCAN`] and the breakaway time
-/// bisected. On breakaway the joint slides along the direction in which omega grows. While
+/// bisected. On breakaway the joint slides along the direction in which omega grows; the step
+/// from rest holds the friction torque along it (its error across that direction, omega's
+/// component there, joins the step's error estimate), since letting it follow omega there, where
+/// omega's components across it relax without bound, amplified round-off until the step failed
+/// when the torque beyond the static bound was a small fraction of `mu_k r N` (`mu_s = mu_k`,
+/// and nearly equal coefficients). While
 /// sliding, a step whose end velocity no longer points along the step's starting direction
 /// (`omega . d0 <= 0`) contains the stop: the step length where `omega . d0 = 0` is found by
 /// the Illinois method (re-taking the step from its start with the same method), the state
@@ -145,7 +150,16 @@ pub(crate) fn integrate<E: Excite>(
         }
         let last = h >= remaining * (1.0 - 1e-12);
         let hs = if last { remaining } else { h };
-        let mut sys = Sliding { eq: &mut *eq, d0 };
+        // From rest the friction torque stays along the breakaway direction for the whole step:
+        // omega's components across it relax at mu_k r N / (J |omega|), without bound at rest,
+        // and a step that let the friction follow omega amplified their round-off (with
+        // mu_s = mu_k, where the torque beyond the static bound can be any small fraction of
+        // mu_k r N, every step from rest turned back, down to 1e-14 s)
+        let mut sys = Sliding {
+            eq: &mut *eq,
+            d0,
+            follow: !from_rest,
+        };
         // Sliding slowly, omega's components across d0 relax at a rate of about
         // lambda = mu_k r N / (J |omega|), which grows without bound as the joint slows and
         // would hold DOPRI5 to steps of about 3.3 / lambda: take a RODAS4 step with the
@@ -175,6 +189,20 @@ pub(crate) fn integrate<E: Excite>(
             }
         };
         let ((y_new, err), fsal, n) = attempt(hs, &mut sys);
+        // the error of holding the friction along d0 from rest: where the joint really slides
+        // omega's components across its direction are held near zero (they relax without bound
+        // at rest), where the step lets them grow
+        let err = if from_rest {
+            let w = Vec3::new(y_new[4], y_new[5], y_new[6]);
+            let across = w - d0 * w.dot(&d0);
+            let mut est: StateVector = [0.0; 7];
+            est[4] = across.x;
+            est[5] = across.y;
+            est[6] = across.z;
+            err.max(error_norm(&est, &y, &y_new, &tol))
+        } else {
+            err
+        };
         let (k7, mask) = (fsal.map(|f| f.0), fsal.map(|f| f.1));
         rep.evaluations += n;
         if !err.is_finite() && point.is_none() {
@@ -215,8 +243,11 @@ pub(crate) fn integrate<E: Excite>(
             point = None;
             let omega = Vec3::new(y[4], y[5], y[6]);
             // FSAL after DOPRI5: k7 used omega/|omega| (it points along d0), the next step's
-            // direction
-            k1 = k7.map(|k7| (k7, omega / omega.norm(), false));
+            // direction; after a step from rest k7 had the friction along d0, so the next step
+            // evaluates its own
+            k1 = k7
+                .filter(|_| !from_rest)
+                .map(|k7| (k7, omega / omega.norm(), false));
             rep.accepted += 1;
             if last && hs < h {
                 proposal = proposal.max(h);

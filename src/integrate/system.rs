@@ -94,6 +94,9 @@ impl<E: Excite> Eq7<'_, E> {
 pub(crate) struct Sliding<'e, 'a, E: Excite> {
     pub eq: &'e mut Eq7<'a, E>,
     pub d0: Vec3,
+    /// The friction torque follows omega's direction (false: it stays along `d0`, for a step
+    /// from rest).
+    pub follow: bool,
 }
 
 impl<E: Excite> System for Sliding<'_, '_, E> {
@@ -106,15 +109,23 @@ impl<E: Excite> System for Sliding<'_, '_, E> {
     fn f(&self, y: &StateVector) -> StateVector {
         self.eq
             .model
-            .rhs_friction(y, &self.eq.drives, &self.eq.tau, &self.d0)
+            .rhs_friction_each(
+                y,
+                &self.eq.drives,
+                &self.eq.tau,
+                &self.d0,
+                self.follow,
+                |_| {},
+            )
+            .0
     }
     #[inline(always)]
     fn f_mask(&self, y: &StateVector) -> (StateVector, TautMask) {
         let eq = &self.eq;
         let mut m = MaskBuilder::default();
-        let (f, _) = eq
-            .model
-            .rhs_friction_each(y, &eq.drives, &eq.tau, &self.d0, |s| m.push(s));
+        let (f, _) =
+            eq.model
+                .rhs_friction_each(y, &eq.drives, &eq.tau, &self.d0, self.follow, |s| m.push(s));
         (f, m.mask)
     }
 }
