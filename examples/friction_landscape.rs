@@ -5,7 +5,9 @@
 //! values from `LO` to `HI`, the rest of the truth kept, at two integrator tolerances (the fit's
 //! rtol 1e-4 and the analysis's 1e-7). It prints the whitened cost (the sum over the three angles
 //! of the squared whitened RMS: 3 is the tracker's noise), then how often the truth's joint
-//! slides and how far a run with `mu_s` moved by `DMU` (default 5e-5) strays from it.
+//! slides and how far a run with `mu_s` moved by `DMU` (default 5e-5) strays from it, and last
+//! the cost with the friction known and EA or the first actuator offset moved a little, beside the
+//! same for the truth without friction.
 //!
 //! `cargo run --release --features calibration --example friction_landscape -- [--kinetic] [LO HI N [DURATION [DMU]]]`
 use tendon_joint::calibration::excite::{excite, ExciteOptions};
@@ -111,5 +113,56 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "mu_s + {dmu:e}: at most {largest:.2e} rad from the truth's run (rtol 1e-7, no noise); within 1e-6 rad over {back} of its {} half-second windows",
         apart.len() / 500
     );
+
+    // With the friction known: the other unknowns moved a little, against the same truth
+    // without friction (its own recording, the same tracker seed).
+    println!("\n| moved (friction known) | cost, truth with friction | truth without |");
+    println!("|---|---|---|");
+    let frictionless = RigParams::prototype().perturbed(
+        &Departure {
+            friction: tendon_joint::Friction::OFF,
+            ..Departure::default()
+        },
+        3,
+    )?;
+    let rec0 = record_virtual(&frictionless, &commands, &spec, 1003)?;
+    let cost = |rec: &tendon_joint::calibration::Recording, rig: &RigParams| {
+        let mut rig = rig.clone();
+        rig.params.tolerance.rtol = 1e-7;
+        rig.params.tolerance.atol = 1e-9;
+        whitened_rms(rec, &rig, spec.angle_sigmas()).map(|w| w.iter().map(|x| x * x).sum::<f64>())
+    };
+    println!(
+        "| nothing | {:.4} | {:.4} |",
+        cost(&rec, &truth)?,
+        cost(&rec0, &frictionless)?
+    );
+    for d in [-1e-3, -1e-4, 1e-4, 1e-3] {
+        let ea = |r: &RigParams| {
+            let mut r = r.clone();
+            r.params.ea *= 1.0 + d;
+            r
+        };
+        println!(
+            "| EA x (1 {d:+e}) | {:.4} | {:.4} |",
+            cost(&rec, &ea(&truth))?,
+            cost(&rec0, &ea(&frictionless))?
+        );
+    }
+    for d in [-1e-6, -1e-7, 1e-7, 1e-6] {
+        let h0 = |r: &RigParams| {
+            let mut r = r.clone();
+            if r.params.actuator_offsets.is_empty() {
+                r.params.actuator_offsets = vec![0.0; r.params.layout.len()];
+            }
+            r.params.actuator_offsets[0] += d;
+            r
+        };
+        println!(
+            "| h0_1 {d:+e} m | {:.4} | {:.4} |",
+            cost(&rec, &h0(&truth))?,
+            cost(&rec0, &h0(&frictionless))?
+        );
+    }
     Ok(())
 }

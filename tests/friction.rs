@@ -5,7 +5,7 @@ use nalgebra::UnitQuaternion;
 use tendon_joint::geometry::kinematics::moment_arms;
 use tendon_joint::model::Friction;
 use tendon_joint::scenario::{
-    commands, open_loop_command, replay, replay_smooth, run, smooth_command, Scenario,
+    commands, open_loop_command, replay, replay_smooth, run, smooth_command, HardCase, Scenario,
 };
 use tendon_joint::Method;
 use tendon_joint::{Inputs, Model, Params, State, Tolerance, Vec3};
@@ -617,4 +617,61 @@ fn equal_coefficients_break_away_and_slide_at_the_default_tolerance() {
     let report = m.step(&mut s, 1e-3, &inputs).unwrap();
     assert!(s.omega.norm() > 0.0, "broke away");
     assert!(report.accepted < 100, "{report:?}");
+}
+
+/// Friction coefficients a user may well enter, on the integrators' hard case (slack tendons,
+/// gravity, a full inertia) and on Fig. 4 without pretension, held over 1 ms at the default
+/// tolerance: every call must end within 200,000 internal steps. Before the step from rest was
+/// mended, the hard case at 0.3 / 0.3 spent 5.1 million steps (135 s of wall) in its sixth call,
+/// and the default `excite` at 0.05 / 0.05 4.2 million in one call.
+#[test]
+fn plausible_coefficients_step_through_the_hard_case_and_fig4() {
+    let pairs = [
+        (0.3, 0.3),
+        (0.05, 0.05),
+        (2.0, 2.0),
+        (0.3, 0.0),
+        (0.6, 0.1),
+        (1.0, 0.9),
+        (0.3, 0.25),
+    ];
+    let tolerance = Tolerance {
+        max_steps: 200_000,
+        ..Default::default()
+    };
+    for (mu_s, mu_k) in pairs {
+        for case in ["hard", "fig4"] {
+            let base = if case == "hard" {
+                HardCase::params()
+            } else {
+                Params::prototype()
+            };
+            let m = Model::new(Params {
+                friction: Friction {
+                    mu_static: mu_s,
+                    mu_kinetic: mu_k,
+                },
+                tolerance,
+                ..base
+            })
+            .unwrap();
+            let (cmds, theta0) = if case == "hard" {
+                (HardCase::commands(&m, 2.0).unwrap(), HardCase::theta(0.0))
+            } else {
+                let sc = Scenario {
+                    duration: 3.0,
+                    t_min: 0.0,
+                    ..Scenario::paper_sine()
+                };
+                (commands(&m, &sc).unwrap(), sc.reference.theta(0.0))
+            };
+            let mut s = m.initial_state(theta0, Vec3::zeros());
+            let mut inputs = Inputs::zeros(m.n_tendons());
+            for (k, h) in cmds.iter().enumerate() {
+                inputs.h.copy_from_slice(h);
+                m.step(&mut s, 1e-3, &inputs)
+                    .unwrap_or_else(|e| panic!("{case}, mu {mu_s} / {mu_k}: call {k}: {e}"));
+            }
+        }
+    }
 }
