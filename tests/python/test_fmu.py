@@ -506,3 +506,22 @@ def test_friction_parameters_hold_the_joint_below_the_stiction_bound(version):
         p.free()
     assert all(v == 0.0 for v in moved[0.5]), moved[0.5]
     assert max(abs(v) for v in moved[0.0]) > 1e-4, moved[0.0]
+
+
+def test_plain_coulomb_friction_breaks_away_and_slides(version):
+    """mu_s = mu_k (plain Coulomb friction, which mu_k <= mu_s allows), at the default tolerance:
+    from rest at home, the positions of the default `excite` at 0.554 s (its first breakaway) held
+    over 1 ms doSteps. The torque beyond the stiction bound is then a small fraction of mu_k r N;
+    until 2026-12-25 the first doStep failed ("step size fell to 1e-14 s";
+    docs/integrator-study.md). Every doStep must succeed and the joint move."""
+    p = Plant(version).init(mu_s=0.3, mu_k=0.3)
+    p.set(h1=0.00043027811184494073, h2=0.0011588618024028744, h3=0.0011321280640132119,
+          h4=0.0004104771885714807)
+    for _ in range(20):
+        p.step(STEP)
+    theta = p.get("theta1", "theta2", "theta3")
+    omega = p.get("omega_x", "omega_y", "omega_z")
+    p.free()
+    # it slides a little and sticks again: 2.9e-5 rad after 20 ms (measured on 2026-12-25)
+    assert max(abs(v) for v in theta) > 1e-6, theta
+    assert all(math.isfinite(v) for v in theta + omega), (theta, omega)
