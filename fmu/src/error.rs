@@ -245,6 +245,9 @@ pub enum FmuError {
     // ---- the rig bridge
     #[error("zenoh_mode = {0:?} needs co-simulation: the rig bridge runs at doStep, so model exchange takes zenoh_mode = off only")]
     BridgeNeedsCoSimulation(String),
+    /// Dry friction in model exchange (the FMU has no stick/slip events there).
+    #[error("mu_s = {mu_s}, mu_k = {mu_k}: dry friction needs co-simulation. Sticking and slipping are events that the model-exchange interface does not declare, and an importer's ODE solver chatters at the joint's first stop (CVODE in fmpy gave up 10 ms into a run); model exchange takes mu_s = mu_k = 0 only")]
+    FrictionNeedsCoSimulation { mu_s: f64, mu_k: f64 },
     #[error(transparent)]
     Bridge(#[from] BridgeError),
 

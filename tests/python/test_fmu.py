@@ -508,6 +508,22 @@ def test_friction_parameters_hold_the_joint_below_the_stiction_bound(version):
     assert max(abs(v) for v in moved[0.0]) > 1e-4, moved[0.0]
 
 
+def test_model_exchange_refuses_dry_friction_by_name(version):
+    """Model exchange declares no stick/slip events, and CVODE gave up 10 ms into a run with mu_s
+    0.3 at the joint's first stop ("mxstep steps taken before reaching tout", measured on
+    2026-12-25): the FMU refuses friction there at exitInitializationMode, naming mu_s and mu_k
+    and pointing to co-simulation, and takes the frictionless model as before."""
+    p = Plant(version, kind="ME")
+    p.enter_init()
+    p.set(mu_s=0.3, mu_k=0.25)
+    with pytest.raises(Exception):
+        p.exit_init()
+    assert "mu_s = 0.3, mu_k = 0.25" in p.errors() and "needs co-simulation" in p.errors(), p.messages
+    p.free()
+    p = Plant(version, kind="ME").init(mu_s=0.0, mu_k=0.0, **home_pretension())
+    p.free()
+
+
 def test_plain_coulomb_friction_breaks_away_and_slides(version):
     """mu_s = mu_k (plain Coulomb friction, which mu_k <= mu_s allows), at the default tolerance:
     from rest at home, the positions of the default `excite` at 0.554 s (its first breakaway) held

@@ -299,6 +299,13 @@ impl FmuModel for Plant {
     /// and opens the rig bridge when zenoh_mode is not off.
     fn exit_initialization_mode(&mut self, cx: &Cx) -> FmuResult {
         let model = Plant::build_model(cx)?;
+        let friction = model.params().friction;
+        if cx.interface == Interface::ModelExchange && friction.is_on() {
+            return Err(FmuError::FrictionNeedsCoSimulation {
+                mu_s: friction.mu_static,
+                mu_k: friction.mu_kinetic,
+            });
+        }
         model
             .check_inputs(&self.inputs)
             .map_err(FmuError::InputsRefused)?;
