@@ -25,6 +25,12 @@ use state::check_state;
 impl Model {
     /// Model exchange: `dy/dt` for `y = [q_w, q_x, q_y, q_z, omega_x, omega_y, omega_z]` at the given
     /// inputs. The rotation uses the normalised q; dq/dt is that of the q given.
+    ///
+    /// With dry friction on, this is the sliding right-hand side (the friction along
+    /// `omega / |omega|`, or along the breakaway direction at rest; zero while stuck), with no
+    /// events: an ODE solver given it chatters where the joint stops (fmpy's CVODE gave up 10 ms
+    /// into a run through the FMU, which therefore refuses friction in model exchange). Stick and
+    /// slip are handled by [`Model::step`] and [`Model::advance`].
     pub fn derivatives(&self, y: &[f64; 7], inputs: &Inputs) -> Result<[f64; 7], StepError> {
         check_state(y)?;
         let drives = self.drives(inputs)?;
