@@ -95,11 +95,7 @@ const LADDER: [(f64, f64); 9] = [
 const DEFAULT_RUNG: usize = 4;
 
 fn fig4(c: &mut Criterion) {
-    let sc = Scenario {
-        duration: 3.0,
-        t_min: 0.0,
-        ..Scenario::paper_sine()
-    };
+    let sc = Scenario::paper_fig4();
     assert_eq!(tolerance(LADDER[DEFAULT_RUNG]), Tolerance::default());
     println!("max rotation error vs rtol 1e-9 over 3000 steps, evaluations:");
     let mut chosen = Vec::new();

@@ -11,7 +11,9 @@
 //!
 //! `cargo run --release --features calibration --example friction_landscape -- [--kinetic] [LO HI N [DURATION [DMU]]]`
 use tendon_joint::calibration::excite::{excite, ExciteOptions};
-use tendon_joint::calibration::{predict_seen, record_virtual, whitened_rms, Departure, RigParams};
+use tendon_joint::calibration::{
+    predict_seen, record_virtual, whitened_rms, Departure, Recording, RigParams,
+};
 use tendon_joint::control::tracker::TrackerSpec;
 use tendon_joint::Model;
 
@@ -48,31 +50,37 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     println!("| {name} | whitened cost, rtol 1e-4 | rtol 1e-7 |");
     println!("|---|---|---|");
-    let with = |mu: f64, rtol: f64| {
+    // `rig` integrated at `rtol` (atol a hundredth of it), and its whitened cost on `rec`
+    let at = |rig: &RigParams, rtol: f64| {
+        let mut rig = rig.clone();
+        rig.params.tolerance.rtol = rtol;
+        rig.params.tolerance.atol = rtol * 1e-2;
+        rig
+    };
+    let cost = |rec: &Recording, rig: &RigParams, rtol: f64| {
+        whitened_rms(rec, &at(rig, rtol), spec.angle_sigmas())
+            .map(|w| w.iter().map(|x| x * x).sum::<f64>())
+    };
+    for i in 0..n {
+        let mu = lo + (hi - lo) * i as f64 / (n.max(2) - 1) as f64;
         let mut rig = truth.clone();
         if kinetic {
             rig.params.friction.mu_kinetic = mu;
         } else {
             rig.params.friction.mu_static = mu;
         }
-        rig.params.tolerance.rtol = rtol;
-        rig.params.tolerance.atol = rtol * 1e-2;
-        rig
-    };
-    for i in 0..n {
-        let mu = lo + (hi - lo) * i as f64 / (n.max(2) - 1) as f64;
-        let cost = |rtol: f64| -> Result<f64, Box<dyn std::error::Error>> {
-            let w = whitened_rms(&rec, &with(mu, rtol), spec.angle_sigmas())?;
-            Ok(w.iter().map(|x| x * x).sum())
-        };
-        println!("| {mu:.6} | {:.4} | {:.4} |", cost(1e-4)?, cost(1e-7)?);
+        println!(
+            "| {mu:.6} | {:.4} | {:.4} |",
+            cost(&rec, &rig, 1e-4)?,
+            cost(&rec, &rig, 1e-7)?
+        );
     }
 
     // The truth's slides, and a run with mu_s moved by dmu, both without noise, every 1 ms.
     let times: Vec<f64> = (0..(duration * 1e3) as usize)
         .map(|k| k as f64 * 1e-3)
         .collect();
-    let tight = with(truth.params.friction.mu_static, 1e-7);
+    let tight = at(&truth, 1e-7);
     let mut moved = tight.clone();
     moved.params.friction.mu_static += dmu;
     let (a, b) = (
@@ -126,16 +134,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         3,
     )?;
     let rec0 = record_virtual(&frictionless, &commands, &spec, 1003)?;
-    let cost = |rec: &tendon_joint::calibration::Recording, rig: &RigParams| {
-        let mut rig = rig.clone();
-        rig.params.tolerance.rtol = 1e-7;
-        rig.params.tolerance.atol = 1e-9;
-        whitened_rms(rec, &rig, spec.angle_sigmas()).map(|w| w.iter().map(|x| x * x).sum::<f64>())
-    };
     println!(
         "| nothing | {:.4} | {:.4} |",
-        cost(&rec, &truth)?,
-        cost(&rec0, &frictionless)?
+        cost(&rec, &truth, 1e-7)?,
+        cost(&rec0, &frictionless, 1e-7)?
     );
     for d in [-1e-3, -1e-4, 1e-4, 1e-3] {
         let ea = |r: &RigParams| {
@@ -145,8 +147,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         };
         println!(
             "| EA x (1 {d:+e}) | {:.4} | {:.4} |",
-            cost(&rec, &ea(&truth))?,
-            cost(&rec0, &ea(&frictionless))?
+            cost(&rec, &ea(&truth), 1e-7)?,
+            cost(&rec0, &ea(&frictionless), 1e-7)?
         );
     }
     for d in [-1e-6, -1e-7, 1e-7, 1e-6] {
@@ -160,8 +162,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         };
         println!(
             "| h0_1 {d:+e} m | {:.4} | {:.4} |",
-            cost(&rec, &h0(&truth))?,
-            cost(&rec0, &h0(&frictionless))?
+            cost(&rec, &h0(&truth), 1e-7)?,
+            cost(&rec0, &h0(&frictionless), 1e-7)?
         );
     }
     Ok(())

@@ -67,11 +67,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     "excite" => (excited.clone(), [0.0; 3]),
                     "hard" => (HardCase::commands(&m, 2.0)?, HardCase::theta(0.0)),
                     _ => {
-                        let sc = Scenario {
-                            duration: 3.0,
-                            t_min: 0.0,
-                            ..Scenario::paper_sine()
-                        };
+                        let sc = Scenario::paper_fig4();
                         (scenario::commands(&m, &sc)?, sc.reference.theta(0.0))
                     }
                 };

@@ -74,6 +74,17 @@ impl Scenario {
             t_min: 5.0,
         }
     }
+
+    /// The paper's Fig. 4 conditions, 3 s of them: the same sine open loop without pretension
+    /// (`t_min = 0`, eqs. 1-2 only), so that tendons go slack; the run of the friction bench and
+    /// of the friction tests.
+    pub fn paper_fig4() -> Scenario {
+        Scenario {
+            duration: 3.0,
+            t_min: 0.0,
+            ..Scenario::paper_sine()
+        }
+    }
 }
 
 /// Why a scenario could not run.

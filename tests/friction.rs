@@ -11,18 +11,28 @@ use tendon_joint::Method;
 use tendon_joint::{Inputs, Model, Params, State, Tolerance, Vec3};
 
 fn fmodel(mu_s: f64, mu_k: f64, rtol: f64) -> Model {
-    Model::new(Params {
-        friction: Friction {
-            mu_static: mu_s,
-            mu_kinetic: mu_k,
-        },
-        tolerance: Tolerance {
+    with_friction(
+        Params::prototype(),
+        mu_s,
+        mu_k,
+        Tolerance {
             rtol,
             atol: rtol * 1e-2,
             method: Method::Auto,
             ..Default::default()
         },
-        ..Params::prototype()
+    )
+}
+
+/// `base` with friction `mu_s / mu_k` and `tolerance`.
+fn with_friction(base: Params, mu_s: f64, mu_k: f64, tolerance: Tolerance) -> Model {
+    Model::new(Params {
+        friction: Friction {
+            mu_static: mu_s,
+            mu_kinetic: mu_k,
+        },
+        tolerance,
+        ..base
     })
     .unwrap()
 }
@@ -206,11 +216,7 @@ fn plateaus(model: &Model, sc: &Scenario) -> Vec<(f64, f64)> {
 #[test]
 fn plateau_at_each_reversal_of_the_open_loop_sine() {
     // Fig. 4: theta1 = 20 deg sin(2 pi 0.5 t), open loop, no pretension
-    let sc = Scenario {
-        duration: 3.0,
-        t_min: 0.0,
-        ..Scenario::paper_sine()
-    };
+    let sc = Scenario::paper_fig4();
     assert!(plateaus(&Model::prototype(), &sc).is_empty());
     let runs = plateaus(&fmodel(0.6, 0.3, 1e-4), &sc);
     // reversals of the reference at t = 0.5, 1.5, 2.5 s: one plateau right after each
@@ -483,11 +489,7 @@ fn fig4_with_friction_converges_to_a_tight_reference() {
     // with friction must be as close; mu 0.6/0.5 slides slowly for long stretches, where the
     // friction is stiffest (a rule that stopped the joint when the steps got short once stopped
     // the rtol 1e-9 run at 0.14 rad/s and put the two 7e-3 rad apart)
-    let sc = Scenario {
-        duration: 3.0,
-        t_min: 0.0,
-        ..Scenario::paper_sine()
-    };
+    let sc = Scenario::paper_fig4();
     for (mu_s, mu_k) in [(0.3, 0.25), (0.6, 0.5)] {
         let reference = run(&fmodel(mu_s, mu_k, 1e-9), &sc, |_| {}).unwrap();
         let out = run(&fmodel(mu_s, mu_k, 1e-4), &sc, |_| {}).unwrap();
@@ -554,15 +556,7 @@ fn advance_sticks_until_the_ramp_reaches_the_threshold() {
 fn equal_coefficients_break_away_and_slide_at_the_default_tolerance() {
     for (mu_s, mu_k) in [(0.3, 0.3), (0.6, 0.6), (0.3, 0.2999)] {
         let run = |tolerance: Tolerance| {
-            let m = Model::new(Params {
-                friction: Friction {
-                    mu_static: mu_s,
-                    mu_kinetic: mu_k,
-                },
-                tolerance,
-                ..Params::prototype()
-            })
-            .unwrap();
+            let m = with_friction(Params::prototype(), mu_s, mu_k, tolerance);
             let mut s = m.initial_state([0.0; 3], Vec3::zeros());
             let mut path = Vec::new();
             for k in 1..=600 {
@@ -596,14 +590,7 @@ fn equal_coefficients_break_away_and_slide_at_the_default_tolerance() {
     }
     // The call of the default `excite` at 0.554 s (its first breakaway) with mu 0.3 / 0.3, from
     // rest at home: it failed at the default tolerance, 8 us into the call.
-    let m = Model::new(Params {
-        friction: Friction {
-            mu_static: 0.3,
-            mu_kinetic: 0.3,
-        },
-        ..Params::prototype()
-    })
-    .unwrap();
+    let m = with_friction(Params::prototype(), 0.3, 0.3, Tolerance::default());
     let mut s = m.initial_state([0.0; 3], Vec3::zeros());
     let inputs = Inputs {
         h: vec![
@@ -646,23 +633,11 @@ fn plausible_coefficients_step_through_the_hard_case_and_fig4() {
             } else {
                 Params::prototype()
             };
-            let m = Model::new(Params {
-                friction: Friction {
-                    mu_static: mu_s,
-                    mu_kinetic: mu_k,
-                },
-                tolerance,
-                ..base
-            })
-            .unwrap();
+            let m = with_friction(base, mu_s, mu_k, tolerance);
             let (cmds, theta0) = if case == "hard" {
                 (HardCase::commands(&m, 2.0).unwrap(), HardCase::theta(0.0))
             } else {
-                let sc = Scenario {
-                    duration: 3.0,
-                    t_min: 0.0,
-                    ..Scenario::paper_sine()
-                };
+                let sc = Scenario::paper_fig4();
                 (commands(&m, &sc).unwrap(), sc.reference.theta(0.0))
             };
             let mut s = m.initial_state(theta0, Vec3::zeros());

@@ -194,11 +194,8 @@ pub(crate) fn integrate<E: Excite>(
         // at rest), where the step lets them grow
         let err = if from_rest {
             let w = Vec3::new(y_new[4], y_new[5], y_new[6]);
-            let across = w - d0 * w.dot(&d0);
-            let mut est: StateVector = [0.0; 7];
-            est[4] = across.x;
-            est[5] = across.y;
-            est[6] = across.z;
+            let a = w - d0 * w.dot(&d0);
+            let est = [0.0, 0.0, 0.0, 0.0, a.x, a.y, a.z];
             err.max(error_norm(&est, &y, &y_new, &tol))
         } else {
             err
