@@ -92,7 +92,8 @@ unsafe fn handle<'a>(ptr: *mut c_void) -> Option<&'a mut Handle> {
 /// freeInstance: a null pointer, a foreign one or one of the other FMI version is left alone.
 ///
 /// # Safety
-/// As for [`handle`]; the pointer must not be used afterwards.
+/// `ptr` must be null or an instance pointer returned by [`instantiate`] and not yet freed; it
+/// must not be used afterwards.
 pub unsafe fn free(ptr: *mut c_void, version: FmiVersion) {
     let _ = catch_unwind(AssertUnwindSafe(|| {
         // SAFETY: per the contract above.
@@ -226,7 +227,7 @@ pub unsafe fn c_string(ptr: *const c_char, what: &str) -> FmuResult<String> {
 /// C strings from the importer (an array of `n`); null entries are errors naming `what[k]`.
 ///
 /// # Safety
-/// As for [`slice`] and [`c_string`].
+/// As for [`slice()`] and [`c_string`].
 pub unsafe fn c_strings(ptr: *const *const c_char, n: usize, what: &str) -> FmuResult<Vec<String>> {
     // SAFETY: per the contract above.
     let ptrs = unsafe { slice(ptr, n, what) }?;
