@@ -229,9 +229,9 @@ pub enum FmuError {
     InputsRefusedAt(#[source] ControlError, f64),
     #[error("at t = {time} s: the inputs q_w, q_x, q_y, q_z = {q:?} are refused: zero or non-finite norm")]
     QuaternionRefused { time: f64, q: [f64; 4] },
-    #[error("the quaternion states x_q_w..x_q_z are all zero: no orientation")]
+    #[error("the quaternion states x_q_w..x_q_z are all zero, or their norm is too small or too large to normalise: no orientation")]
     ZeroQuaternionStates,
-    #[error("the quaternion states x_q_w..x_q_z have zero or non-finite norm")]
+    #[error("the quaternion states x_q_w..x_q_z have a zero or non-finite norm, or one too small or too large to normalise")]
     BadQuaternionStates,
     #[error("the step from t = {t} s by {dt} s failed: {source} (it started from {site})")]
     StepFailed {
@@ -258,7 +258,7 @@ pub enum FmuError {
     ForeignStateOut,
     #[error("*FMUstate is not an FMU state of this FMU")]
     ForeignStateFreed,
-    #[error("*FMUstate was handed out by another instance: free it with that instance (its freeInstance frees it otherwise)")]
+    #[error("*FMUstate was handed out by another instance: only that instance writes into it or frees it (its freeInstance frees it otherwise)")]
     StateOfAnotherInstance,
     #[error("size = {size} bytes is too small: the serialized state has {needed} bytes")]
     BufferTooSmall { size: usize, needed: usize },
@@ -266,6 +266,10 @@ pub enum FmuError {
     StateRefused(#[source] StateError),
     #[error("the serialized FMU state is refused: {0}")]
     SerializedStateRefused(#[source] StateError),
+    #[error("eventModeUsed = true, but this FMU declares hasEventMode = false (co-simulation without Event Mode): instantiate it with eventModeUsed = false")]
+    EventModeNotDeclared,
+    #[error("the FMU state is in mode {mode:?} with zenoh_mode = {zenoh_mode}, but this instance has no open Zenoh bridge (it is terminated, or not initialised): restore it into an instance initialised with the same bridge, or set zenoh_mode = off")]
+    StateNeedsBridge { mode: Mode, zenoh_mode: String },
 }
 
 impl FmuError {
@@ -342,6 +346,8 @@ pub enum StateError {
         version: FmiVersion,
         interface: Interface,
     },
+    #[error("it was saved by an instance with eventModeUsed = {saved}, this one has eventModeUsed = {this}")]
+    EventModeUsed { saved: bool, this: bool },
     #[error("it holds {saved} values, TendonJoint has {expected}")]
     Values { saved: usize, expected: usize },
     #[error("its quaternion has norm {0}, not 1")]

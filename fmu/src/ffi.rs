@@ -259,7 +259,8 @@ pub mod fmu_state {
     use crate::state_format::{FreeRefused, SavedState};
     use std::ffi::c_void;
 
-    /// get(FMU)State: into `*state` (reused when it is one of ours, else newly allocated).
+    /// get(FMU)State: into `*state` (reused when this instance handed it out, newly allocated when
+    /// it is null; a state of another instance is refused and left as it is).
     ///
     /// # Safety
     /// `state` must be null or valid for reads and writes.
@@ -273,7 +274,8 @@ pub mod fmu_state {
         let existing = unsafe { *state };
         // SAFETY: as above.
         match unsafe { SavedState::from_ptr(existing) } {
-            Some(s) => s.bytes = bytes,
+            Some(s) if inst.saved_states().owns(s) => s.bytes = bytes,
+            Some(_) => return Err(FmuError::StateOfAnotherInstance),
             None if existing.is_null() => {
                 // SAFETY: non-null output pointer.
                 unsafe { *state = inst.saved_states().hand_out(bytes) }
@@ -376,7 +378,8 @@ pub mod fmu_state {
         let existing = unsafe { *state };
         // SAFETY: per the standard null or a state we handed out.
         match unsafe { SavedState::from_ptr(existing) } {
-            Some(s) => s.bytes = b.to_vec(),
+            Some(s) if inst.saved_states().owns(s) => s.bytes = b.to_vec(),
+            Some(_) => return Err(FmuError::StateOfAnotherInstance),
             // SAFETY: non-null output pointer.
             None => unsafe { *state = inst.saved_states().hand_out(b.to_vec()) },
         }

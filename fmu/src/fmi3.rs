@@ -67,6 +67,11 @@ unsafe fn instantiate(
             }
             std::ptr::null_mut()
         };
+        if event_mode_used {
+            // FMI 3.0, fmi3InstantiateCoSimulation: eventModeUsed may be true only where the
+            // modelDescription says hasEventMode = true, which ours does not
+            return fail(FmuError::EventModeNotDeclared);
+        }
         // SAFETY: NUL-terminated per the standard, or null (refused).
         let name = match unsafe { c_string(instanceName, "instanceName") } {
             Ok(n) => n,

@@ -178,6 +178,7 @@ impl<M: FmuModel> Instance<M> {
 
     fn at(&self) -> At {
         At {
+            version: self.cx.version,
             mode: self.cx.mode,
             interface: self.cx.interface,
             event_mode_used: self.cx.event_mode_used,
@@ -554,6 +555,12 @@ impl<M: FmuModel> Fmu for Instance<M> {
                 interface: self.cx.interface,
             }));
         }
+        if snap.event_mode_used != self.cx.event_mode_used {
+            return Err(FmuError::StateRefused(StateError::EventModeUsed {
+                saved: snap.event_mode_used,
+                this: self.cx.event_mode_used,
+            }));
+        }
         let settable: Vec<usize> = self.cx.values.settable().collect();
         if snap.values.len() != settable.len() {
             return Err(FmuError::StateRefused(StateError::Values {
@@ -578,7 +585,6 @@ impl<M: FmuModel> Fmu for Instance<M> {
         }
         self.cx.experiment.start_time = snap.start_time;
         self.cx.experiment.stop_time = snap.stop_time;
-        self.cx.event_mode_used = snap.event_mode_used;
         self.set_mode(snap.mode);
         let (t, mode) = (self.time(), self.cx.mode);
         self.cx

@@ -3,7 +3,7 @@
 //! every entry point of [`crate::instance`] starts with it.
 
 use crate::error::{FmuError, FmuResult};
-use crate::status::{Interface, Mode};
+use crate::status::{FmiVersion, Interface, Mode};
 
 use Mode::{ContinuousTime as Ct, Event, Initialization as Init, Instantiated, Step, Terminated};
 
@@ -53,6 +53,26 @@ pub struct Rule {
     pub name: &'static str,
     pub needs: Needs,
     pub modes: &'static [Mode],
+    /// The modes under FMI 3.0 where they differ (else `modes`).
+    pub modes_fmi3: Option<&'static [Mode]>,
+}
+
+impl Rule {
+    /// The same rule with other modes under FMI 3.0.
+    const fn fmi3(self, modes: &'static [Mode]) -> Rule {
+        Rule {
+            modes_fmi3: Some(modes),
+            ..self
+        }
+    }
+
+    /// The modes the call is allowed in under `version`.
+    pub fn modes_of(&self, version: FmiVersion) -> &'static [Mode] {
+        match (version, self.modes_fmi3) {
+            (FmiVersion::V3, Some(m)) => m,
+            _ => self.modes,
+        }
+    }
 }
 
 const ANY_MODE: &[Mode] = &Mode::ALL;
@@ -88,12 +108,15 @@ pub const RULES: &[Rule] = &[
     rule(Call::Terminate, "terminate", Needs::Any, &[Step, Event, Ct]),
     rule(Call::DoStep, "doStep", Needs::CoSimulation, &[Step]),
     // Step occurs in co-simulation only, ContinuousTime in model exchange only
+    // FMI 2.0 allows it in Event Mode too (its model-exchange table, section 3.2.3); FMI 3.0
+    // only from Continuous-Time and Step Mode (the Reference FMUs' MASK_fmi3EnterEventMode)
     rule(
         Call::EnterEventMode,
         "enterEventMode",
         Needs::EventMode,
-        &[Ct, Event, Step],
-    ),
+        &[Ct, Event],
+    )
+    .fmi3(&[Ct, Step]),
     rule(
         Call::UpdateDiscreteStates,
         "newDiscreteStates / updateDiscreteStates",
@@ -117,7 +140,7 @@ pub const RULES: &[Rule] = &[
         Call::SetContinuousStates,
         "setContinuousStates",
         Needs::ModelExchange,
-        &[Event, Ct],
+        &[Ct],
     ),
     rule(
         Call::GetContinuousStates,
@@ -170,6 +193,7 @@ const fn rule(call: Call, name: &'static str, needs: Needs, modes: &'static [Mod
         name,
         needs,
         modes,
+        modes_fmi3: None,
     }
 }
 
@@ -181,6 +205,7 @@ pub fn rule_of(call: Call) -> &'static Rule {
 /// What the state machine knows of an instance.
 #[derive(Debug, Clone, Copy)]
 pub struct At {
+    pub version: FmiVersion,
     pub mode: Mode,
     pub interface: Interface,
     /// FMI 3.0 co-simulation instantiated with eventModeUsed.
@@ -205,7 +230,8 @@ pub fn allow(call: Call, at: At, subject: Option<&str>) -> FmuResult {
             actual: at.interface,
         });
     }
-    if r.modes.contains(&at.mode) {
+    let modes = r.modes_of(at.version);
+    if modes.contains(&at.mode) {
         return Ok(());
     }
     Err(FmuError::NotAllowed {
@@ -214,7 +240,7 @@ pub fn allow(call: Call, at: At, subject: Option<&str>) -> FmuResult {
             None => r.name.to_string(),
         },
         mode: at.mode,
-        allowed: r.modes,
+        allowed: modes,
     })
 }
 
@@ -224,6 +250,7 @@ mod tests {
 
     fn at(mode: Mode, interface: Interface) -> At {
         At {
+            version: FmiVersion::V2,
             mode,
             interface,
             event_mode_used: false,
@@ -273,10 +300,32 @@ mod tests {
         let cs = at(Step, Interface::CoSimulation);
         assert!(allow(Call::EnterEventMode, cs, None).is_err());
         let with_events = At {
+            version: FmiVersion::V3,
             event_mode_used: true,
             ..cs
         };
         assert!(allow(Call::EnterEventMode, with_events, None).is_ok());
         assert!(allow(Call::EnterEventMode, at(Ct, Interface::ModelExchange), None).is_ok());
+    }
+
+    #[test]
+    fn enter_event_mode_from_event_mode_is_fmi2_only_and_states_are_set_in_continuous_time() {
+        let me2 = at(Event, Interface::ModelExchange);
+        let me3 = At {
+            version: FmiVersion::V3,
+            ..me2
+        };
+        assert!(allow(Call::EnterEventMode, me2, None).is_ok());
+        let e = allow(Call::EnterEventMode, me3, None).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "enterEventMode is not allowed in mode Event (allowed in: ContinuousTime, Step)"
+        );
+        for m in [me2, me3] {
+            assert!(allow(Call::SetContinuousStates, m, None).is_err());
+            let ct = At { mode: Ct, ..m };
+            assert!(allow(Call::SetContinuousStates, ct, None).is_ok());
+            assert!(allow(Call::EnterEventMode, ct, None).is_ok());
+        }
     }
 }

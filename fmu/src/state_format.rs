@@ -301,6 +301,11 @@ impl SavedStates {
         ptr
     }
 
+    /// Whether `s` was handed out by this instance (only it may write into or free it).
+    pub fn owns(&self, s: &SavedState) -> bool {
+        s.owner == self.id
+    }
+
     /// How many states are outstanding.
     pub fn len(&self) -> usize {
         self.live.len()

@@ -32,29 +32,69 @@ struct Inst {
     log: Box<Log>,
 }
 
+/// fmi3InstantiateCoSimulation of TendonJoint, logging into `log`.
+fn instantiate_cs(log: &Log, logging_on: bool, event_mode_used: bool) -> fmi3Instance {
+    let name = CString::new("ffi").unwrap();
+    let token = CString::new(table().token()).unwrap();
+    unsafe {
+        fmi3InstantiateCoSimulation(
+            name.as_ptr(),
+            token.as_ptr(),
+            std::ptr::null(),
+            false,
+            logging_on,
+            event_mode_used,
+            false,
+            std::ptr::null(),
+            0,
+            log as *const Log as *mut c_void,
+            Some(log_cb),
+            None,
+        )
+    }
+}
+
 impl Inst {
     fn cs(logging_on: bool) -> Inst {
+        let log: Box<Log> = Box::new(Mutex::new(Vec::new()));
+        let ptr = instantiate_cs(&log, logging_on, false);
+        assert!(!ptr.is_null());
+        Inst { ptr, log }
+    }
+    fn me() -> Inst {
         let log: Box<Log> = Box::new(Mutex::new(Vec::new()));
         let name = CString::new("ffi").unwrap();
         let token = CString::new(table().token()).unwrap();
         let ptr = unsafe {
-            fmi3InstantiateCoSimulation(
+            fmi3InstantiateModelExchange(
                 name.as_ptr(),
                 token.as_ptr(),
                 std::ptr::null(),
                 false,
-                logging_on,
                 false,
-                false,
-                std::ptr::null(),
-                0,
                 &*log as *const Log as *mut c_void,
                 Some(log_cb),
-                None,
             )
         };
         assert!(!ptr.is_null());
         Inst { ptr, log }
+    }
+    /// Model exchange: initialised, through the event iteration, in Continuous-Time Mode.
+    fn continuous_time(&self) {
+        self.init();
+        let (mut a, mut b, mut c, mut d, mut e, mut t) = (false, false, false, false, false, 0.0);
+        unsafe {
+            assert_eq!(
+                fmi3UpdateDiscreteStates(self.ptr, &mut a, &mut b, &mut c, &mut d, &mut e, &mut t),
+                fmi3Status_fmi3OK
+            );
+            assert_eq!(fmi3EnterContinuousTimeMode(self.ptr), fmi3Status_fmi3OK);
+        }
+    }
+    fn set_string(&self, v: u32, text: &str) -> fmi3Status {
+        let c = CString::new(text).unwrap();
+        let p = c.as_ptr();
+        unsafe { fmi3SetString(self.ptr, &v, 1, &p, 1) }
     }
     fn init(&self) {
         unsafe {
@@ -328,12 +368,154 @@ fn fmu_states_belong_to_their_instance_and_are_freed_with_it() {
             b.last_error()
         );
         assert_eq!(fmi3SetFMUState(a.ptr, s), fmi3Status_fmi3OK);
+        // nor write into it: a's state object stays a's state
+        let before = state_bytes(&a, s);
+        assert_eq!(
+            fmi3DoStep(b.ptr, 0.0, 1e-3, false, &mut false, &mut false, &mut false, &mut 0.0),
+            fmi3Status_fmi3OK
+        );
+        assert_eq!(fmi3GetFMUState(b.ptr, &mut s), fmi3Status_fmi3Error);
+        assert!(
+            b.last_error().contains("another instance"),
+            "{}",
+            b.last_error()
+        );
+        let mut other: fmi3FMUState = std::ptr::null_mut();
+        assert_eq!(fmi3GetFMUState(b.ptr, &mut other), fmi3Status_fmi3OK);
+        let theirs = state_bytes(&b, other);
+        assert_ne!(theirs, before);
+        assert_eq!(
+            fmi3DeserializeFMUState(b.ptr, theirs.as_ptr(), theirs.len(), &mut s),
+            fmi3Status_fmi3Error
+        );
+        assert_eq!(state_bytes(&a, s), before);
         // states left for freeInstance (Inst's drop): LeakSanitizer and valgrind
         // (scripts/memcheck.sh) see them freed
         for _ in 0..3 {
             let mut t: fmi3FMUState = std::ptr::null_mut();
             assert_eq!(fmi3GetFMUState(a.ptr, &mut t), fmi3Status_fmi3OK);
         }
+    }
+}
+
+/// The serialized bytes of a state object.
+unsafe fn state_bytes(i: &Inst, s: fmi3FMUState) -> Vec<u8> {
+    let mut size = 0usize;
+    unsafe {
+        assert_eq!(
+            fmi3SerializedFMUStateSize(i.ptr, s, &mut size),
+            fmi3Status_fmi3OK
+        );
+        let mut buf = vec![0u8; size];
+        assert_eq!(
+            fmi3SerializeFMUState(i.ptr, s, buf.as_mut_ptr(), size),
+            fmi3Status_fmi3OK
+        );
+        buf
+    }
+}
+
+#[test]
+fn event_mode_used_is_refused_as_the_model_description_declares_no_event_mode() {
+    let log: Log = Mutex::new(Vec::new());
+    assert!(instantiate_cs(&log, false, true).is_null());
+    let log = log.lock().unwrap();
+    assert!(
+        log.iter()
+            .any(|m| m.0 == fmi3Status_fmi3Error && m.2.contains("hasEventMode = false")),
+        "{log:?}"
+    );
+}
+
+#[test]
+fn model_exchange_refuses_states_whose_derivatives_overflow_or_cannot_be_normalised() {
+    let i = Inst::me();
+    i.continuous_time();
+    let mut der = [0.0; 7];
+    unsafe {
+        let fast = [1.0, 0.0, 0.0, 0.0, 1e200, 1e200, 1e200];
+        assert_eq!(
+            fmi3SetContinuousStates(i.ptr, fast.as_ptr(), 7),
+            fmi3Status_fmi3OK
+        );
+        assert_eq!(
+            fmi3GetContinuousStateDerivatives(i.ptr, der.as_mut_ptr(), 7),
+            fmi3Status_fmi3Error
+        );
+        assert!(i.last_error().contains("domega_x/dt"), "{}", i.last_error());
+        let tiny = [1e-160, 1e-160, 0.0, 0.0, 0.0, 0.0, 0.0];
+        assert_eq!(
+            fmi3SetContinuousStates(i.ptr, tiny.as_ptr(), 7),
+            fmi3Status_fmi3Error
+        );
+        assert!(
+            i.last_error().contains("too small or too large"),
+            "{}",
+            i.last_error()
+        );
+        let home = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        assert_eq!(
+            fmi3SetContinuousStates(i.ptr, home.as_ptr(), 7),
+            fmi3Status_fmi3OK
+        );
+        assert_eq!(
+            fmi3GetContinuousStateDerivatives(i.ptr, der.as_mut_ptr(), 7),
+            fmi3Status_fmi3OK
+        );
+        assert!(der.iter().all(|d| d.is_finite()));
+    }
+}
+
+#[test]
+fn model_exchange_sets_states_in_continuous_time_and_enters_event_mode_from_it() {
+    let i = Inst::me();
+    i.init();
+    let home = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+    unsafe {
+        // after exitInitializationMode: Event Mode
+        assert_eq!(
+            fmi3SetContinuousStates(i.ptr, home.as_ptr(), 7),
+            fmi3Status_fmi3Error
+        );
+        assert!(i
+            .last_error()
+            .contains("setContinuousStates is not allowed in mode Event"));
+        assert_eq!(fmi3EnterEventMode(i.ptr), fmi3Status_fmi3Error);
+        assert!(i
+            .last_error()
+            .contains("enterEventMode is not allowed in mode Event"));
+        assert_eq!(fmi3EnterContinuousTimeMode(i.ptr), fmi3Status_fmi3OK);
+        assert_eq!(
+            fmi3SetContinuousStates(i.ptr, home.as_ptr(), 7),
+            fmi3Status_fmi3OK
+        );
+        assert_eq!(fmi3EnterEventMode(i.ptr), fmi3Status_fmi3OK);
+    }
+}
+
+#[test]
+fn a_running_state_is_refused_by_an_instance_whose_bridge_is_on_but_not_open() {
+    let a = Inst::cs(false);
+    a.init();
+    let b = Inst::cs(false);
+    // b's bridge is set to drive, but b is not initialised: no link is open
+    assert_eq!(b.set_string(vr::ZENOH_MODE, "drive"), fmi3Status_fmi3OK);
+    unsafe {
+        let mut s: fmi3FMUState = std::ptr::null_mut();
+        assert_eq!(fmi3GetFMUState(a.ptr, &mut s), fmi3Status_fmi3OK);
+        assert_eq!(fmi3SetFMUState(b.ptr, s), fmi3Status_fmi3Error);
+        assert!(
+            b.last_error().contains("no open Zenoh bridge"),
+            "{}",
+            b.last_error()
+        );
+        // still Instantiated, and the state is b's to restore once its bridge is off
+        assert_eq!(b.set_string(vr::ZENOH_MODE, "off"), fmi3Status_fmi3OK);
+        assert_eq!(fmi3SetFMUState(b.ptr, s), fmi3Status_fmi3OK);
+        assert_eq!(
+            fmi3DoStep(b.ptr, 0.0, 1e-3, false, &mut false, &mut false, &mut false, &mut 0.0),
+            fmi3Status_fmi3OK
+        );
     }
 }
 

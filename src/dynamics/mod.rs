@@ -24,7 +24,8 @@ use state::check_state;
 
 impl Model {
     /// Model exchange: `dy/dt` for `y = [q_w, q_x, q_y, q_z, omega_x, omega_y, omega_z]` at the given
-    /// inputs. The rotation uses the normalised q; dq/dt is that of the q given.
+    /// inputs. The rotation uses the normalised q; dq/dt is that of the q given. A state whose
+    /// derivatives overflow is refused with the first one that is not finite, named (`domega_x/dt`).
     ///
     /// With dry friction on, this is the sliding right-hand side (the friction along
     /// `omega / |omega|`, or along the breakaway direction at rest; zero while stuck), with no
@@ -44,8 +45,20 @@ impl Model {
             } else {
                 omega / omega.norm()
             };
-            return Ok(self.rhs_friction(y, &drives, &inputs.tau_ext, &dir));
+            return finite_derivatives(self.rhs_friction(y, &drives, &inputs.tau_ext, &dir));
         }
-        Ok(self.rhs(y, &drives, &inputs.tau_ext))
+        finite_derivatives(self.rhs(y, &drives, &inputs.tau_ext))
+    }
+}
+
+/// `f`, or the error naming its first component that is not finite (a state so far out, such as
+/// omega = 1e200 rad/s, that eq. 7 overflows).
+fn finite_derivatives(f: [f64; 7]) -> Result<[f64; 7], StepError> {
+    match f.iter().position(|v| !v.is_finite()) {
+        None => Ok(f),
+        Some(i) => Err(StepError::NotFinite {
+            name: format!("d{}/dt", state::NAMES[i]),
+            value: f[i],
+        }),
     }
 }

@@ -17,7 +17,7 @@ pub(crate) fn comb7(f: impl Fn(usize) -> f64) -> StateVector {
 }
 
 /// Names of the [`StateVector`] components, as the FMU calls them.
-const NAMES: [&str; 7] = ["q_w", "q_x", "q_y", "q_z", "omega_x", "omega_y", "omega_z"];
+pub(crate) const NAMES: [&str; 7] = ["q_w", "q_x", "q_y", "q_z", "omega_x", "omega_y", "omega_z"];
 
 /// The mutable state of a run (everything that changes; the model holds the rest).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -261,7 +261,9 @@ pub enum StepError {
     #[error("step size dt = {0} s is invalid: it must be finite and > 0")]
     BadStep(f64),
     /// The quaternion state is zero or not finite.
-    #[error("the orientation quaternion has zero norm")]
+    #[error(
+        "the orientation quaternion has zero norm, or one too small or too large to normalise"
+    )]
     ZeroQuaternion,
     /// The error control could not meet the tolerance.
     #[error("the integrator could not meet its tolerance at t = {time} s (step size fell to {step:.3e} s)")]
@@ -330,8 +332,16 @@ pub(crate) fn check_state(y: &StateVector) -> Result<(), StepError> {
             });
         }
     }
-    if y[0] == 0.0 && y[1] == 0.0 && y[2] == 0.0 && y[3] == 0.0 {
+    if !quaternion_normalisable(&[y[0], y[1], y[2], y[3]]) {
         return Err(StepError::ZeroQuaternion);
     }
     Ok(())
+}
+
+/// Whether a quaternion's squared norm is a normal floating-point number, so that it can be
+/// normalised and its rotation matrix (which divides by it) formed: zero, a norm whose square
+/// underflows to a subnormal (1e-160 in each component) or overflows (1e160) is not.
+pub fn quaternion_normalisable(q: &[f64; 4]) -> bool {
+    let n2: f64 = q.iter().map(|x| x * x).sum();
+    n2.is_normal()
 }

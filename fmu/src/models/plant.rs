@@ -11,6 +11,7 @@ use crate::values::Lookup;
 use modeldescription::plant::Role;
 use modeldescription::{J_ENTRIES, N_EVENT_INDICATORS, N_STATES, N_TENDONS};
 use nalgebra::{Quaternion, UnitQuaternion};
+use tendon_joint::dynamics::state::quaternion_normalisable;
 use tendon_joint::{Inputs, Layout, Linearisation, Model, Params, State, Vec3};
 
 type Cx = Context<Role>;
@@ -224,11 +225,10 @@ impl Plant {
         match cx.interface {
             Interface::CoSimulation => Ok(self.sim),
             Interface::ModelExchange => {
-                let q = Quaternion::new(self.y[0], self.y[1], self.y[2], self.y[3]);
-                let norm = q.norm();
-                if !(norm.is_finite() && norm > 0.0) {
+                if !quaternion_normalisable(&[self.y[0], self.y[1], self.y[2], self.y[3]]) {
                     return Err(FmuError::BadQuaternionStates);
                 }
+                let q = Quaternion::new(self.y[0], self.y[1], self.y[2], self.y[3]);
                 Ok(State {
                     q: UnitQuaternion::new_normalize(q),
                     omega: Vec3::new(self.y[4], self.y[5], self.y[6]),
@@ -485,8 +485,7 @@ impl FmuModel for Plant {
                 return Err(FmuError::not_finite(format!("continuous state {name}"), v));
             }
         }
-        let norm = (x[0] * x[0] + x[1] * x[1] + x[2] * x[2] + x[3] * x[3]).sqrt();
-        if norm == 0.0 {
+        if !quaternion_normalisable(&[x[0], x[1], x[2], x[3]]) {
             return Err(FmuError::ZeroQuaternionStates);
         }
         self.y.copy_from_slice(x);
@@ -541,12 +540,37 @@ impl FmuModel for Plant {
         Ok(())
     }
 
+    /// A state of a running mode (Step, Event, Continuous-Time) with the bridge on needs this
+    /// instance's bridge open: a terminated instance, or one not initialised yet, has none, and
+    /// continuing without it would silently drive or shadow no rig. A state of any other mode
+    /// closes an open bridge (exitInitializationMode opens it again), as terminate does.
     fn restore(&mut self, cx: &Cx, mode: Mode, saved: &[f64]) -> FmuResult {
-        self.model = if mode.has_model() {
+        let running = matches!(mode, Mode::Step | Mode::Event | Mode::ContinuousTime);
+        let zenoh_mode = cx.values.string_of(Role::ZenohMode);
+        if running && self.rig.is_none() && ZenohMode::parse(zenoh_mode)? != ZenohMode::Off {
+            return Err(FmuError::StateNeedsBridge {
+                mode,
+                zenoh_mode: zenoh_mode.to_string(),
+            });
+        }
+        let model = if mode.has_model() {
             Some(Plant::build_model(cx)?)
         } else {
             None
         };
+        if !running {
+            if let Err(e) = self.terminate(cx) {
+                // the state is restored all the same; the bridge is closed either way
+                cx.log.log(
+                    Status::Warning,
+                    category::WARNING,
+                    &format!(
+                        "restoring an FMU state of mode {mode:?} closed the Zenoh bridge: {e}"
+                    ),
+                );
+            }
+        }
+        self.model = model;
         self.sync_inputs(cx);
         self.sim = State {
             // exactly the saved bits: no renormalisation, for bit-exact continuation
