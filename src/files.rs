@@ -48,6 +48,22 @@ pub enum LayoutTextError {
     Invalid(#[from] LayoutError),
 }
 
+/// The line (from 1) of byte offset `at` in `text`.
+pub(crate) fn line_of(text: &str, at: usize) -> usize {
+    1 + text.as_bytes()[..at.min(text.len())]
+        .iter()
+        .filter(|b| **b == b'\n')
+        .count()
+}
+
+/// A TOML parser's error on `text` as `line N: message` (without a position, the message).
+fn toml_message(text: &str, e: &toml::de::Error) -> String {
+    match e.span() {
+        Some(s) => format!("line {}: {}", line_of(text, s.start), e.message()),
+        None => e.message().to_string(),
+    }
+}
+
 /// A layout from a file's content, with the force-closure check files add to [`Layout::new`].
 fn checked(file: LayoutFile) -> Result<Layout, LayoutError> {
     let layout = Layout::try_from(file)?;
@@ -59,7 +75,7 @@ impl Layout {
     /// Parses a layout from TOML text (`radius = ...`, `origins = [[x,y,z],...]`, `insertions = [...]`, m).
     pub fn from_toml_str(s: &str) -> Result<Self, LayoutTextError> {
         let file: LayoutFile =
-            toml::from_str(s).map_err(|e| LayoutTextError::Parse(e.message().to_string()))?;
+            toml::from_str(s).map_err(|e| LayoutTextError::Parse(toml_message(s, &e)))?;
         Ok(checked(file)?)
     }
     /// The layout as TOML text.
@@ -88,7 +104,7 @@ impl Layout {
         let parsed = if json {
             serde_json::from_str::<LayoutFile>(&text).map_err(|e| e.to_string())
         } else {
-            toml::from_str::<LayoutFile>(&text).map_err(|e| e.message().to_string())
+            toml::from_str::<LayoutFile>(&text).map_err(|e| toml_message(&text, &e))
         };
         let file = parsed.map_err(|message| LayoutFileError::Parse {
             path: p.clone(),

@@ -35,6 +35,7 @@ pub enum Method {
 /// Error control of the integrator: a step is accepted when every state component's local error is
 /// below `atol + rtol * |y|` (RMS over the state; q is dimensionless, omega in rad/s).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Tolerance {
     /// Relative tolerance (dimensionless), in (0, 0.1].
     pub rtol: f64,
@@ -84,6 +85,7 @@ pub const DEFAULT_ATOL: f64 = 1e-6;
 
 /// Every parameter of the joint (SI units; contract sections 2-4).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Params {
     /// Geometry: r, O_n (F), I_n (M).
     pub layout: Layout,
@@ -131,6 +133,7 @@ pub struct Params {
 /// (the tendons press the ball into its socket, so pretension raises friction): `mu_static` while
 /// the joint is stuck, `mu_kinetic` while it slides. Both 0 (the default) is no friction.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Friction {
     /// Static coefficient `mu_s` (dimensionless), finite and >= `mu_kinetic`.
     pub mu_static: f64,

@@ -134,7 +134,48 @@ fn params_files_round_trip_and_name_the_file() {
     turned.params.registration.marker = [4.0, 0.0, 0.0];
     let e = turned.model().unwrap_err().to_string();
     assert!(e.contains("registration.marker") && e.contains("pi"), "{e}");
+    // a misspelt key is refused by name, not dropped (the offsets would have read as zero)
+    let text = std::fs::read_to_string(dir.join("rig.toml")).unwrap();
+    assert!(text.contains("actuator_offsets"));
+    let misspelt = dir.join("misspelt.toml");
+    std::fs::write(
+        &misspelt,
+        text.replace("actuator_offsets", "actuator_offset"),
+    )
+    .unwrap();
+    let e = RigParams::load(&misspelt).unwrap_err().to_string();
+    assert!(
+        e.contains("misspelt.toml") && e.contains("actuator_offset"),
+        "{e}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_truth_of_another_rig_and_a_zero_nominal_damping_are_refused_by_name() {
+    let nominal = RigParams::prototype();
+    let mut six = nominal.clone();
+    let l = &nominal.params.layout;
+    let (mut o, mut i) = (l.origins().to_vec(), l.insertions().to_vec());
+    o.extend_from_slice(&l.origins()[..2]);
+    i.extend_from_slice(&l.insertions()[..2]);
+    six.params.layout = tendon_joint::Layout::new(l.radius(), o, i).unwrap();
+    let unknowns = FitOptions::for_rig(&nominal).unknowns;
+    let e = in_gauge(&six, &nominal, &unknowns).unwrap_err().to_string();
+    assert!(e.contains("6 tendons") && e.contains("4"), "{e}");
+
+    let cmds = excite(&nominal.model().unwrap(), &short(5.0)).unwrap();
+    let rec = record_virtual(&nominal, &cmds, &TrackerSpec::paper(), 2).unwrap();
+    let mut undamped = nominal.clone();
+    undamped.params.damping = tendon_joint::Vec3::zeros();
+    let opts = FitOptions::for_rig(&undamped);
+    // the fit scales B by a factor: from 0 it was NaN ("B_x = NaN is invalid")
+    let e = calibrate(&rec, &undamped, &opts).unwrap_err().to_string();
+    assert!(e.contains("B_x") && e.contains("--fix B"), "{e}");
+    let e = whitened_rms(&rec, &nominal, [0.0, 1e-3, 1e-3])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("sigma[1]"), "{e}");
 }
 
 #[test]

@@ -113,6 +113,19 @@ fn layout_files_round_trip() {
     .unwrap();
     let e = Layout::load(&dir.join("bad.json")).unwrap_err();
     assert!(e.to_string().contains("radius"), "{e}");
+    // a TOML error names its line, as a JSON one does
+    let text = l.to_toml_string();
+    let cut = text.rfind(']').unwrap();
+    std::fs::write(dir.join("bad.toml"), &text[..cut]).unwrap();
+    let e = Layout::load(&dir.join("bad.toml")).unwrap_err().to_string();
+    let last = text[..cut].lines().count();
+    assert!(e.contains(&format!("line {last}")), "{e}");
+    // and a misspelt key is refused by name
+    std::fs::write(dir.join("typo.toml"), text.replace("radius", "raduis")).unwrap();
+    let e = Layout::load(&dir.join("typo.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("raduis"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

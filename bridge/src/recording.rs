@@ -14,8 +14,9 @@ use crate::ros2::{
     encode_cdr, Differentiator, JointState, Ros2Names, Ros2Payload, Ros2Topic, JOINT_STATE,
     JOINT_STATE_DEFINITION,
 };
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::io::{Seek, Write};
+use std::sync::Arc;
 
 /// What went wrong with a recording.
 #[derive(Debug, thiserror::Error)]
@@ -252,7 +253,10 @@ impl<W: Write + Seek> McapRecorder<W> {
         let Some((k, topic, channel)) = self.channels.iter().find(|c| c.0 == key) else {
             return Ok(false);
         };
-        let Some(t) = payload_time(*topic, key, bytes).filter(|t| *t >= 0.0) else {
+        // t in [0, 1.8e10 s]: an MCAP publish time is u64 ns
+        let Some(t) =
+            payload_time(*topic, key, bytes).filter(|t| *t >= 0.0 && *t * 1e9 < u64::MAX as f64)
+        else {
             *self.counts.malformed.entry(k.clone()).or_default() += 1;
             return Ok(false);
         };
@@ -311,11 +315,18 @@ impl<W: Write + Seek> McapRecorder<W> {
             return Ok(false);
         };
         let stamp = m.header.stamp;
+        // a stamp before the epoch has no publish time in MCAP (u64 ns): malformed, as a native
+        // payload with t < 0 is
+        let Ok(sec) = u64::try_from(stamp.sec) else {
+            *self.counts.malformed.entry(slot.1.clone()).or_default() += 1;
+            return Ok(false);
+        };
+        let publish_time = sec * 1_000_000_000 + u64::from(stamp.nanosec);
         let header = mcap::records::MessageHeader {
             channel_id: slot.2,
             sequence: self.sequence,
             log_time,
-            publish_time: stamp.sec.max(0) as u64 * 1_000_000_000 + stamp.nanosec as u64,
+            publish_time,
         };
         self.writer
             .write_to_known_channel(&header, cdr)
@@ -340,8 +351,8 @@ impl<W: Write + Seek> McapRecorder<W> {
 /// One message of a recording.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RecordedMessage {
-    /// The channel's topic (the key expression).
-    pub topic: String,
+    /// The channel's topic (the key expression), shared by the channel's messages.
+    pub topic: Arc<str>,
     /// When it was received (ns since the Unix epoch).
     pub log_time: u64,
     /// The payload's `t` (ns).
@@ -408,6 +419,11 @@ fn walk_records(bytes: &[u8], from: usize, to: usize) -> Result<(), String> {
                 if from == MAGIC.len() { "file" } else { "chunk" }
             )
         })?;
+        if opcode == CHUNK && from != MAGIC.len() {
+            // the format has messages in chunks, never chunks: a file of chunks within chunks
+            // would have this walk recurse until the stack overflows
+            return Err(format!("broken at byte {at}: a chunk inside a chunk"));
+        }
         if opcode == CHUNK {
             // start, end, uncompressed size (u64 each), crc (u32), compression (u32 + bytes),
             // records (u64 + bytes)
@@ -437,10 +453,15 @@ fn walk_records(bytes: &[u8], from: usize, to: usize) -> Result<(), String> {
 /// many messages (and which log time) the reader stopped.
 pub fn read_mcap(bytes: &[u8]) -> Result<Vec<RecordedMessage>, RecordingError> {
     check_layout(bytes).map_err(RecordingError::Mcap)?;
-    let stream = mcap::MessageStream::new(bytes).map_err(|e| {
+    // chunk CRCs checked: a flipped byte in a chunk is an error, not a changed sample
+    let options = mcap::read::Options::ValidateChunkCrcs.into();
+    let stream = mcap::MessageStream::new_with_options(bytes, options).map_err(|e| {
         RecordingError::Mcap(format!("not an MCAP file, or its start is damaged: {e}"))
     })?;
     let mut out: Vec<RecordedMessage> = Vec::new();
+    // one topic string per channel, shared by its messages (a copy per message of a 1 MB topic
+    // took 3.9 GB for 4,000 messages)
+    let mut topics: HashMap<u16, Arc<str>> = HashMap::new();
     for m in stream {
         let m = m.map_err(|e| {
             RecordingError::Mcap(format!(
@@ -451,12 +472,100 @@ pub fn read_mcap(bytes: &[u8]) -> Result<Vec<RecordedMessage>, RecordingError> {
                     .unwrap_or_default()
             ))
         })?;
+        let topic = topics
+            .entry(m.channel.id)
+            .or_insert_with(|| Arc::from(m.channel.topic.as_str()))
+            .clone();
         out.push(RecordedMessage {
-            topic: m.channel.topic.clone(),
+            topic,
             log_time: m.log_time,
             publish_time: m.publish_time,
             data: m.data.into_owned(),
         });
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An uncompressed chunk record holding `records`.
+    fn chunk(records: &[u8]) -> Vec<u8> {
+        let mut body = vec![0u8; 8 + 8 + 8 + 4];
+        body.extend_from_slice(&0u32.to_le_bytes()); // compression: "" (none)
+        body.extend_from_slice(&(records.len() as u64).to_le_bytes());
+        body.extend_from_slice(records);
+        let mut out = vec![CHUNK];
+        out.extend_from_slice(&(body.len() as u64).to_le_bytes());
+        out.extend_from_slice(&body);
+        out
+    }
+
+    /// A finished recording of one measured/tendon sample at t = 0.125 s.
+    fn one_sample() -> Vec<u8> {
+        let keys = Keys::new("rig0").unwrap();
+        let path = std::env::temp_dir().join(format!("tj-one-sample-{}.mcap", std::process::id()));
+        let file = std::fs::File::create(&path).unwrap();
+        let mut w = McapRecorder::new(file, &keys, &Ros2Names::for_rig("rig0")).unwrap();
+        let sample = TendonSample {
+            seq: 0,
+            t: 0.125,
+            h: [0.0; 4],
+        };
+        let payload = serde_json::to_vec(&sample).unwrap();
+        assert!(w.record(&keys.measured_tendon, &payload, 1).unwrap());
+        w.finish().unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        std::fs::remove_file(&path).unwrap();
+        bytes
+    }
+
+    #[test]
+    fn a_chunk_inside_a_chunk_is_refused_where_it_starts() {
+        let mut nested = chunk(&[]);
+        for _ in 0..3 {
+            nested = chunk(&nested);
+        }
+        let file = [MAGIC, &nested, MAGIC].concat();
+        let e = read_mcap(&file).unwrap_err().to_string();
+        // the first nested chunk's header: magic, the outer chunk's opcode, length and fields
+        let at = MAGIC.len() + 9 + 8 + 8 + 8 + 4 + 4 + 8;
+        assert_eq!(e, format!("broken at byte {at}: a chunk inside a chunk"));
+    }
+
+    #[test]
+    fn a_changed_byte_in_a_chunk_fails_its_crc() {
+        let good = one_sample();
+        assert_eq!(read_mcap(&good).unwrap().len(), 2); // the native and the ROS 2 channel
+        let at = good
+            .windows(5)
+            .position(|w| w == b"0.125")
+            .expect("the sample's t in the chunk");
+        let mut bad = good.clone();
+        bad[at + 2] = b'9';
+        let e = read_mcap(&bad).unwrap_err().to_string();
+        assert!(e.contains("CRC"), "{e}");
+    }
+
+    #[test]
+    fn a_ros2_stamp_before_the_epoch_is_malformed_not_time_zero() {
+        let keys = Keys::new("rig0").unwrap();
+        let names = Ros2Names::for_rig("rig0");
+        let mut w = McapRecorder::new(std::io::Cursor::new(Vec::new()), &keys, &names).unwrap();
+        let state = |sec| JointState {
+            header: crate::ros2::Header {
+                stamp: crate::ros2::Time { sec, nanosec: 7 },
+                frame_id: "socket".into(),
+            },
+            name: ["theta1", "theta2", "theta3"].map(String::from).to_vec(),
+            position: vec![0.0; 3],
+            velocity: vec![],
+            effort: vec![],
+        };
+        let topic = Ros2Topic::TwinJointStates;
+        assert!(w.record_ros2(topic, &encode_cdr(&state(5)), 1).unwrap());
+        assert!(!w.record_ros2(topic, &encode_cdr(&state(-5)), 2).unwrap());
+        assert_eq!(w.counts().malformed.values().sum::<u64>(), 1);
+    }
 }

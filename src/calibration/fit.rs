@@ -461,11 +461,21 @@ pub fn calibrate(
             ),
         ));
     }
-    for (i, s) in opts.sigma.iter().enumerate() {
-        if !(s.is_finite() && *s > 0.0) {
+    super::recording::check_sigmas(&opts.sigma)?;
+    // EA and B are fitted as factors on the nominal's (log scale): a nominal of 0 has none
+    let p = &nominal.params;
+    for (unknown, value, name) in [
+        (Unknown::Stiffness, p.ea, "EA"),
+        (Unknown::Damping, p.damping.x, "damping[0] (B_x)"),
+    ] {
+        if opts.unknowns.contains(&unknown) && !(value.is_finite() && value > 0.0) {
             return Err(CalibrationError::option(
-                &format!("sigma[{}]", i + 1),
-                format!("{s}: must be finite and > 0 rad"),
+                name,
+                format!(
+                    "{value}: the fit scales the nominal {}, which must be > 0: start from a nominal > 0, or --fix {}",
+                    unknown.name(),
+                    unknown.name()
+                ),
             ));
         }
     }

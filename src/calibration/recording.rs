@@ -434,6 +434,7 @@ pub fn whitened_rms(
     rig: &RigParams,
     sigma: [f64; 3],
 ) -> Result<[f64; 3], CalibrationError> {
+    check_sigmas(&sigma)?;
     let frames = rec.usable_frames();
     let times: Vec<f64> = frames.iter().map(|f| f.t).collect();
     let errors = angle_errors(frames, &predict_seen(rig, &rec.commands, &times)?);
@@ -441,6 +442,19 @@ pub fn whitened_rms(
         let s: f64 = errors.iter().map(|e| (e[i] / sigma[i]).powi(2)).sum();
         (s / errors.len().max(1) as f64).sqrt()
     }))
+}
+
+/// Each of the tracker's three standard deviations must be finite and > 0 rad.
+pub(crate) fn check_sigmas(sigma: &[f64; 3]) -> Result<(), CalibrationError> {
+    for (i, s) in sigma.iter().enumerate() {
+        if !(s.is_finite() && *s > 0.0) {
+            return Err(CalibrationError::option(
+                &format!("sigma[{}]", i + 1),
+                format!("{s}: must be finite and > 0 rad"),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// A virtual rig's recording: `truth` driven by `commands`, seen through its registration by a seeded tracker with `spec`

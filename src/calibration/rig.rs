@@ -2,6 +2,7 @@
 //! params file (TOML or JSON, by extension), which `tendon-joint ... --params FILE` loads.
 
 use super::error::CalibrationError;
+use crate::files::line_of;
 use crate::{Model, Params};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -88,14 +89,6 @@ impl RigParams {
 
 fn is_json(path: &Path) -> bool {
     path.extension().is_some_and(|e| e == "json")
-}
-
-/// The line (from 1) of byte offset `at` in `text`.
-pub(crate) fn line_of(text: &str, at: usize) -> usize {
-    1 + text.as_bytes()[..at.min(text.len())]
-        .iter()
-        .filter(|b| **b == b'\n')
-        .count()
 }
 
 /// How far a virtual rig's hidden truth departs from its nominal parameters

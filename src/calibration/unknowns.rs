@@ -412,6 +412,15 @@ pub fn in_gauge(
     nominal: &RigParams,
     unknowns: &[Unknown],
 ) -> Result<RigParams, CalibrationError> {
+    let (n, nominal_n) = (truth.params.layout.len(), nominal.params.layout.len());
+    if n != nominal_n {
+        return Err(CalibrationError::option(
+            "truth",
+            format!(
+                "{n} tendons, where the nominal rig has {nominal_n}: a truth is of the same rig"
+            ),
+        ));
+    }
     let mut out = truth.clone();
     let p = &mut out.params;
     let r = p.layout.radius();

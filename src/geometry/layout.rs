@@ -110,6 +110,7 @@ impl LayoutError {
 
 /// The layout as it is written in a file: `radius` (m), `origins` and `insertions` (m, `[x, y, z]`).
 #[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub(crate) struct LayoutFile {
     radius: f64,
     origins: Vec<[f64; 3]>,

@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 /// The rotations between a tracker's frames and the joint's, each a rotation vector (axis times
 /// angle, rad; the identity when zero). The tracker reports [`Registration::seen`]`(R) = A R B`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Registration {
     /// `A`: the rotation from F to the tracker's base frame, rad.
     pub base: [f64; 3],

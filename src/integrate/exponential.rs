@@ -244,10 +244,15 @@ pub(crate) fn fixed<E: Excite>(
     // a call of max_step that its times' round-off made longer (by 1e-12 relative, at t = 50 s
     // on a 1 ms grid) is one step, not two
     let n = (dt / plan.max_step * (1.0 - 1e-9)).ceil().max(1.0);
-    if n > f64::from(u32::MAX) {
-        return Err(StepError::StepTooSmall {
+    // the model's work budget, as the error-controlled integrators keep it: a call so long
+    // against max_step (a gap of 1e5 s in a recording's commands) is refused, not run for hours
+    let budget = sys.model.params.tolerance.max_steps;
+    if n > f64::from(budget) {
+        return Err(StepError::TooManySteps {
+            max_steps: budget,
             time: t0,
-            step: plan.max_step,
+            left: dt,
+            step: dt / n,
         });
     }
     let (n, h) = (n as u32, dt / n);

@@ -554,6 +554,14 @@ fn a_fixed_step_forms_its_linearisation_as_planned_and_a_failed_one_changes_noth
         (before.q, before.omega, before.time, plan_before)
     );
     assert_eq!(s.linearisation, before.linearisation);
+    // a call longer than the work budget allows (a gap of 1e5 s between a recording's commands,
+    // 1e8 steps of 1 ms) is refused at once, naming the budget, where it ran for minutes
+    let e = m
+        .step_fixed(&mut s, 1e5, &slack, &mut plan)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("max_steps"), "{e}");
+    assert_eq!((s.q, s.time, plan), (before.q, before.time, plan_before));
 }
 
 #[test]

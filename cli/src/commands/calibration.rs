@@ -167,7 +167,10 @@ pub fn calibrate(params: Params, args: &CalibrateArgs, json: bool) -> CliResult 
     let truth = args
         .truth
         .as_deref()
-        .map(|p| RigParams::load(p).and_then(|t| in_gauge(&t, &rig, &opts.unknowns)))
+        .map(|p| -> Result<RigParams, String> {
+            let t = RigParams::load(p).map_err(|e| e.to_string())?;
+            in_gauge(&t, &rig, &opts.unknowns).map_err(|e| format!("--truth {}: {e}", p.display()))
+        })
         .transpose()?;
     let start = Instant::now();
     let report = fit(&rec, &rig, &opts)?;
@@ -367,14 +370,14 @@ fn load_recording(path: &std::path::Path, rig: &str) -> CliResult<Recording> {
         tendon_joint_bridge::recording::read_mcap(&bytes).map_err(|e| format!("{name}: {e}"))?;
     let mut rec = Recording::default();
     for m in &messages {
-        if m.topic == keys.measured_tendon {
+        if *m.topic == *keys.measured_tendon {
             match decode::<TendonSample>(&m.topic, &m.data) {
                 Ok(p) => {
                     rec.push_command(p.t, &p.h);
                 }
                 Err(_) => rec.skipped += 1,
             }
-        } else if m.topic == keys.measured_joint {
+        } else if *m.topic == *keys.measured_joint {
             match decode::<JointSample>(&m.topic, &m.data) {
                 Ok(p) => {
                     rec.push_frame(p.t, p.theta);

@@ -5,11 +5,11 @@
 //! own time after the start (t is the file's, relative to its first row), under the driver's
 //! liveliness token.
 
-use super::session::interrupt_flag;
+use super::session::{due, interrupt_flag};
 use clap::Args;
 use std::path::PathBuf;
 use std::sync::atomic::Ordering;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 use tendon_joint::calibration::Recording;
 use tendon_joint_bridge::link::{close, declare_token};
 use tendon_joint_bridge::{Outbox, TendonSample, Topic};
@@ -32,6 +32,11 @@ pub struct DriveArgs {
 
 /// Checks every command against the limits; the first violation names its time and tendon.
 pub fn check_limits(rec: &Recording, pos_limit: f64, rate_limit: f64) -> Result<(), String> {
+    for (name, v) in [("--pos-limit", pos_limit), ("--rate-limit", rate_limit)] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(format!("{name} = {v}: must be finite and > 0"));
+        }
+    }
     for (k, c) in rec.commands.iter().enumerate() {
         if c.h.len() != 4 {
             return Err(format!(
@@ -92,7 +97,7 @@ pub fn main(args: &DriveArgs) -> Result<(), String> {
             if stop.load(Ordering::SeqCst) {
                 break;
             }
-            let due = Duration::from_secs_f64(c.t - t0);
+            let due = due(c.t - t0, c.t)?;
             if let Some(wait) = due.checked_sub(start.elapsed()) {
                 std::thread::sleep(wait);
             }

@@ -7,7 +7,7 @@
 //! liveliness token while it runs. Commands (cmd/tendon) and the twin's own keys are not
 //! replayed: a replay drives no rig and does not answer for a twin.
 
-use super::session::{interrupt_flag, Protocol, Ros2Args};
+use super::session::{due, interrupt_flag, Protocol, Ros2Args};
 use clap::Args;
 use std::path::PathBuf;
 use std::sync::atomic::Ordering;
@@ -91,7 +91,7 @@ pub fn main(args: &ReplayArgs) -> Result<(), String> {
     };
     let mut items = Vec::new();
     for m in messages {
-        let Some(stream) = streams.iter().position(|(k, _)| *k == m.topic) else {
+        let Some(stream) = streams.iter().position(|(k, _)| **k == *m.topic) else {
             continue;
         };
         let t = match streams[stream].1 {
@@ -164,7 +164,7 @@ pub fn main(args: &ReplayArgs) -> Result<(), String> {
             if stop.load(Ordering::SeqCst) {
                 break;
             }
-            let due = Duration::from_secs_f64((item.t - t0) / args.speed);
+            let due = due((item.t - t0) / args.speed, item.t)?;
             let now = start.elapsed();
             if due > now {
                 std::thread::sleep(due - now);

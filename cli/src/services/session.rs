@@ -120,6 +120,17 @@ pub fn interrupt_flag() -> Arc<AtomicBool> {
 }
 
 /// Session options: peer mode, explicit endpoints, scouting off (the bridge's `open` forces it).
+/// How long after a playback's start a sample at `seconds` into it is due: an error naming the
+/// sample's time `t` (s) where that is negative or beyond what a `Duration` holds (a recording
+/// whose times jump by 1e20 s), where `Duration::from_secs_f64` would panic.
+pub fn due(seconds: f64, t: f64) -> Result<Duration, String> {
+    Duration::try_from_secs_f64(seconds).map_err(|_| {
+        format!(
+            "the sample at t = {t} s is due {seconds} s into the playback: not a time to wait for"
+        )
+    })
+}
+
 pub fn session_options(
     connect: &str,
     listen: &str,
