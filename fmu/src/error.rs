@@ -270,6 +270,8 @@ pub enum FmuError {
     EventModeNotDeclared,
     #[error("the FMU state is in mode {mode:?} with zenoh_mode = {zenoh_mode}, but this instance has no open Zenoh bridge (it is terminated, or not initialised): restore it into an instance initialised with the same bridge, or set zenoh_mode = off")]
     StateNeedsBridge { mode: Mode, zenoh_mode: String },
+    #[error("the FMU state's bridge ({saved}) is not this instance's open bridge ({open}): restore it into an instance initialised with the state's bridge")]
+    StateBridgeDiffers { saved: String, open: String },
 }
 
 impl FmuError {
@@ -333,6 +335,10 @@ pub enum StateError {
     NotFinite { what: &'static str, value: f64 },
     #[error("{0} unexpected bytes after the payload")]
     Trailing(usize),
+    #[error("its String parameter {index} is not UTF-8")]
+    NotUtf8 { index: usize },
+    #[error("it holds {saved} String parameters, TendonJoint has {expected}")]
+    Strings { saved: usize, expected: usize },
     /// A slot whose flag says it is unused holds something: the buffer is not one this FMU wrote
     /// (it would write 0), and accepting it would let two buffers mean the same state.
     #[error(

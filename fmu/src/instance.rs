@@ -540,6 +540,12 @@ impl<M: FmuModel> Fmu for Instance<M> {
             start_time: self.cx.experiment.start_time,
             stop_time: self.cx.experiment.stop_time,
             tolerance: self.cx.experiment.tolerance,
+            strings: Some(
+                values
+                    .settable_strings()
+                    .map(|i| values.string(i).to_string())
+                    .collect(),
+            ),
         };
         Ok(state_format::encode(&snap, self.table().token()))
     }
@@ -576,6 +582,22 @@ impl<M: FmuModel> Fmu for Instance<M> {
         for (&i, &x) in settable.iter().zip(&snap.values) {
             values.set_real(i, x);
         }
+        // a state of format version 1 or 2 has no strings: the instance keeps its own
+        if let Some(strings) = &snap.strings {
+            let slots: Vec<usize> = values.settable_strings().collect();
+            if strings.len() != slots.len() {
+                return Err(FmuError::StateRefused(StateError::Strings {
+                    saved: strings.len(),
+                    expected: slots.len(),
+                }));
+            }
+            for (&i, text) in slots.iter().zip(strings) {
+                self.model
+                    .check_string(values.roles().role(i), text)
+                    .map_err(|e| FmuError::StateRefused(StateError::Model(Box::new(e))))?;
+                values.set_string(i, text.clone());
+            }
+        }
         let old_values = std::mem::replace(&mut self.cx.values, values);
         let old_tolerance = std::mem::replace(&mut self.cx.experiment.tolerance, snap.tolerance);
         if let Err(e) = self.model.restore(&self.cx, snap.mode, &snap.model) {
@@ -604,6 +626,7 @@ impl<M: FmuModel> Fmu for Instance<M> {
 mod tests {
     use super::*;
     use crate::models::Plant;
+    use crate::state_format::tests::unhex;
     use modeldescription::vr;
 
     fn plant(version: FmiVersion, interface: Interface) -> Instance<Plant> {
@@ -792,37 +815,72 @@ mod tests {
     }
 
     #[test]
-    fn the_plant_writes_format_version_2_states() {
-        // the bytes the FMUs of format version 2 wrote for the two golden states
+    fn the_plant_writes_format_version_3_states() {
+        // the bytes the FMUs of format version 3 write for the two golden states: those of
+        // version 2 with the String parameters after them
         let (me, cs) = golden_states();
         let bytes = me.snapshot_bytes().unwrap();
 
         assert_eq!(
             hex(&bytes),
-            include_str!("../tests/data/state_v2_plant_me.hex").trim()
+            include_str!("../tests/data/state_v3_plant_me.hex").trim()
         );
         let mut again = plant(FmiVersion::V3, Interface::ModelExchange);
         again.restore_bytes(&bytes).unwrap();
         assert_eq!(again.snapshot_bytes().unwrap(), bytes);
         assert_eq!(
             hex(&cs.snapshot_bytes().unwrap()),
-            include_str!("../tests/data/state_v2_plant_cs.hex").trim()
+            include_str!("../tests/data/state_v3_plant_cs.hex").trim()
         );
     }
 
     #[test]
-    fn states_of_format_version_1_are_read_and_continue() {
-        // the same two states as written by the FMUs of format version 1 (no linearisation):
-        // restored, each is the state of version 2 (which has none yet either), byte for byte
+    fn string_parameters_are_saved_and_restored() {
+        let mut i = cs();
+        i.enter_initialization_mode().unwrap();
+        let rig_id = vr::RIG_ID;
+        i.set_string(&[rig_id], &["rigA".to_string()]).unwrap();
+        let saved = i.snapshot_bytes().unwrap();
+        i.set_string(&[rig_id], &["rigB".to_string()]).unwrap();
+        i.restore_bytes(&saved).unwrap();
+        assert_eq!(
+            i.cx.values.string_of(modeldescription::plant::Role::RigId),
+            "rigA"
+        );
+        // a state of format version 2 has none: the instance keeps its own
+        i.set_string(&[rig_id], &["rigB".to_string()]).unwrap();
+        let v2 = unhex(include_str!("../tests/data/state_v2_plant_cs.hex"));
+        i.restore_bytes(&v2).unwrap();
+        assert_eq!(
+            i.cx.values.string_of(modeldescription::plant::Role::RigId),
+            "rigB"
+        );
+    }
+
+    #[test]
+    fn states_of_format_versions_1_and_2_are_read_and_continue() {
+        // the same two states as written by the FMUs of format versions 1 (no linearisation)
+        // and 2 (no strings): restored, each is the state of version 3 (the golden states have
+        // no linearisation yet, and their strings are the start values), byte for byte
         for (old, new, interface) in [
             (
                 include_str!("../tests/data/state_v1_plant_me.hex"),
-                include_str!("../tests/data/state_v2_plant_me.hex"),
+                include_str!("../tests/data/state_v3_plant_me.hex"),
                 Interface::ModelExchange,
             ),
             (
                 include_str!("../tests/data/state_v1_plant_cs.hex"),
+                include_str!("../tests/data/state_v3_plant_cs.hex"),
+                Interface::CoSimulation,
+            ),
+            (
+                include_str!("../tests/data/state_v2_plant_me.hex"),
+                include_str!("../tests/data/state_v3_plant_me.hex"),
+                Interface::ModelExchange,
+            ),
+            (
                 include_str!("../tests/data/state_v2_plant_cs.hex"),
+                include_str!("../tests/data/state_v3_plant_cs.hex"),
                 Interface::CoSimulation,
             ),
         ] {
@@ -874,14 +932,6 @@ mod tests {
             (parts - parts.round()).abs() < 1e-9 && parts >= 1.0,
             "{parts}"
         );
-    }
-
-    fn unhex(s: &str) -> Vec<u8> {
-        let s = s.trim();
-        (0..s.len())
-            .step_by(2)
-            .map(|i| u8::from_str_radix(&s[i..i + 2], 16).unwrap())
-            .collect()
     }
 
     #[test]

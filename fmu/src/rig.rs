@@ -63,7 +63,7 @@ impl WireProtocol {
 }
 
 /// The bridge parameters.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Settings {
     pub mode: ZenohMode,
     pub connect: String,
@@ -75,6 +75,23 @@ pub struct Settings {
     pub protocol: WireProtocol,
     /// ros_namespace (empty: /<rig_id>).
     pub ros_namespace: String,
+}
+
+impl Settings {
+    /// The settings as parameter assignments, for messages.
+    pub fn describe(&self) -> String {
+        format!(
+            "zenoh_mode = {:?}, rig_id = {}, zenoh_connect = {}, zenoh_config = {}, realtime = {}, rig_timeout = {} s, zenoh_protocol = {:?}, ros_namespace = {}",
+            self.mode,
+            self.rig_id,
+            self.connect,
+            self.config,
+            self.realtime,
+            self.timeout,
+            self.protocol,
+            self.ros_namespace
+        )
+    }
 }
 
 /// The rig's latest measurements, as the FMU outputs them.

@@ -6,7 +6,7 @@
 //! ```text
 //! offset  size  field
 //! 0       8     magic "TJFMUST\0"
-//! 8       4     format version (u32) = 2 (1 is still read)
+//! 8       4     format version (u32) = 3 (1 and 2 are still read)
 //! 12      8     payload length P (u64)
 //! 20      P     payload (below)
 //! 20+P    8     FNV-1a 64 checksum (u64) of bytes 0 .. 20+P
@@ -19,11 +19,14 @@
 //! model's own fields ([`Fields`]; the plant's: co-simulation state q (w, x, y, z), omega (x, y,
 //! z), time, step hint (9 f64), model-exchange states (7 f64), model-exchange time, and since
 //! version 2 the exponential integrator's linearisation: a flag 0/1 and its 7x7 Jacobian by rows
-//! (1 + 49 f64, zeros without one)), start time, stop time, tolerance (3 f64).
+//! (1 + 49 f64, zeros without one)), start time, stop time, tolerance (3 f64), and since version
+//! 3 the String parameters (`zenoh_mode`, `rig_id`, ...): their number S (u32), then S times a
+//! length (u32) and that many bytes of UTF-8, in modelDescription order.
 //!
 //! Version 2 changed only the models' fields (the header and the rest are those of version 1): a
 //! model names its fields of each version ([`Layouts`]), and a state of version 1 is read with
-//! the fields it was written with.
+//! the fields it was written with. Version 3 added the String parameters at the end (a state of
+//! version 1 or 2 restores none: the instance keeps its own).
 
 use crate::error::StateError;
 use crate::status::{FmiVersion, Interface, Mode};
@@ -36,11 +39,11 @@ pub type Fields = &'static [(&'static str, usize)];
 /// Magic at the start of every buffer.
 pub const MAGIC: &[u8; 8] = b"TJFMUST\0";
 /// The format version written.
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 /// The oldest format version read.
 pub const OLDEST_READ: u32 = 1;
 
-/// A model's fields in each format version read: `[version 1, version 2]`.
+/// A model's fields in each format version read: `[version 1, versions 2 and 3]`.
 pub type Layouts = [Fields; 2];
 const HEADER: usize = 8 + 4 + 8;
 const TRAILER: usize = 8;
@@ -60,9 +63,14 @@ pub struct Snapshot {
     pub start_time: f64,
     pub stop_time: Option<f64>,
     pub tolerance: Option<f64>,
+    /// The String parameters (`None` in a state of format version 1 or 2, which has none).
+    pub strings: Option<Vec<String>>,
 }
 
-/// Write a snapshot.
+/// The most String parameters a state holds (a larger count is a corrupt buffer).
+const MAX_STRINGS: usize = 4096;
+
+/// Write a snapshot (its strings as none when it has none).
 pub fn encode(s: &Snapshot, token: &str) -> Vec<u8> {
     let mut p = Vec::with_capacity(64 + 8 * (s.values.len() + s.model.len() + 3));
     p.extend_from_slice(&fnv1a64(FNV64_BASIS, token.as_bytes()).to_le_bytes());
@@ -87,6 +95,12 @@ pub fn encode(s: &Snapshot, token: &str) -> Vec<u8> {
     f(s.start_time);
     f(s.stop_time.unwrap_or(0.0));
     f(s.tolerance.unwrap_or(0.0));
+    let strings = s.strings.as_deref().unwrap_or_default();
+    p.extend_from_slice(&(strings.len() as u32).to_le_bytes());
+    for text in strings {
+        p.extend_from_slice(&(text.len() as u32).to_le_bytes());
+        p.extend_from_slice(text.as_bytes());
+    }
 
     let mut out = Vec::with_capacity(HEADER + p.len() + TRAILER);
     out.extend_from_slice(MAGIC);
@@ -165,7 +179,7 @@ pub fn decode(bytes: &[u8], token: &str, layouts: Layouts) -> Result<Snapshot, S
             reads: FORMAT_VERSION,
         });
     }
-    let fields = layouts[(format - OLDEST_READ) as usize];
+    let fields = layouts[(format.min(2) - OLDEST_READ) as usize];
     let len = u64::from_le_bytes(bytes[12..20].try_into().expect("8 bytes"));
     let expected = (HEADER as u64)
         .checked_add(len)
@@ -227,6 +241,22 @@ pub fn decode(bytes: &[u8], token: &str, layouts: Layouts) -> Result<Snapshot, S
             return Err(StateError::UnusedSlot { what, value });
         }
     }
+    let strings = if format >= 3 {
+        let n = r.u32()? as usize;
+        if n > MAX_STRINGS {
+            return Err(StateError::Implausible(n));
+        }
+        let mut out = Vec::with_capacity(n);
+        for index in 0..n {
+            let len = r.u32()? as usize;
+            let text =
+                std::str::from_utf8(r.take(len)?).map_err(|_| StateError::NotUtf8 { index })?;
+            out.push(text.to_string());
+        }
+        Some(out)
+    } else {
+        None
+    };
     if r.at != r.b.len() {
         return Err(StateError::Trailing(r.b.len() - r.at));
     }
@@ -241,6 +271,7 @@ pub fn decode(bytes: &[u8], token: &str, layouts: Layouts) -> Result<Snapshot, S
         start_time,
         stop_time: (flags & 2 != 0).then_some(stop),
         tolerance: (flags & 4 != 0).then_some(tol),
+        strings,
     })
 }
 
@@ -357,7 +388,7 @@ impl Drop for SavedStates {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     #[test]
@@ -386,6 +417,15 @@ mod tests {
     /// The plant's fields of format version 1 (models::plant), as a model's part of the payload.
     const FIELDS: Fields = crate::models::plant::SAVED_V1;
     /// Version 2's plant layout is version 1's and one more field; these tests' sample has
+    /// The bytes of a hex dump (the golden files of tests/data).
+    pub(crate) fn unhex(text: &str) -> Vec<u8> {
+        let text = text.trim();
+        (0..text.len())
+            .step_by(2)
+            .map(|i| u8::from_str_radix(&text[i..i + 2], 16).unwrap())
+            .collect()
+    }
+
     /// version 1's fields in both versions, except where a test says otherwise.
     const LAYOUTS: Layouts = [FIELDS, FIELDS];
 
@@ -410,6 +450,11 @@ mod tests {
             start_time: 0.0,
             stop_time: Some(10.0),
             tolerance: None,
+            strings: Some(vec![
+                "drive".into(),
+                String::new(),
+                "tcp/127.0.0.1:7447".into(),
+            ]),
         }
     }
 
@@ -421,16 +466,39 @@ mod tests {
     }
 
     #[test]
-    fn the_bytes_are_those_of_format_version_2() {
-        // written by the FMUs of format version 2 for this snapshot
+    fn the_bytes_are_those_of_format_version_3() {
+        // written by the FMUs of format version 3 for this snapshot
         let hex: String = encode(&sample(), "tok")
             .iter()
             .map(|b| format!("{b:02x}"))
             .collect();
         assert_eq!(
             hex,
-            include_str!("../tests/data/state_format_v2_sample.hex").trim()
+            include_str!("../tests/data/state_format_v3_sample.hex").trim()
         );
+    }
+
+    #[test]
+    fn a_buffer_of_format_version_2_is_read_without_strings() {
+        // written by the FMUs of format version 2 for the same snapshot, which had no strings
+        let v2 = unhex(include_str!("../tests/data/state_format_v2_sample.hex"));
+        let got = decode(&v2, "tok", LAYOUTS).unwrap();
+        assert_eq!(
+            got,
+            Snapshot {
+                format: 2,
+                strings: None,
+                ..sample()
+            }
+        );
+        // and a string that is not UTF-8 is refused, naming it
+        let mut bad = encode(&sample(), "tok");
+        let at = bad.windows(5).position(|w| w == b"drive").unwrap();
+        bad[at] = 0xff;
+        let e = decode(&resealed(bad), "tok", LAYOUTS)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("String parameter 0"), "{e}");
     }
 
     #[test]
@@ -438,27 +506,24 @@ mod tests {
         // written by the FMUs of format version 1 for the same snapshot; read with a layout whose
         // version 2 has one more field, as the plant's has
         const MORE: Fields = crate::models::plant::SAVED;
-        let v1 = include_str!("../tests/data/state_format_v1_sample.hex").trim();
-        let bytes: Vec<u8> = (0..v1.len())
-            .step_by(2)
-            .map(|i| u8::from_str_radix(&v1[i..i + 2], 16).unwrap())
-            .collect();
+        let bytes = unhex(include_str!("../tests/data/state_format_v1_sample.hex"));
         let got = decode(&bytes, "tok", [FIELDS, MORE]).unwrap();
         assert_eq!(
             got,
             Snapshot {
                 format: 1,
+                strings: None,
                 ..sample()
             }
         );
         // and a version this FMU does not know is refused, naming what it reads
-        let mut v3 = bytes.clone();
-        v3[8] = 3;
-        let e = decode(&resealed(v3), "tok", LAYOUTS)
+        let mut v4 = bytes.clone();
+        v4[8] = 4;
+        let e = decode(&resealed(v4), "tok", LAYOUTS)
             .unwrap_err()
             .to_string();
         assert!(
-            e.contains("format version 3") && e.contains("1 to 2"),
+            e.contains("format version 4") && e.contains("1 to 3"),
             "{e}"
         );
     }
@@ -496,7 +561,14 @@ mod tests {
         let s = sample();
         assert!(s.tolerance.is_none());
         let b = encode(&s, "tok");
-        let at = b.len() - TRAILER - 8; // the tolerance slot, last of the payload
+        // the tolerance slot, last before the strings
+        let strings: usize = 4 + s
+            .strings
+            .iter()
+            .flatten()
+            .map(|t| 4 + t.len())
+            .sum::<usize>();
+        let at = b.len() - TRAILER - strings - 8;
         let mut forged = b.clone();
         forged[at..at + 8].copy_from_slice(&1e-6f64.to_le_bytes());
         let e = decode(&resealed(forged), "tok", LAYOUTS).unwrap_err();

@@ -113,6 +113,14 @@ impl<R: Role> Values<R> {
         }
     }
 
+    /// The table positions of the String parameters, whose text an FMU state holds (since
+    /// format version 3).
+    pub fn settable_strings(&self) -> impl Iterator<Item = usize> + '_ {
+        let vars = self.table().variables();
+        self.settable()
+            .filter(move |&i| vars[i].var_type == VarType::String)
+    }
+
     /// The table positions of the parameters and inputs, the values an FMU state holds.
     pub fn settable(&self) -> impl Iterator<Item = usize> + '_ {
         self.table()

@@ -494,27 +494,51 @@ fn model_exchange_sets_states_in_continuous_time_and_enters_event_mode_from_it()
 }
 
 #[test]
-fn a_running_state_is_refused_by_an_instance_whose_bridge_is_on_but_not_open() {
+fn a_state_restores_its_strings_and_one_running_with_the_bridge_on_needs_it_open() {
     let a = Inst::cs(false);
     a.init();
     let b = Inst::cs(false);
-    // b's bridge is set to drive, but b is not initialised: no link is open
     assert_eq!(b.set_string(vr::ZENOH_MODE, "drive"), fmi3Status_fmi3OK);
     unsafe {
         let mut s: fmi3FMUState = std::ptr::null_mut();
         assert_eq!(fmi3GetFMUState(a.ptr, &mut s), fmi3Status_fmi3OK);
-        assert_eq!(fmi3SetFMUState(b.ptr, s), fmi3Status_fmi3Error);
-        assert!(
-            b.last_error().contains("no open Zenoh bridge"),
-            "{}",
-            b.last_error()
-        );
-        // still Instantiated, and the state is b's to restore once its bridge is off
-        assert_eq!(b.set_string(vr::ZENOH_MODE, "off"), fmi3Status_fmi3OK);
+        // the state's zenoh_mode (off) comes with it
         assert_eq!(fmi3SetFMUState(b.ptr, s), fmi3Status_fmi3OK);
+        let mut text: fmi3String = std::ptr::null();
+        let v = vr::ZENOH_MODE;
+        assert_eq!(fmi3GetString(b.ptr, &v, 1, &mut text, 1), fmi3Status_fmi3OK);
+        assert_eq!(CStr::from_ptr(text).to_str().unwrap(), "off");
+        // the same state with zenoh_mode = drive, restored into an instance with no open
+        // bridge (never initialised): refused, where a doStep would have driven no rig
+        let token = table().token();
+        let layouts = <TendonJoint::models::Plant as TendonJoint::model::FmuModel>::LAYOUTS;
+        let bytes = state_bytes(&a, s);
+        let mut snap = TendonJoint::state_format::decode(&bytes, token, layouts).unwrap();
+        let strings = snap.strings.as_mut().unwrap();
+        let at = strings.iter().position(|t| t == "off").unwrap();
+        strings[at] = "drive".into();
+        let forged = TendonJoint::state_format::encode(&snap, token);
+        let c = Inst::cs(false);
+        let mut t: fmi3FMUState = std::ptr::null_mut();
         assert_eq!(
-            fmi3DoStep(b.ptr, 0.0, 1e-3, false, &mut false, &mut false, &mut false, &mut 0.0),
+            fmi3DeserializeFMUState(c.ptr, forged.as_ptr(), forged.len(), &mut t),
             fmi3Status_fmi3OK
+        );
+        assert_eq!(fmi3SetFMUState(c.ptr, t), fmi3Status_fmi3Error);
+        assert!(
+            c.last_error().contains("no open Zenoh bridge"),
+            "{}",
+            c.last_error()
+        );
+        // c is as it was: Instantiated
+        assert_eq!(
+            fmi3DoStep(c.ptr, 0.0, 1e-3, false, &mut false, &mut false, &mut false, &mut 0.0),
+            fmi3Status_fmi3Error
+        );
+        assert!(
+            c.last_error().contains("mode Instantiated"),
+            "{}",
+            c.last_error()
         );
     }
 }

@@ -29,8 +29,9 @@ pub struct Plant {
     y: [f64; N_STATES],
     /// Model-exchange time.
     me_time: f64,
-    /// The Zenoh rig bridge, open between exitInitializationMode and terminate / reset / free.
-    rig: Option<rig::Link>,
+    /// The Zenoh rig bridge, open between exitInitializationMode and terminate / reset / free,
+    /// with the settings it was opened with.
+    rig: Option<(rig::Link, rig::Settings)>,
     /// The rig's measurements at the end of the last doStep.
     measured: Measured,
 }
@@ -323,7 +324,7 @@ impl FmuModel for Plant {
                 cx.log.log(Status::Ok, category::EVENTS, &note);
             }
             self.measured = link.measured();
-            self.rig = Some(link);
+            self.rig = Some((link, bridge));
         }
         Ok(())
     }
@@ -446,7 +447,7 @@ impl FmuModel for Plant {
 
     fn do_step(&mut self, cx: &Cx, t: f64, dt: f64) -> FmuResult {
         let model = self.model.as_ref().expect("Step mode has a model");
-        if let Some(link) = self.rig.as_mut() {
+        if let Some((link, _)) = self.rig.as_mut() {
             let stepped = link.step(model, &mut self.sim, &mut self.inputs, t, dt);
             self.measured = link.measured();
             for note in link.take_notes() {
@@ -463,7 +464,7 @@ impl FmuModel for Plant {
     /// Closes the rig bridge, if open.
     fn terminate(&mut self, cx: &Cx) -> FmuResult {
         match self.rig.take() {
-            Some(link) => {
+            Some((link, _)) => {
                 let r = link.close();
                 cx.log
                     .log(Status::Ok, category::EVENTS, "zenoh bridge closed");
@@ -546,12 +547,24 @@ impl FmuModel for Plant {
     /// closes an open bridge (exitInitializationMode opens it again), as terminate does.
     fn restore(&mut self, cx: &Cx, mode: Mode, saved: &[f64]) -> FmuResult {
         let running = matches!(mode, Mode::Step | Mode::Event | Mode::ContinuousTime);
-        let zenoh_mode = cx.values.string_of(Role::ZenohMode);
-        if running && self.rig.is_none() && ZenohMode::parse(zenoh_mode)? != ZenohMode::Off {
-            return Err(FmuError::StateNeedsBridge {
-                mode,
-                zenoh_mode: zenoh_mode.to_string(),
-            });
+        if running {
+            // the state's bridge settings (its strings and values, now in cx)
+            let wanted = Plant::rig_settings(cx)?;
+            match &self.rig {
+                None if wanted.mode != ZenohMode::Off => {
+                    return Err(FmuError::StateNeedsBridge {
+                        mode,
+                        zenoh_mode: cx.values.string_of(Role::ZenohMode).to_string(),
+                    })
+                }
+                Some((_, open)) if *open != wanted => {
+                    return Err(FmuError::StateBridgeDiffers {
+                        saved: wanted.describe(),
+                        open: open.describe(),
+                    })
+                }
+                _ => {}
+            }
         }
         let model = if mode.has_model() {
             Some(Plant::build_model(cx)?)
