@@ -354,7 +354,8 @@ pub mod fmu_state {
     }
 
     /// deSerializeFMUstate: the buffer is checked completely (magic, version, length, checksum,
-    /// model, fields) before a state object is made from it.
+    /// model, fields, and that this instance could restore it: its FMI version, interface,
+    /// values within their ranges) before a state object is made from it.
     ///
     /// # Safety
     /// `bytes` must be null or valid for `size` bytes; `state` null or valid for reads and writes.

@@ -227,6 +227,61 @@ impl<M: FmuModel> Instance<M> {
         Ok(())
     }
 
+    /// The values a decoded state restores, on a copy of this instance's, after every check
+    /// that does not need the model to run: the instance it was saved by (FMI version,
+    /// interface, eventModeUsed), the number of values and strings, each value within its
+    /// variable's min and max (a forged buffer with a fresh checksum would load anything), each
+    /// string as set_string checks it, and the model's own fields.
+    fn restored_values(&self, snap: &Snapshot) -> Result<Values<M::Role>, StateError> {
+        if snap.version != self.cx.version || snap.interface != self.cx.interface {
+            return Err(StateError::Instance {
+                saved_version: snap.version,
+                saved_interface: snap.interface,
+                version: self.cx.version,
+                interface: self.cx.interface,
+            });
+        }
+        if snap.event_mode_used != self.cx.event_mode_used {
+            return Err(StateError::EventModeUsed {
+                saved: snap.event_mode_used,
+                this: self.cx.event_mode_used,
+            });
+        }
+        let mut values = self.cx.values.clone();
+        let settable: Vec<usize> = values.settable().collect();
+        if snap.values.len() != settable.len() {
+            return Err(StateError::Values {
+                saved: snap.values.len(),
+                expected: settable.len(),
+            });
+        }
+        self.model.check_saved(&snap.model)?;
+        let vars = values.table().variables();
+        for (&i, &x) in settable.iter().zip(&snap.values) {
+            if vars[i].var_type == VarType::Real {
+                check_value(&vars[i], x).map_err(|e| StateError::Model(Box::new(e)))?;
+            }
+            values.set_real(i, x);
+        }
+        // a state of format version 1 or 2 has no strings: the instance keeps its own
+        if let Some(strings) = &snap.strings {
+            let slots: Vec<usize> = values.settable_strings().collect();
+            if strings.len() != slots.len() {
+                return Err(StateError::Strings {
+                    saved: strings.len(),
+                    expected: slots.len(),
+                });
+            }
+            for (&i, text) in slots.iter().zip(strings) {
+                self.model
+                    .check_string(values.roles().role(i), text)
+                    .map_err(|e| StateError::Model(Box::new(e)))?;
+                values.set_string(i, text.clone());
+            }
+        }
+        Ok(values)
+    }
+
     fn count(&self, n: usize, expected: usize, indicators: bool) -> FmuResult {
         if n == expected {
             return Ok(());
@@ -553,51 +608,10 @@ impl<M: FmuModel> Fmu for Instance<M> {
     fn restore_bytes(&mut self, bytes: &[u8]) -> FmuResult {
         let snap = state_format::decode(bytes, self.table().token(), M::LAYOUTS)
             .map_err(FmuError::StateRefused)?;
-        if snap.version != self.cx.version || snap.interface != self.cx.interface {
-            return Err(FmuError::StateRefused(StateError::Instance {
-                saved_version: snap.version,
-                saved_interface: snap.interface,
-                version: self.cx.version,
-                interface: self.cx.interface,
-            }));
-        }
-        if snap.event_mode_used != self.cx.event_mode_used {
-            return Err(FmuError::StateRefused(StateError::EventModeUsed {
-                saved: snap.event_mode_used,
-                this: self.cx.event_mode_used,
-            }));
-        }
-        let settable: Vec<usize> = self.cx.values.settable().collect();
-        if snap.values.len() != settable.len() {
-            return Err(FmuError::StateRefused(StateError::Values {
-                saved: snap.values.len(),
-                expected: settable.len(),
-            }));
-        }
-        self.model
-            .check_saved(&snap.model)
-            .map_err(FmuError::StateRefused)?;
         // Restore on a copy of the values, commit only when the model takes them.
-        let mut values = self.cx.values.clone();
-        for (&i, &x) in settable.iter().zip(&snap.values) {
-            values.set_real(i, x);
-        }
-        // a state of format version 1 or 2 has no strings: the instance keeps its own
-        if let Some(strings) = &snap.strings {
-            let slots: Vec<usize> = values.settable_strings().collect();
-            if strings.len() != slots.len() {
-                return Err(FmuError::StateRefused(StateError::Strings {
-                    saved: strings.len(),
-                    expected: slots.len(),
-                }));
-            }
-            for (&i, text) in slots.iter().zip(strings) {
-                self.model
-                    .check_string(values.roles().role(i), text)
-                    .map_err(|e| FmuError::StateRefused(StateError::Model(Box::new(e))))?;
-                values.set_string(i, text.clone());
-            }
-        }
+        let values = self
+            .restored_values(&snap)
+            .map_err(FmuError::StateRefused)?;
         let old_values = std::mem::replace(&mut self.cx.values, values);
         let old_tolerance = std::mem::replace(&mut self.cx.experiment.tolerance, snap.tolerance);
         if let Err(e) = self.model.restore(&self.cx, snap.mode, &snap.model) {
@@ -616,7 +630,9 @@ impl<M: FmuModel> Fmu for Instance<M> {
     }
 
     fn check_serialized(&self, bytes: &[u8]) -> FmuResult {
-        state_format::decode(bytes, self.table().token(), M::LAYOUTS)
+        let snap = state_format::decode(bytes, self.table().token(), M::LAYOUTS)
+            .map_err(FmuError::SerializedStateRefused)?;
+        self.restored_values(&snap)
             .map_err(FmuError::SerializedStateRefused)?;
         Ok(())
     }

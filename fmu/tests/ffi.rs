@@ -3,7 +3,7 @@
 //! tests/python.)
 
 use fmi_sys::fmi3::*;
-use modeldescription::{table, vr};
+use modeldescription::{table, vr, Causality, VarType};
 use std::ffi::{c_char, c_void, CStr, CString};
 use std::sync::Mutex;
 use TendonJoint::fmi2::{fmi2DoStep, fmi2FreeInstance, fmi2GetReal};
@@ -518,6 +518,25 @@ fn a_state_restores_its_strings_and_one_running_with_the_bridge_on_needs_it_open
         let at = strings.iter().position(|t| t == "off").unwrap();
         strings[at] = "drive".into();
         let forged = TendonJoint::state_format::encode(&snap, token);
+        // a value out of its variable's range, resealed with a fresh checksum, is refused
+        let mut high = TendonJoint::state_format::decode(&bytes, token, layouts).unwrap();
+        let settable: Vec<_> = table()
+            .variables()
+            .iter()
+            .filter(|v| matches!(v.causality, Causality::Parameter | Causality::Input))
+            .collect();
+        let k = settable
+            .iter()
+            .position(|v| v.var_type == VarType::Real && v.max.is_some())
+            .unwrap();
+        high.values[k] = 2.0 * settable[k].max.unwrap() + 1.0;
+        let high = TendonJoint::state_format::encode(&high, token);
+        let mut h: fmi3FMUState = std::ptr::null_mut();
+        assert_eq!(
+            fmi3DeserializeFMUState(a.ptr, high.as_ptr(), high.len(), &mut h),
+            fmi3Status_fmi3Error
+        );
+        assert!(a.last_error().contains("maximum"), "{}", a.last_error());
         let c = Inst::cs(false);
         let mut t: fmi3FMUState = std::ptr::null_mut();
         assert_eq!(
