@@ -220,13 +220,14 @@ def test_corrupted_truncated_and_foreign_buffers_are_rejected(version):
         with pytest.raises(FMICallException):
             p.deserialize(b)
         assert "refused" in p.errors(), p.messages
-    # a state of the other FMI version is foreign too
+    # a state of the other FMI version is foreign too: a well-formed buffer of another kind of
+    # instance is refused already when deserialized, as setting it would be
     other = Plant("3.0" if version == "2.0" else "2.0").init()
     ob = other.serialize(other.get_state())
-    s = p.deserialize(ob)  # a well-formed buffer ...
+    p.messages.clear()
     with pytest.raises(FMICallException):
-        p.set_state(s)  # ... but of another kind of instance
-    assert "FMI" in p.errors()
+        p.deserialize(ob)
+    assert "FMI" in p.errors() and "refused" in p.errors(), p.messages
     # the process and the instance survive, untouched
     assert p.get(*OUTPUTS) == before
     run_steps(p, 5)
