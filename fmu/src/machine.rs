@@ -107,9 +107,9 @@ pub const RULES: &[Rule] = &[
     ),
     rule(Call::Terminate, "terminate", Needs::Any, &[Step, Event, Ct]),
     rule(Call::DoStep, "doStep", Needs::CoSimulation, &[Step]),
-    // Step occurs in co-simulation only, ContinuousTime in model exchange only
-    // FMI 2.0 allows it in Event Mode too (its model-exchange table, section 3.2.3); FMI 3.0
-    // only from Continuous-Time and Step Mode (the Reference FMUs' MASK_fmi3EnterEventMode)
+    // from Continuous-Time Mode (model exchange only) and, under FMI 2.0, Event Mode (its
+    // model-exchange table, section 3.2.3); under FMI 3.0 from Continuous-Time or Step Mode
+    // (co-simulation only; the Reference FMUs' MASK_fmi3EnterEventMode)
     rule(
         Call::EnterEventMode,
         "enterEventMode",

@@ -354,7 +354,7 @@ impl SavedStates {
     pub unsafe fn free(&mut self, ptr: *mut std::ffi::c_void) -> Result<(), FreeRefused> {
         // SAFETY: per the contract above.
         let s = unsafe { SavedState::from_ptr(ptr) }.ok_or(FreeRefused::NotAState)?;
-        if s.owner != self.id || !self.live.remove(&(ptr as usize)) {
+        if !self.owns(s) || !self.live.remove(&(ptr as usize)) {
             return Err(FreeRefused::OtherInstance);
         }
         s.tag = 0;

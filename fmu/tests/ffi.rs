@@ -91,6 +91,16 @@ impl Inst {
             assert_eq!(fmi3EnterContinuousTimeMode(self.ptr), fmi3Status_fmi3OK);
         }
     }
+    /// setContinuousStates (model exchange).
+    fn set_states(&self, x: &[f64; 7]) -> fmi3Status {
+        unsafe { fmi3SetContinuousStates(self.ptr, x.as_ptr(), 7) }
+    }
+    /// getContinuousStateDerivatives (model exchange): the status and the derivatives.
+    fn derivatives(&self) -> (fmi3Status, [f64; 7]) {
+        let mut der = [0.0; 7];
+        let status = unsafe { fmi3GetContinuousStateDerivatives(self.ptr, der.as_mut_ptr(), 7) };
+        (status, der)
+    }
     fn set_string(&self, v: u32, text: &str) -> fmi3Status {
         let c = CString::new(text).unwrap();
         let p = c.as_ptr();
@@ -398,6 +408,9 @@ fn fmu_states_belong_to_their_instance_and_are_freed_with_it() {
     }
 }
 
+/// The joint at home and at rest, as model-exchange states.
+const HOME: [f64; 7] = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+
 /// The serialized bytes of a state object.
 unsafe fn state_bytes(i: &Inst, s: fmi3FMUState) -> Vec<u8> {
     let mut size = 0usize;
@@ -431,64 +444,39 @@ fn event_mode_used_is_refused_as_the_model_description_declares_no_event_mode() 
 fn model_exchange_refuses_states_whose_derivatives_overflow_or_cannot_be_normalised() {
     let i = Inst::me();
     i.continuous_time();
-    let mut der = [0.0; 7];
-    unsafe {
-        let fast = [1.0, 0.0, 0.0, 0.0, 1e200, 1e200, 1e200];
-        assert_eq!(
-            fmi3SetContinuousStates(i.ptr, fast.as_ptr(), 7),
-            fmi3Status_fmi3OK
-        );
-        assert_eq!(
-            fmi3GetContinuousStateDerivatives(i.ptr, der.as_mut_ptr(), 7),
-            fmi3Status_fmi3Error
-        );
-        assert!(i.last_error().contains("domega_x/dt"), "{}", i.last_error());
-        let tiny = [1e-160, 1e-160, 0.0, 0.0, 0.0, 0.0, 0.0];
-        assert_eq!(
-            fmi3SetContinuousStates(i.ptr, tiny.as_ptr(), 7),
-            fmi3Status_fmi3Error
-        );
-        assert!(
-            i.last_error().contains("too small or too large"),
-            "{}",
-            i.last_error()
-        );
-        let home = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
-        assert_eq!(
-            fmi3SetContinuousStates(i.ptr, home.as_ptr(), 7),
-            fmi3Status_fmi3OK
-        );
-        assert_eq!(
-            fmi3GetContinuousStateDerivatives(i.ptr, der.as_mut_ptr(), 7),
-            fmi3Status_fmi3OK
-        );
-        assert!(der.iter().all(|d| d.is_finite()));
-    }
+    let fast = [1.0, 0.0, 0.0, 0.0, 1e200, 1e200, 1e200];
+    assert_eq!(i.set_states(&fast), fmi3Status_fmi3OK);
+    assert_eq!(i.derivatives().0, fmi3Status_fmi3Error);
+    assert!(i.last_error().contains("domega_x/dt"), "{}", i.last_error());
+    let tiny = [1e-160, 1e-160, 0.0, 0.0, 0.0, 0.0, 0.0];
+    assert_eq!(i.set_states(&tiny), fmi3Status_fmi3Error);
+    assert!(
+        i.last_error().contains("too small or too large"),
+        "{}",
+        i.last_error()
+    );
+    assert_eq!(i.set_states(&HOME), fmi3Status_fmi3OK);
+    let (status, der) = i.derivatives();
+    assert_eq!(status, fmi3Status_fmi3OK);
+    assert!(der.iter().all(|d| d.is_finite()));
 }
 
 #[test]
 fn model_exchange_sets_states_in_continuous_time_and_enters_event_mode_from_it() {
     let i = Inst::me();
     i.init();
-    let home = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+    // after exitInitializationMode: Event Mode
+    assert_eq!(i.set_states(&HOME), fmi3Status_fmi3Error);
+    assert!(i
+        .last_error()
+        .contains("setContinuousStates is not allowed in mode Event"));
     unsafe {
-        // after exitInitializationMode: Event Mode
-        assert_eq!(
-            fmi3SetContinuousStates(i.ptr, home.as_ptr(), 7),
-            fmi3Status_fmi3Error
-        );
-        assert!(i
-            .last_error()
-            .contains("setContinuousStates is not allowed in mode Event"));
         assert_eq!(fmi3EnterEventMode(i.ptr), fmi3Status_fmi3Error);
         assert!(i
             .last_error()
             .contains("enterEventMode is not allowed in mode Event"));
         assert_eq!(fmi3EnterContinuousTimeMode(i.ptr), fmi3Status_fmi3OK);
-        assert_eq!(
-            fmi3SetContinuousStates(i.ptr, home.as_ptr(), 7),
-            fmi3Status_fmi3OK
-        );
+        assert_eq!(i.set_states(&HOME), fmi3Status_fmi3OK);
         assert_eq!(fmi3EnterEventMode(i.ptr), fmi3Status_fmi3OK);
     }
 }

@@ -119,7 +119,6 @@ pub fn interrupt_flag() -> Arc<AtomicBool> {
     .clone()
 }
 
-/// Session options: peer mode, explicit endpoints, scouting off (the bridge's `open` forces it).
 /// How long after a playback's start a sample at `seconds` into it is due: an error naming the
 /// sample's time `t` (s) where that is negative or beyond what a `Duration` holds (a recording
 /// whose times jump by 1e20 s), where `Duration::from_secs_f64` would panic.
@@ -131,6 +130,7 @@ pub fn due(seconds: f64, t: f64) -> Result<Duration, String> {
     })
 }
 
+/// Session options: peer mode, explicit endpoints, scouting off (the bridge's `open` forces it).
 pub fn session_options(
     connect: &str,
     listen: &str,
